@@ -1,0 +1,148 @@
+"""The constraint evaluator: every mechanical limit of Section 3.2.2 with its margin.
+
+A margin is ``limit - value`` (positive when the limit holds); for leg lengths it is the
+distance to the nearer end of the stroke (Eq. 14). Angle margins are in radians and
+length margins in metres; ``worst_margin`` is the smallest of all of them in those units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+KINDS = ("central_u", "leg_length", "leg_u", "spherical")
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken limit: which constraint, where, and by how much."""
+
+    kind: str
+    module: int  # 1-based, as the paper numbers modules
+    leg: int | None  # 1-based; None for the central U joint
+    value: float
+    limit: float
+    margin: float
+
+    def __str__(self) -> str:
+        unit, scale = ("m", 1.0) if self.kind == "leg_length" else ("deg", 180.0 / np.pi)
+        where = f"module {self.module}" + ("" if self.leg is None else f" leg {self.leg}")
+        return (
+            f"{where}: {self.kind} {self.value * scale:.6g} {unit} breaks limit "
+            f"{self.limit * scale:.6g} {unit} by {-self.margin * scale:.3g} {unit}"
+        )
+
+    def as_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "module": self.module,
+            "leg": self.leg,
+            "value": self.value,
+            "limit": self.limit,
+            "margin": self.margin,
+        }
+
+
+@dataclass(frozen=True)
+class ConstraintReport:
+    """Values, limits and margins of every constraint of one configuration.
+
+    Attributes:
+        theta_rad: Central U-joint angles, (n,); limit ``theta_max_rad`` (n,).
+        leg_length_m: Leg lengths, (n, 3); stroke ``leg_min_m``..``leg_max_m`` (n,).
+        leg_u_rad: Leg U-joint angles (phi_x, phi_y), (n, 3, 2); limit ``leg_u_max_rad`` (n,).
+        spherical_rad: Spherical-joint angles, (n, 3); limit ``spherical_max_rad`` (n,).
+        margins: Per kind, the margin array of the same shape as the values.
+        violations: Every broken limit, base to tip.
+    """
+
+    theta_rad: np.ndarray
+    theta_max_rad: np.ndarray
+    leg_length_m: np.ndarray
+    leg_min_m: np.ndarray
+    leg_max_m: np.ndarray
+    leg_u_rad: np.ndarray
+    leg_u_max_rad: np.ndarray
+    spherical_rad: np.ndarray
+    spherical_max_rad: np.ndarray
+    margins: dict = field(repr=False)
+    violations: tuple[Violation, ...]
+
+    @property
+    def ok(self) -> bool:
+        """True when every limit holds (within the tolerance the report was made with)."""
+        return not self.violations
+
+    @property
+    def min_margins(self) -> dict:
+        """Smallest margin of each kind (rad or m)."""
+        return {kind: float(np.min(m)) for kind, m in self.margins.items()}
+
+    @property
+    def worst_margin(self) -> float:
+        """Smallest margin of all constraints (rad for angles, m for lengths)."""
+        return min(self.min_margins.values())
+
+    def summary(self) -> str:
+        if self.ok:
+            return f"all constraints hold (worst margin {self.worst_margin:.4g})"
+        return "\n".join(str(v) for v in self.violations)
+
+
+def evaluate(
+    robot,
+    theta,
+    legs,
+    leg_u,
+    spherical,
+    angle_tol_rad: float = 1e-12,
+    length_tol_m: float = 1e-12,
+) -> ConstraintReport:
+    """Build the report from per-module values (see :meth:`Robot.check`)."""
+    mods = robot.modules
+    theta_max = np.array([m.theta_max_rad for m in mods])
+    leg_min = np.array([m.leg_min_m for m in mods])
+    leg_max = np.array([m.leg_max_m for m in mods])
+    u_max = np.array([m.leg_u_max_rad for m in mods])
+    s_max = np.array([m.spherical_max_rad for m in mods])
+    margins = {
+        "central_u": theta_max - theta,
+        "leg_length": np.minimum(legs - leg_min[:, None], leg_max[:, None] - legs),
+        "leg_u": u_max[:, None, None] - np.abs(leg_u),
+        "spherical": s_max[:, None] - spherical,
+    }
+    violations: list[Violation] = []
+    for k in range(len(mods)):
+        if margins["central_u"][k] < -angle_tol_rad:
+            violations.append(
+                Violation("central_u", k + 1, None, theta[k], theta_max[k], margins["central_u"][k])
+            )
+        for i in range(3):
+            m_len = margins["leg_length"][k, i]
+            if m_len < -length_tol_m:
+                limit = leg_min[k] if legs[k, i] < leg_min[k] else leg_max[k]
+                violations.append(Violation("leg_length", k + 1, i + 1, legs[k, i], limit, m_len))
+            j = int(np.argmin(margins["leg_u"][k, i]))
+            if margins["leg_u"][k, i, j] < -angle_tol_rad:
+                value = abs(leg_u[k, i, j])
+                margin = margins["leg_u"][k, i, j]
+                violations.append(Violation("leg_u", k + 1, i + 1, value, u_max[k], margin))
+            if margins["spherical"][k, i] < -angle_tol_rad:
+                margin = margins["spherical"][k, i]
+                violations.append(
+                    Violation("spherical", k + 1, i + 1, spherical[k, i], s_max[k], margin)
+                )
+    return ConstraintReport(
+        theta_rad=np.asarray(theta),
+        theta_max_rad=theta_max,
+        leg_length_m=np.asarray(legs),
+        leg_min_m=leg_min,
+        leg_max_m=leg_max,
+        leg_u_rad=np.asarray(leg_u),
+        leg_u_max_rad=u_max,
+        spherical_rad=np.asarray(spherical),
+        spherical_max_rad=s_max,
+        margins=margins,
+        violations=tuple(violations),
+    )

@@ -1,0 +1,194 @@
+"""Pure-array kinematics of the trunk: rotations, the point chain, legs and joint angles.
+
+Everything here works on plain NumPy arrays in SI units (m, rad) so that the same
+functions serve the :class:`~hretr_bench.robot.Robot` wrapper, the solvers and any later
+compiled kernel. Frames follow the chain of SPEC §1 and the paper's Eq. (1)-(3):
+
+* ``B_k``: module k's base frame at ``P_{k-1}``, ``B_k = F_{k-1} @ Rz(twist_k)``
+  (``F_0`` is the world frame).
+* ``F_k``: module k's moving-platform frame at ``P_k``, ``F_k = B_k @ Ry(phi_y) @ Rx(phi_x)``
+  (the central U joint turns "Y then X", Eq. (1) with the Z term fixed to the twist).
+* ``P_k = P_{k-1} + d_k * B_k[:, 2]``: the central link is rigidly normal to the base platform.
+
+Joint angles ``q`` are ordered as the Pinocchio model's joints: ``q[2k] = phi_y`` and
+``q[2k+1] = phi_x`` of module ``k+1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Leg attachment angles on every platform, the paper's beta of Eq. (24).
+LEG_ANGLES_RAD = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
+
+
+def rot_x(a: float) -> np.ndarray:
+    """Rotation about x by ``a`` [rad], (3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    """Rotation about y by ``a`` [rad], (3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    """Rotation about z by ``a`` [rad], (3, 3)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def u_joint_rotation(phi_y: float, phi_x: float) -> np.ndarray:
+    """Rotation of a moving platform relative to its (twisted) base frame: Ry(phi_y) Rx(phi_x)."""
+    return rot_y(phi_y) @ rot_x(phi_x)
+
+
+def yx_angles_of_direction(v_local: np.ndarray) -> tuple[float, float]:
+    """Angles (phi_y, phi_x) with ``Ry(phi_y) Rx(phi_x) e_z = v_local``.
+
+    ``Ry(a) Rx(b) e_z = (cos b sin a, -sin b, cos b cos a)``, so ``phi_x = -asin(v_y)`` in
+    [-pi/2, pi/2] and ``phi_y = atan2(v_x, v_z)``: the unique solution with |phi_x| <= pi/2.
+
+    Args:
+        v_local: Unit direction in the base frame, (3,).
+    """
+    vy = min(1.0, max(-1.0, float(v_local[1])))
+    return float(np.arctan2(v_local[0], v_local[2])), float(-np.arcsin(vy))
+
+
+def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Base and moving frames of every module.
+
+    Args:
+        q: Joint angles [rad], (2n,).
+        twists_rad: Twist of each module's base frame about its parent's z axis, (n,).
+
+    Returns:
+        ``(B, F)``: rotation matrices of the base frames and moving frames, each (n, 3, 3).
+    """
+    n = len(twists_rad)
+    B = np.empty((n, 3, 3))
+    F = np.empty((n, 3, 3))
+    R = np.eye(3)
+    for k in range(n):
+        R = R @ rot_z(twists_rad[k])
+        B[k] = R
+        R = R @ u_joint_rotation(q[2 * k], q[2 * k + 1])
+        F[k] = R
+    return B, F
+
+
+def points_from_frames(B: np.ndarray, link_lengths_m: np.ndarray) -> np.ndarray:
+    """Centres P0..Pn [m], (n+1, 3), from the base frames: P_k = P_{k-1} + d_k B_k e_z."""
+    steps = B[:, :, 2] * link_lengths_m[:, None]
+    return np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+
+
+def q_from_directions(
+    link_dirs: np.ndarray, end_normal: np.ndarray, twists_rad: np.ndarray
+) -> np.ndarray:
+    """Joint angles from the directions of the links P_{k-1}->P_k and the end normal.
+
+    Module k turns link k into link k+1 (the end normal for the last module). The first
+    link must be the base normal e_z; the function does not check that (it is a geometric
+    property of the chain the caller hands over).
+
+    Args:
+        link_dirs: Unit directions of the n links, (n, 3).
+        end_normal: Unit end normal, (3,).
+        twists_rad: Module twists, (n,).
+
+    Returns:
+        Joint angles [rad], (2n,).
+    """
+    n = len(twists_rad)
+    nexts = np.vstack([link_dirs[1:], end_normal[None, :]])
+    q = np.empty(2 * n)
+    R = np.eye(3)
+    for k in range(n):
+        R = R @ rot_z(twists_rad[k])
+        v = R.T @ nexts[k]
+        v = v / np.linalg.norm(v)
+        phi_y, phi_x = yx_angles_of_direction(v)
+        q[2 * k], q[2 * k + 1] = phi_y, phi_x
+        R = R @ u_joint_rotation(phi_y, phi_x)
+    return q
+
+
+def bend_angles(q: np.ndarray) -> np.ndarray:
+    """Central U-joint angle theta_k of every module [rad], (n,).
+
+    The angle between links k and k+1 (Eq. 15): ``cos theta = cos(phi_x) cos(phi_y)``.
+    """
+    c = np.cos(q[0::2]) * np.cos(q[1::2])
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def leg_endpoints(
+    P_base: np.ndarray,
+    B: np.ndarray,
+    P_moving: np.ndarray,
+    F: np.ndarray,
+    r_base_m: float,
+    r_moving_m: float,
+    leg_angles_rad: np.ndarray = LEG_ANGLES_RAD,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Base points b_i and moving points a_i of one module's three legs (Eq. 4), each (3, 3).
+
+    Leg i is attached at angle beta_i on both platforms, measured in the module's own base
+    frame ``B`` and moving frame ``F``.
+    """
+    u = np.stack([np.cos(leg_angles_rad), np.sin(leg_angles_rad), np.zeros(3)], axis=1)
+    b = P_base + r_base_m * (u @ B.T)
+    a = P_moving + r_moving_m * (u @ F.T)
+    return b, a
+
+
+def leg_u_angles(
+    b: np.ndarray, a: np.ndarray, B: np.ndarray, leg_angles_rad: np.ndarray = LEG_ANGLES_RAD
+) -> np.ndarray:
+    """Angles of each leg's base U joint, (3, 2) as (phi_x, phi_y) [rad] (Eq. 20-22).
+
+    The U-joint frame at ``b_i`` has z along the base-platform normal and x pointing to the
+    platform centre (Section 3.2.2 (3)); the leg direction w_i in that frame is decomposed as
+    ``Ry(phi_y) Rx(phi_x) e_z`` like the central joint. The paper's Eq. (22) is this
+    decomposition for a frame turned by pi/3 about z; here each leg's frame is turned by its
+    own attachment angle ``beta_i + pi`` so that the three legs are alike.
+    """
+    out = np.empty((3, 2))
+    for i in range(3):
+        w = a[i] - b[i]
+        w = w / np.linalg.norm(w)
+        R_u = B @ rot_z(leg_angles_rad[i] + np.pi)
+        phi_y, phi_x = yx_angles_of_direction(R_u.T @ w)
+        out[i] = phi_x, phi_y
+    return out
+
+
+def spherical_axes(F: np.ndarray, gamma0_rad: float, leg_angles_rad: np.ndarray = LEG_ANGLES_RAD):
+    """Axes of the three spherical-joint sockets on a moving platform, (3, 3) (Eq. 24).
+
+    Each socket axis is the platform normal tilted by the mounting angle ``gamma0`` towards
+    the platform centre in the leg's radial plane. For beta = 0 this is Eq. (24)'s
+    ``Ry(-pi/2) Rx(-beta) Ry(pi/2 - gamma0)`` applied to e_z; for the other legs the paper's
+    x-rotation by -beta is read as the three-fold symmetry about the platform normal.
+    """
+    s = np.stack(
+        [
+            -np.sin(gamma0_rad) * np.cos(leg_angles_rad),
+            -np.sin(gamma0_rad) * np.sin(leg_angles_rad),
+            np.full(3, np.cos(gamma0_rad)),
+        ],
+        axis=1,
+    )
+    return s @ F.T
+
+
+def spherical_angles(b: np.ndarray, a: np.ndarray, F: np.ndarray, gamma0_rad: float):
+    """Spherical-joint angle eta_i between socket axis and leg direction [rad], (3,) (Eq. 25)."""
+    w = a - b
+    w = w / np.linalg.norm(w, axis=1, keepdims=True)
+    s = spherical_axes(F, gamma0_rad)
+    return np.arccos(np.clip(np.sum(s * w, axis=1), -1.0, 1.0))

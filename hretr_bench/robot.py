@@ -1,0 +1,445 @@
+"""The one model of the trunk: modules, the Pinocchio chain, conversions and constraints."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from hretr_bench import geometry as geo
+from hretr_bench.constraints import ConstraintReport, evaluate
+from hretr_bench.urdf import urdf_string
+from hretr_bench.validation import as_vector
+
+# Defaults for limits the paper does not print (SPEC §1). Table III needs theta_max = 40 deg;
+# the leg U-joint and spherical limits below leave the Table III configuration feasible with
+# margin (its largest values are 15.3 deg and 47.8 deg, see tests/test_robot.py).
+PAPER_THETA_MAX_RAD = math.radians(40.0)
+DEFAULT_LEG_U_MAX_RAD = math.radians(30.0)
+DEFAULT_SPHERICAL_MAX_RAD = math.radians(55.0)
+PAPER_TWIST_RAD = math.pi / 3.0
+
+
+@dataclass(frozen=True)
+class Module:
+    """One 2-DOF parallel module: central link, two platforms and three UPS legs.
+
+    Attributes:
+        link_length_m: Central link length d_k [m] (base-platform centre to U joint).
+        r_base_m: Radius of the leg attachment circle on the base platform [m].
+        r_moving_m: Radius of the leg attachment circle on the moving platform [m].
+        sleeve_m: UPS sleeve (barrel) length l_b [m]: the shortest leg (Eq. 14).
+        rod_m: UPS push-rod length l_r [m]: the longest leg is l_b + l_r (Eq. 14).
+        theta_max_rad: Limit of the central U-joint angle theta_k [rad] (Eq. 15).
+        leg_u_max_rad: Limit of |phi_x| and |phi_y| of each leg's U joint [rad] (Eq. 23).
+        spherical_max_rad: Limit of each spherical-joint angle eta [rad] (Eq. 25).
+        gamma0_rad: Spherical-joint mounting angle gamma_0 [rad] (Eq. 24).
+        twist_rad: Twist of this module's base frame about the previous module's axis [rad].
+    """
+
+    link_length_m: float
+    r_base_m: float
+    r_moving_m: float
+    sleeve_m: float
+    rod_m: float
+    theta_max_rad: float = PAPER_THETA_MAX_RAD
+    leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD
+    spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD
+    gamma0_rad: float | None = None
+    twist_rad: float = PAPER_TWIST_RAD
+
+    def __post_init__(self) -> None:
+        for name in ("link_length_m", "r_base_m", "r_moving_m", "sleeve_m", "rod_m"):
+            _positive(name, getattr(self, name))
+        _in_range("theta_max_rad", self.theta_max_rad, 0.0, math.pi / 2)
+        _in_range("leg_u_max_rad", self.leg_u_max_rad, 0.0, math.pi / 2)
+        _in_range("spherical_max_rad", self.spherical_max_rad, 0.0, math.pi)
+        _finite("twist_rad", self.twist_rad)
+        if self.gamma0_rad is None:
+            # Default: the socket axis lies along the leg in the straight configuration.
+            object.__setattr__(self, "gamma0_rad", self.home_leg_tilt_rad)
+        _in_range("gamma0_rad", self.gamma0_rad, -math.pi / 2, math.pi / 2)
+        home = self.home_leg_length_m
+        if self.sleeve_m > home:
+            raise ValueError(
+                f"sleeve_m = {self.sleeve_m} m is longer than the leg in the straight "
+                f"configuration ({home:.6g} m): the module could not stand straight"
+            )
+        if self.sleeve_m + self.rod_m < home:
+            raise ValueError(
+                f"rod_m = {self.rod_m} m is too short: sleeve_m + rod_m = "
+                f"{self.sleeve_m + self.rod_m:.6g} m is less than the straight leg ({home:.6g} m)"
+            )
+        tilt = self.home_leg_tilt_rad
+        if abs(tilt) > self.leg_u_max_rad:
+            raise ValueError(
+                f"leg_u_max_rad = {self.leg_u_max_rad} rad is below the legs' tilt in the "
+                f"straight configuration ({tilt:.6g} rad)"
+            )
+        if abs(tilt - self.gamma0_rad) > self.spherical_max_rad:
+            raise ValueError(
+                f"spherical_max_rad = {self.spherical_max_rad} rad is below the spherical "
+                f"angle in the straight configuration ({abs(tilt - self.gamma0_rad):.6g} rad)"
+            )
+
+    @property
+    def home_leg_length_m(self) -> float:
+        """Leg length in the straight configuration [m]."""
+        return math.hypot(self.link_length_m, self.r_base_m - self.r_moving_m)
+
+    @property
+    def home_leg_tilt_rad(self) -> float:
+        """Inward tilt of a leg from the platform normal in the straight configuration [rad]."""
+        return math.atan2(self.r_base_m - self.r_moving_m, self.link_length_m)
+
+    @property
+    def leg_min_m(self) -> float:
+        """Shortest admissible leg, l_b [m] (Eq. 14)."""
+        return self.sleeve_m
+
+    @property
+    def leg_max_m(self) -> float:
+        """Longest admissible leg, l_b + l_r [m] (Eq. 14)."""
+        return self.sleeve_m + self.rod_m
+
+
+class Robot:
+    """An n-module trunk: the Pinocchio model and every conversion the solvers need.
+
+    Joint angles ``q`` have shape (2n,) and follow the Pinocchio joints:
+    ``q[2k] = phi_y`` and ``q[2k+1] = phi_x`` of module k+1 (the U joint turns about y
+    first, then x: ``R = Rz(twist) Ry(phi_y) Rx(phi_x)``). Points are the platform
+    centres P0..Pn, shape (n+1, 3), in metres in the base frame.
+
+    Args:
+        modules: The modules from the base to the tip; at least one.
+    """
+
+    def __init__(self, modules: Sequence[Module]) -> None:
+        modules = tuple(modules)
+        if not modules:
+            raise ValueError("modules: a robot needs at least one module")
+        for k, m in enumerate(modules):
+            if not isinstance(m, Module):
+                raise ValueError(f"modules[{k}] is {type(m).__name__}, not a Module")
+        self.modules = modules
+        self.n_modules = len(modules)
+        self.nq = 2 * self.n_modules
+        self.link_lengths_m = np.array([m.link_length_m for m in modules])
+        self.twists_rad = np.array([m.twist_rad for m in modules])
+        self.theta_max_rad = np.array([m.theta_max_rad for m in modules])
+        self.model = _build_pinocchio_model(modules)
+        self.data = self.model.createData()
+        self.end_frame_id = self.model.getFrameId("end")
+
+    # ------------------------------------------------------------------ factories
+    @classmethod
+    def paper(
+        cls,
+        theta_max_rad: float = PAPER_THETA_MAX_RAD,
+        leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
+        spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
+        gamma0_rad: float | None = None,
+    ) -> Robot:
+        """The paper's six-module robot (Tables I-II, d = 0.2 m, pi/3 twist).
+
+        Args:
+            theta_max_rad: Central U-joint limit [rad]; 40 deg reproduces Table III.
+            leg_u_max_rad: Leg U-joint limit [rad] (not printed in the paper).
+            spherical_max_rad: Spherical-joint limit [rad] (not printed in the paper).
+            gamma0_rad: Spherical mounting angle [rad] (not printed); ``None`` aligns each
+                socket with its leg in the straight configuration (7.1 deg for every module).
+        """
+        radii = (0.200, 0.175, 0.150, 0.125, 0.100, 0.075, 0.050)
+        sleeve = (0.156, 0.156, 0.142, 0.142, 0.142, 0.140)
+        rod = (0.162, 0.162, 0.142, 0.142, 0.142, 0.152)
+        return cls(
+            [
+                Module(
+                    link_length_m=0.2,
+                    r_base_m=radii[k],
+                    r_moving_m=radii[k + 1],
+                    sleeve_m=sleeve[k],
+                    rod_m=rod[k],
+                    theta_max_rad=theta_max_rad,
+                    leg_u_max_rad=leg_u_max_rad,
+                    spherical_max_rad=spherical_max_rad,
+                    gamma0_rad=gamma0_rad,
+                    twist_rad=0.0 if k == 0 else PAPER_TWIST_RAD,
+                )
+                for k in range(6)
+            ]
+        )
+
+    @classmethod
+    def uniform(
+        cls,
+        n_modules: int,
+        link_length_m: float = 0.2,
+        radius_m: float = 0.125,
+        sleeve_m: float = 0.142,
+        rod_m: float = 0.142,
+        theta_max_rad: float = PAPER_THETA_MAX_RAD,
+        leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
+        spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
+        twist_rad: float = PAPER_TWIST_RAD,
+    ) -> Robot:
+        """A trunk of ``n_modules`` identical modules, for scaling studies.
+
+        The defaults are the paper's middle modules (sleeve and rod 0.142 m) with equal
+        platform radii on both sides, so that a module can be repeated any number of times.
+        """
+        if isinstance(n_modules, bool) or not isinstance(n_modules, (int, np.integer)):
+            raise ValueError(f"n_modules must be an integer, got {n_modules!r}")
+        if n_modules < 1:
+            raise ValueError(f"n_modules must be at least 1, got {n_modules}")
+        return cls(
+            [
+                Module(
+                    link_length_m=link_length_m,
+                    r_base_m=radius_m,
+                    r_moving_m=radius_m,
+                    sleeve_m=sleeve_m,
+                    rod_m=rod_m,
+                    theta_max_rad=theta_max_rad,
+                    leg_u_max_rad=leg_u_max_rad,
+                    spherical_max_rad=spherical_max_rad,
+                    twist_rad=0.0 if k == 0 else twist_rad,
+                )
+                for k in range(int(n_modules))
+            ]
+        )
+
+    def __repr__(self) -> str:
+        return f"Robot(n_modules={self.n_modules}, reach_m={self.reach_m:.4g})"
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def reach_m(self) -> float:
+        """Largest distance from P1 the tip can have: links 2..n end to end (Eq. 6)."""
+        return float(self.link_lengths_m[1:].sum())
+
+    @property
+    def p1_m(self) -> np.ndarray:
+        """The fixed U joint of module 1, P1 = d_1 e_z [m], (3,)."""
+        return np.array([0.0, 0.0, self.link_lengths_m[0]])
+
+    def q_home(self) -> np.ndarray:
+        """The straight configuration, (2n,) zeros."""
+        return np.zeros(self.nq)
+
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint bounds [rad], each (2n,): +-theta_max per axis.
+
+        A box bound; the cone |theta_k| <= theta_max (``check``) is the tighter condition.
+        """
+        return self.model.lowerPositionLimit.copy(), self.model.upperPositionLimit.copy()
+
+    def validate_q(self, q) -> np.ndarray:
+        """``q`` as a float array of shape (2n,), or ``ValueError`` saying what is wrong."""
+        return as_vector("q", q, self.nq)
+
+    # ------------------------------------------------------------------ kinematics
+    def forward(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio forward kinematics: centres P0..Pn (n+1, 3) [m] and end normal (3,)."""
+        q = self.validate_q(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacement(self.model, self.data, self.end_frame_id)
+        points = np.zeros((self.n_modules + 1, 3))
+        for k in range(self.n_modules):
+            points[k + 1] = self.data.oMi[2 * k + 1].translation
+        normal = self.data.oMf[self.end_frame_id].rotation[:, 2].copy()
+        return points, normal
+
+    def points(self, q) -> np.ndarray:
+        """Platform centres P0..Pn [m], (n+1, 3), from Pinocchio."""
+        return self.forward(q)[0]
+
+    def end_normal(self, q) -> np.ndarray:
+        """Unit normal of the last moving platform, (3,), from Pinocchio."""
+        return self.forward(q)[1]
+
+    def end_position(self, q) -> np.ndarray:
+        """Tip position P_n [m], (3,), from Pinocchio."""
+        return self.forward(q)[0][-1]
+
+    def frames(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Base and moving frame rotations of every module, each (n, 3, 3)."""
+        return geo.frames(self.validate_q(q), self.twists_rad)
+
+    def points_geometric(self, q) -> np.ndarray:
+        """Centres from the point chain P_k = P_{k-1} + d_k B_k e_z (no Pinocchio), (n+1, 3)."""
+        B, _ = self.frames(q)
+        return geo.points_from_frames(B, self.link_lengths_m)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Jacobian of (P_n, n_n) with respect to q, (6, 2n), from Pinocchio frame Jacobians.
+
+        Rows 0-2: d(P_n)/dq [m/rad]; rows 3-5: d(n_n)/dq = omega x n_n [1/rad], with the
+        angular Jacobian in the world-aligned frame at the tip.
+        """
+        q = self.validate_q(q)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, q, self.end_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        normal = self.data.oMf[self.end_frame_id].rotation[:, 2]
+        J_normal = -pin.skew(normal) @ J[3:]
+        return np.vstack([J[:3], J_normal])
+
+    # ------------------------------------------------------------------ conversions
+    def module_angles(self, q) -> np.ndarray:
+        """Per-module (phi_x, phi_y) [rad], (n, 2), in the order the paper tabulates them."""
+        q = self.validate_q(q)
+        return np.stack([q[1::2], q[0::2]], axis=1)
+
+    def q_from_module_angles(self, angles) -> np.ndarray:
+        """Joint angles from per-module (phi_x, phi_y) [rad], (n, 2) -> (2n,)."""
+        angles = np.asarray(angles, dtype=float)
+        if angles.shape != (self.n_modules, 2):
+            raise ValueError(f"angles must have shape ({self.n_modules}, 2), got {angles.shape}")
+        q = np.empty(self.nq)
+        q[0::2], q[1::2] = angles[:, 1], angles[:, 0]
+        return self.validate_q(q)
+
+    def q_from_points(self, points, end_normal=None) -> np.ndarray:
+        """Joint angles of the chain through the centres ``points`` with end normal.
+
+        Args:
+            points: Centres P0..Pn [m], (n+1, 3). P0 must be the origin and P1 = d_1 e_z;
+                the other links' directions are used (their lengths are not checked).
+            end_normal: Normal of the last platform, (3,); ``None`` keeps the last module
+                straight (normal along the last link).
+
+        Returns:
+            Joint angles [rad], (2n,).
+        """
+        n = self.n_modules
+        P = np.asarray(points, dtype=float)
+        if P.shape != (n + 1, 3):
+            raise ValueError(f"points must have shape ({n + 1}, 3), got {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise ValueError("points contain NaN or inf")
+        dirs = np.diff(P, axis=0)
+        lengths = np.linalg.norm(dirs, axis=1)
+        if np.any(lengths < 1e-12):
+            k = int(np.argmin(lengths))
+            raise ValueError(f"points P{k} and P{k + 1} coincide: link {k + 1} has no direction")
+        dirs = dirs / lengths[:, None]
+        if not np.allclose(P[0], 0.0, atol=1e-9) or not np.allclose(dirs[0], [0, 0, 1], atol=1e-9):
+            raise ValueError("points: P0 must be the origin and P1 lie on +z (link 1 is fixed)")
+        if end_normal is None:
+            normal = dirs[-1]
+        else:
+            normal = as_vector("end_normal", end_normal, 3)
+            norm = np.linalg.norm(normal)
+            if norm < 1e-12:
+                raise ValueError("end_normal must be non-zero")
+            normal = normal / norm
+        return geo.q_from_directions(dirs, normal, self.twists_rad)
+
+    # ------------------------------------------------------------------ legs
+    def leg_endpoints(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Leg base points b and moving points a [m] (Eq. 4), each (n, 3, 3)."""
+        B, F = self.frames(q)
+        P = geo.points_from_frames(B, self.link_lengths_m)
+        b = np.empty((self.n_modules, 3, 3))
+        a = np.empty((self.n_modules, 3, 3))
+        for k, m in enumerate(self.modules):
+            b[k], a[k] = geo.leg_endpoints(P[k], B[k], P[k + 1], F[k], m.r_base_m, m.r_moving_m)
+        return b, a
+
+    def leg_lengths(self, q) -> np.ndarray:
+        """UPS leg lengths q_ki [m] (Eq. 5), (n, 3)."""
+        b, a = self.leg_endpoints(q)
+        return np.linalg.norm(a - b, axis=2)
+
+    def leg_u_angles(self, q) -> np.ndarray:
+        """Leg U-joint angles (phi_x, phi_y) [rad] (Eq. 20-22), (n, 3, 2)."""
+        B, _ = self.frames(q)
+        b, a = self.leg_endpoints(q)
+        return np.stack([geo.leg_u_angles(b[k], a[k], B[k]) for k in range(self.n_modules)])
+
+    def spherical_angles(self, q) -> np.ndarray:
+        """Spherical-joint angles eta [rad] (Eq. 24-25), (n, 3)."""
+        _, F = self.frames(q)
+        b, a = self.leg_endpoints(q)
+        return np.stack(
+            [
+                geo.spherical_angles(b[k], a[k], F[k], m.gamma0_rad)
+                for k, m in enumerate(self.modules)
+            ]
+        )
+
+    def bend_angles(self, q) -> np.ndarray:
+        """Central U-joint angles theta_k [rad] (Eq. 15), (n,)."""
+        return geo.bend_angles(self.validate_q(q))
+
+    def check(
+        self, q, angle_tol_rad: float = 1e-12, length_tol_m: float = 1e-12
+    ) -> ConstraintReport:
+        """Every mechanical constraint of Section 3.2.2 for configuration ``q``.
+
+        Args:
+            q: Joint angles [rad], (2n,).
+            angle_tol_rad: Allowance on every angle limit [rad] (round-off; 1e-12 default).
+            length_tol_m: Allowance on every leg-length limit [m].
+        """
+        q = self.validate_q(q)
+        return evaluate(
+            self,
+            theta=self.bend_angles(q),
+            legs=self.leg_lengths(q),
+            leg_u=self.leg_u_angles(q),
+            spherical=self.spherical_angles(q),
+            angle_tol_rad=angle_tol_rad,
+            length_tol_m=length_tol_m,
+        )
+
+    # ------------------------------------------------------------------ export
+    def to_urdf(self, path) -> Path:
+        """Write the chain as a URDF file; returns its path.
+
+        Joints ``module<k>_y`` and ``module<k>_x`` (revolute) appear in the order of ``q``;
+        the last link ``end`` sits at P_n with the end normal as its z axis.
+        """
+        path = Path(path)
+        path.write_text(urdf_string(self))
+        return path
+
+
+def _build_pinocchio_model(modules: Sequence[Module]) -> pin.Model:
+    model = pin.Model()
+    model.name = "hretr"
+    parent = 0
+    for k, m in enumerate(modules):
+        placement = pin.SE3(geo.rot_z(m.twist_rad), np.array([0.0, 0.0, m.link_length_m]))
+        jy = model.addJoint(parent, pin.JointModelRY(), placement, f"module{k + 1}_y")
+        parent = model.addJoint(jy, pin.JointModelRX(), pin.SE3.Identity(), f"module{k + 1}_x")
+    model.addFrame(pin.Frame("end", parent, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    limits = np.repeat([m.theta_max_rad for m in modules], 2)
+    model.lowerPositionLimit = -limits
+    model.upperPositionLimit = limits
+    return model
+
+
+def _finite(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+
+
+def _positive(name: str, value) -> None:
+    _finite(name, value)
+    if value <= 0:
+        raise ValueError(f"{name} must be positive, got {value}")
+
+
+def _in_range(name: str, value, low: float, high: float) -> None:
+    _finite(name, value)
+    if not low < value <= high:
+        raise ValueError(f"{name} = {value} is outside ({low:.6g}, {high:.6g}]")

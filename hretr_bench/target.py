@@ -1,0 +1,41 @@
+"""The task a solver is given: a tip position and, optionally, an end normal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hretr_bench.validation import as_vector
+
+
+@dataclass(frozen=True, init=False)
+class Target:
+    """Tip position and optional end normal, in the base frame.
+
+    Args:
+        position: P_t [m], (3,).
+        normal: Desired normal of the last moving platform, (3,), non-zero; it is stored
+            normalised. ``None`` asks for the position only.
+    """
+
+    position: np.ndarray
+    normal: np.ndarray | None
+
+    def __init__(self, position, normal=None) -> None:
+        p = as_vector("target position", position, 3)
+        p.setflags(write=False)
+        n = None
+        if normal is not None:
+            n = as_vector("target normal", normal, 3)
+            norm = float(np.linalg.norm(n))
+            if norm < 1e-12:
+                raise ValueError("target normal must be non-zero")
+            n = n / norm
+            n.setflags(write=False)
+        object.__setattr__(self, "position", p)
+        object.__setattr__(self, "normal", n)
+
+    def __repr__(self) -> str:
+        n = None if self.normal is None else self.normal.tolist()
+        return f"Target(position={self.position.tolist()}, normal={n})"

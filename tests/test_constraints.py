@@ -1,0 +1,71 @@
+import math
+
+import numpy as np
+import pytest
+
+from hretr_bench import Robot
+
+
+def test_past_theta_max_names_the_module(robot):
+    q = robot.q_home()
+    q[6] = math.radians(41.0)  # module 4, phi_y
+    report = robot.check(q)
+    assert not report.ok
+    central = [v for v in report.violations if v.kind == "central_u"]
+    assert [(v.module, v.leg) for v in central] == [(4, None)]
+    assert central[0].margin == pytest.approx(-math.radians(1.0))
+    assert report.min_margins["central_u"] == pytest.approx(-math.radians(1.0))
+    assert "module 4" in report.summary()
+
+
+def test_leg_past_its_stroke_names_module_and_leg():
+    # a short-stroke robot: a 30 deg bend about y stretches leg 2 and 3 and shortens leg 1
+    r = Robot.uniform(3, sleeve_m=0.19, rod_m=0.02)
+    q = r.q_home()
+    q[2] = math.radians(30.0)  # module 2 about its y axis
+    legs = r.leg_lengths(q)
+    report = r.check(q)
+    length_violations = {(v.module, v.leg) for v in report.violations if v.kind == "leg_length"}
+    expected = {
+        (2, i + 1) for i in range(3) if not 0.19 - 1e-12 <= legs[1, i] <= 0.21 + 1e-12
+    }
+    assert expected and length_violations == expected
+    assert all(v.module == 2 for v in report.violations)
+    short = next(v for v in report.violations if v.kind == "leg_length" and v.leg == 1)
+    assert short.limit == 0.19 and short.value == pytest.approx(legs[1, 0])
+
+
+def test_margins_have_the_shape_of_the_values(robot, rng):
+    q = rng.uniform(-0.3, 0.3, robot.nq)
+    r = robot.check(q)
+    assert r.margins["central_u"].shape == (6,)
+    assert r.margins["leg_length"].shape == (6, 3)
+    assert r.margins["leg_u"].shape == (6, 3, 2)
+    assert r.margins["spherical"].shape == (6, 3)
+    np.testing.assert_allclose(
+        r.margins["leg_length"],
+        np.minimum(r.leg_length_m - r.leg_min_m[:, None], r.leg_max_m[:, None] - r.leg_length_m),
+    )
+    assert r.worst_margin == min(float(m.min()) for m in r.margins.values())
+
+
+def test_leg_u_and_spherical_limits_are_enforced():
+    # a 12 deg bend of module 1 tilts leg 1's U joint to 10.0 deg and its socket to 14.9 deg
+    tight = Robot.paper(leg_u_max_rad=math.radians(9.0), spherical_max_rad=math.radians(14.0))
+    q = tight.q_home()
+    q[0] = math.radians(12.0)
+    report = tight.check(q)
+    kinds = {v.kind for v in report.violations}
+    assert {"leg_u", "spherical"} <= kinds
+    assert "central_u" not in kinds and "leg_length" not in kinds
+    assert {(v.module, v.leg) for v in report.violations} == {(1, 1)}
+    assert Robot.paper().check(q).ok
+
+
+def test_spherical_angle_is_zero_when_socket_follows_leg(robot):
+    # gamma0 defaults to the legs' tilt in the straight configuration
+    np.testing.assert_allclose(robot.spherical_angles(robot.q_home()), 0.0, atol=1e-7)
+    # the leg U joint tilts inward by atan(0.025/0.2) about its y axis, x stays 0
+    u = robot.leg_u_angles(robot.q_home())
+    np.testing.assert_allclose(u[..., 0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(u[..., 1], math.atan2(0.025, 0.2), atol=1e-12)
