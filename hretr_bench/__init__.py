@@ -4,6 +4,8 @@ The model layer (:class:`Robot`, :class:`Target`, :class:`Result`) is imported f
 solvers build on it.
 """
 
+# Entry points last: they import the solvers, which import the model above.
+from hretr_bench.api import solve  # noqa: E402, I001
 from hretr_bench.constraints import ConstraintReport, Violation
 from hretr_bench.problem import Problem
 from hretr_bench.result import Result, SolverOutput, Status
@@ -22,5 +24,6 @@ __all__ = [
     "Status",
     "Target",
     "Violation",
+    "solve",
     "__version__",
 ]

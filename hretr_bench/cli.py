@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+import solvers
+from hretr_bench.api import solve
 from hretr_bench.robot import Robot
 
 
@@ -73,6 +75,62 @@ def _cmd_fk(args, robot: Robot) -> int:
     return 0
 
 
+def _cmd_solve(args, robot: Robot) -> int:
+    if args.solver not in solvers.available():
+        raise UsageError(
+            f"unknown solver {args.solver!r}; available: {', '.join(solvers.available())}"
+        )
+    position = _floats(args.target, "--target")
+    normal = None if args.normal is None else _floats(args.normal, "--normal")
+    if args.tol_mm <= 0 or not math.isfinite(args.tol_mm):
+        raise UsageError(f"--tol-mm must be a positive number, got {args.tol_mm}")
+    if args.max_iter < 1:
+        raise UsageError(f"--max-iter must be at least 1, got {args.max_iter}")
+    result = solve(
+        robot,
+        (position, normal),
+        solver=args.solver,
+        tol=args.tol_mm * 1e-3,
+        max_iter=args.max_iter,
+        constraints=not args.no_constraints,
+    )
+    if args.json:
+        keys = (
+            "solver",
+            "status",
+            "converged",
+            "iterations",
+            "q",
+            "points",
+            "position_error_m",
+            "normal_error_rad",
+            "constraints_ok",
+            "violations",
+            "time_s",
+            "history",
+        )
+        data = result.as_dict()
+        print(json.dumps({k: data[k] for k in keys}))
+    else:
+        print(
+            f"{result.solver}: {result.status} after {result.iterations} iterations "
+            f"in {result.time_s * 1e3:.3f} ms"
+        )
+        print(f"position error: {result.position_error_m * 1e3:.3g} mm", end="")
+        if result.normal_error_rad is not None:
+            print(f", normal error: {math.degrees(result.normal_error_rad):.3g} deg", end="")
+        print()
+        angles = np.rad2deg(robot.module_angles(result.q))
+        for k, (phi_x, phi_y) in enumerate(angles):
+            p = result.points[k + 1]
+            print(
+                f"module {k + 1}: phi_x {phi_x:9.4f} deg  phi_y {phi_y:9.4f} deg  "
+                f"P{k + 1} = ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) m"
+            )
+        print("constraints:", result.constraints.summary())
+    return 0 if result.converged else 1
+
+
 def _cmd_urdf(args, robot: Robot) -> int:
     try:
         path = robot.to_urdf(args.path)
@@ -105,6 +163,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deg", action="store_true", help="angles are in degrees")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_fk)
+
+    p = _subparser(sub, "solve", help="solve the inverse displacement for a target")
+    p.add_argument("--solver", default="fabrik", help="solver name (default: fabrik)")
+    p.add_argument("--target", nargs=3, required=True, metavar=("X", "Y", "Z"), help="[m]")
+    p.add_argument("--normal", nargs=3, metavar=("NX", "NY", "NZ"), help="end normal")
+    p.add_argument("--tol-mm", type=float, default=1e-3, help="position tolerance [mm]")
+    p.add_argument("--max-iter", type=int, default=500, help="iteration cap")
+    p.add_argument("--no-constraints", action="store_true", help="ignore mechanical limits")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=_cmd_solve)
 
     p = _subparser(sub, "urdf", help="write the robot as a URDF file")
     p.add_argument("path")

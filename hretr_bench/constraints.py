@@ -12,6 +12,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 KINDS = ("central_u", "leg_length", "leg_u", "spherical")
+LEG_KINDS = ("leg_length", "leg_u", "spherical")
+
+
+def module_leg_margins(module, lengths, leg_u, spherical) -> dict:
+    """Margins of one module's leg constraints: Eq. (14), (23) and the spherical limit.
+
+    Args:
+        module: A :class:`~hretr_bench.robot.Module` (its limits are read).
+        lengths: Leg lengths [m], (3,).
+        leg_u: Leg U-joint angles (phi_x, phi_y) [rad], (3, 2).
+        spherical: Spherical-joint angles [rad], (3,).
+
+    Returns:
+        ``{"leg_length": (3,), "leg_u": (3, 2), "spherical": (3,)}``, positive where held.
+    """
+    return {
+        "leg_length": np.minimum(lengths - module.leg_min_m, module.leg_max_m - lengths),
+        "leg_u": module.leg_u_max_rad - np.abs(leg_u),
+        "spherical": module.spherical_max_rad - spherical,
+    }
 
 
 @dataclass(frozen=True)
@@ -106,12 +126,11 @@ def evaluate(
     leg_max = np.array([m.leg_max_m for m in mods])
     u_max = np.array([m.leg_u_max_rad for m in mods])
     s_max = np.array([m.spherical_max_rad for m in mods])
-    margins = {
-        "central_u": theta_max - theta,
-        "leg_length": np.minimum(legs - leg_min[:, None], leg_max[:, None] - legs),
-        "leg_u": u_max[:, None, None] - np.abs(leg_u),
-        "spherical": s_max[:, None] - spherical,
-    }
+    per_module = [
+        module_leg_margins(m, legs[k], leg_u[k], spherical[k]) for k, m in enumerate(mods)
+    ]
+    margins = {"central_u": theta_max - theta}
+    margins.update({kind: np.stack([pm[kind] for pm in per_module]) for kind in LEG_KINDS})
     violations: list[Violation] = []
     for k in range(len(mods)):
         if margins["central_u"][k] < -angle_tol_rad:

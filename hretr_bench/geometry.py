@@ -192,3 +192,40 @@ def spherical_angles(b: np.ndarray, a: np.ndarray, F: np.ndarray, gamma0_rad: fl
     w = w / np.linalg.norm(w, axis=1, keepdims=True)
     s = spherical_axes(F, gamma0_rad)
     return np.arccos(np.clip(np.sum(s * w, axis=1), -1.0, 1.0))
+
+
+def module_leg_values(
+    B: np.ndarray,
+    F: np.ndarray,
+    link_length_m: float,
+    r_base_m: float,
+    r_moving_m: float,
+    gamma0_rad: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leg lengths (3,) [m], leg U angles (3, 2) [rad] and spherical angles (3,) [rad].
+
+    One module's legs from its base and moving frames alone (the legs do not depend on where
+    the module sits): Eq. (5), Eq. (20-22) and Eq. (24-25).
+    """
+    b, a = leg_endpoints(np.zeros(3), B, link_length_m * B[:, 2], F, r_base_m, r_moving_m)
+    lengths = np.linalg.norm(a - b, axis=1)
+    return lengths, leg_u_angles(b, a, B), spherical_angles(b, a, F, gamma0_rad)
+
+
+def moving_frame(B: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Moving frame F = B Ry(phi_y) Rx(phi_x) whose z axis is the unit ``direction`` (world)."""
+    phi_y, phi_x = yx_angles_of_direction(B.T @ direction)
+    return B @ u_joint_rotation(phi_y, phi_x)
+
+
+def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
+    """``R`` turned by the smallest rotation that takes its z axis onto unit ``z_new``."""
+    z = R[:, 2]
+    axis = np.cross(z, z_new)
+    s = np.linalg.norm(axis)
+    c = float(np.dot(z, z_new))
+    if s < 1e-15:
+        return R if c > 0 else R @ rot_x(np.pi)
+    k = axis / s
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return (np.eye(3) + s * K + (1.0 - c) * (K @ K)) @ R

@@ -22,6 +22,7 @@ class Status(enum.StrEnum):
     CONVERGED = "converged"  # target within tolerance and (if on) every constraint holds
     INFEASIBLE = "infeasible"  # target within tolerance but a mechanical limit breaks
     MAX_ITERATIONS = "max_iterations"  # the iteration cap came first
+    STALLED = "stalled"  # the iteration stopped making progress before reaching the target
     UNREACHABLE = "unreachable"  # the target lies beyond the reach (Eq. 6-7)
     FAILED = "failed"  # the solver stopped for another reason (see Result.info)
 

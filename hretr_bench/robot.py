@@ -389,12 +389,20 @@ class Robot:
             length_tol_m: Allowance on every leg-length limit [m].
         """
         q = self.validate_q(q)
+        B, F = self.frames(q)
+        values = [
+            geo.module_leg_values(
+                B[k], F[k], m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
+            )
+            for k, m in enumerate(self.modules)
+        ]
+        legs, leg_u, spherical = (np.stack(v) for v in zip(*values, strict=True))
         return evaluate(
             self,
-            theta=self.bend_angles(q),
-            legs=self.leg_lengths(q),
-            leg_u=self.leg_u_angles(q),
-            spherical=self.spherical_angles(q),
+            theta=geo.bend_angles(q),
+            legs=legs,
+            leg_u=leg_u,
+            spherical=spherical,
             angle_tol_rad=angle_tol_rad,
             length_tol_m=length_tol_m,
         )

@@ -42,6 +42,3 @@ def urdf_string(robot) -> str:
         "",
     ]
     return "\n".join(lines)
-
-
-

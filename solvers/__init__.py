@@ -41,4 +41,8 @@ def get(name: str) -> SolveFunction:
         ) from None
 
 
+from solvers import fabrik  # noqa: E402  (registered below; it imports the model only)
+
+register("fabrik", fabrik.fabrik_solve_problem)
+
 __all__ = ["Problem", "SolverOutput", "UnknownSolverError", "available", "get", "register"]

@@ -33,8 +33,14 @@ def test_fk_degrees_and_violation_report(capsys):
     assert code == 0 and data["constraints_ok"] is False
     central = [v for v in data["violations"] if v["kind"] == "central_u"]
     assert central == [
-        {"kind": "central_u", "module": 2, "leg": None, "value": central[0]["value"],
-         "limit": math.radians(40), "margin": central[0]["margin"]}
+        {
+            "kind": "central_u",
+            "module": 2,
+            "leg": None,
+            "value": central[0]["value"],
+            "limit": math.radians(40),
+            "margin": central[0]["margin"],
+        }
     ]
     assert central[0]["value"] == __import__("pytest").approx(math.radians(45))
     code, out, _ = run(capsys, "fk", *q, "--deg")
@@ -69,6 +75,51 @@ def test_urdf_command(tmp_path, capsys):
 def test_console_script_entry_point():
     proc = subprocess.run(
         [sys.executable, "-m", "hretr_bench.cli", "fk", "1", "2"],
-        capture_output=True, text=True, check=False,
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_solve_json_has_the_documented_keys(capsys):
+    code, out, err = run(
+        capsys, "solve", "--target", "0.4", "0.4", "0.9", "--normal", "0", "0", "1", "--json"
+    )
+    data = json.loads(out)
+    assert code == 0 and err == ""
+    assert set(data) >= {
+        "solver",
+        "status",
+        "converged",
+        "iterations",
+        "q",
+        "points",
+        "position_error_m",
+        "normal_error_rad",
+        "constraints_ok",
+        "time_s",
+        "history",
+    }
+    assert data["status"] == "converged" and data["converged"] is True
+    assert data["position_error_m"] <= 1e-6  # --tol-mm defaults to 1e-3
+    assert len(data["q"]) == 12 and len(data["history"]) == data["iterations"]
+    np.testing.assert_allclose(data["points"][-1], [0.4, 0.4, 0.9], atol=1e-6)
+
+
+def test_solve_unreachable_is_reported_not_raised(capsys):
+    code, out, _ = run(capsys, "solve", "--target", "2", "0", "0.2", "--json")
+    data = json.loads(out)
+    assert code == 1 and data["status"] == "unreachable" and data["converged"] is False
+
+
+def test_solve_bad_input(capsys):
+    for argv, needle in [
+        (["solve", "--solver", "nope", "--target", "0", "0", "1"], "available: fabrik"),
+        (["solve", "--target", "0", "nan", "1"], "not finite"),
+        (["solve", "--target", "0", "0", "1", "--normal", "0", "0", "0"], "non-zero"),
+        (["solve", "--target", "0", "0", "1", "--tol-mm", "-1"], "--tol-mm"),
+        (["solve", "--target", "0", "0", "1", "--max-iter", "0"], "--max-iter"),
+    ]:
+        code, out, err = run(capsys, *argv)
+        assert code == 2 and needle in err and out == "", (argv, err)

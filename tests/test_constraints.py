@@ -26,9 +26,7 @@ def test_leg_past_its_stroke_names_module_and_leg():
     legs = r.leg_lengths(q)
     report = r.check(q)
     length_violations = {(v.module, v.leg) for v in report.violations if v.kind == "leg_length"}
-    expected = {
-        (2, i + 1) for i in range(3) if not 0.19 - 1e-12 <= legs[1, i] <= 0.21 + 1e-12
-    }
+    expected = {(2, i + 1) for i in range(3) if not 0.19 - 1e-12 <= legs[1, i] <= 0.21 + 1e-12}
     assert expected and length_violations == expected
     assert all(v.module == 2 for v in report.violations)
     short = next(v for v in report.violations if v.kind == "leg_length" and v.leg == 1)

@@ -1,0 +1,338 @@
+"""The paper's geometric iteration (Yuan et al. 2022, Section 3.2), FABRIK-style.
+
+Each module is a line segment: link j joins P_{j-1} to P_j and has the fixed length d_j,
+link 1 (P0 -> P1) is fixed, and the target normal n_t is a virtual link n+1 beyond the tip
+(the paper's r_7). Module j bends link j into link j+1 by its central U-joint angle
+theta_j (Eq. 15).
+
+One iteration is
+
+* the forward iteration (Eq. 8-10, Figs. 4-5): P'_n = P_t, then walk back to P'_1 keeping
+  every link length; the cone rule (Eq. 16-17) keeps theta_j <= theta_max by rotating
+  link j+1 about h = r_{j+1} x r_j by theta_max;
+* the backward iteration (Eq. 11-13, Figs. 6-7): pin P''_1 = P1 and walk forward; the cone
+  rule (Eq. 18-19) limits theta_j again.
+
+In both passes the leg rules -- leg length (Eq. 14), leg U-joint angles (Eq. 20-23) and
+spherical-joint angles (Eq. 24-25) -- then "reduce theta_j by delta_theta and recompute"
+until module j's legs fit. The backward pass knows every module's base frame exactly (it
+walks from the base); the forward pass uses the previous iteration's (see VARIANTS).
+
+The iteration stops when ||P_n - P_t|| <= epsilon (Fig. 8). The paper leaves open which
+pass applies which rule; :data:`VARIANTS` names the readings this module implements.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.optimize import brentq
+
+from hretr_bench import geometry as geo
+from hretr_bench.constraints import LEG_KINDS, module_leg_margins
+from hretr_bench.problem import Problem
+from hretr_bench.result import SolverOutput, Status
+
+# Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
+#   "both": the cone rule and the leg rules in both passes (default). The forward pass does
+#           not know a module's base frame (it depends on the modules below, placed later),
+#           so it uses the frame of the previous iteration turned onto the new link: exact
+#           at a fixed point. Without it the forward pass can pin the tip on the target with
+#           a last module whose legs cannot turn the platform onto the target normal.
+#   "backward": the cone rule in both passes, the leg rules in the backward pass only.
+#   "cone": the cone rule only, in both passes (the legs are left to the final check).
+# results/table3.md reports how far each lands from the paper's Table III.
+VARIANTS = ("both", "backward", "cone")
+
+
+@dataclass(frozen=True)
+class FabrikSettings:
+    """Settings of the geometric iteration.
+
+    Attributes:
+        variant: One of :data:`VARIANTS`.
+        delta_theta_rad: The paper's step delta_theta for "reduce theta_k by delta_theta"
+            [rad]. The paper prints none; 1 deg lands closest to its Table III.
+        refine: After the step that makes a module fit, find the limit between it and the
+            previous step by bracketing (Brent's method), so that the bend lands on the
+            constraint boundary instead of up to delta_theta inside it. Off by default, as
+            in the paper; on, the iteration map is continuous in the target.
+        leg_rules: Which leg constraints the Delta-theta rule enforces (subset of
+            ``("leg_length", "leg_u", "spherical")``).
+        stall_iterations: Stop with status ``stalled`` when the error has not fallen for
+            this many iterations in a row.
+    """
+
+    variant: str = "both"
+    delta_theta_rad: float = math.radians(1.0)
+    refine: bool = False
+    leg_rules: tuple[str, ...] = LEG_KINDS
+    stall_iterations: int = 25
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+        if not (math.isfinite(self.delta_theta_rad) and self.delta_theta_rad > 0):
+            raise ValueError(f"delta_theta_rad must be positive, got {self.delta_theta_rad}")
+        unknown = set(self.leg_rules) - set(LEG_KINDS)
+        if unknown:
+            raise ValueError(f"leg_rules: unknown {sorted(unknown)}; known: {LEG_KINDS}")
+        if self.stall_iterations < 1:
+            raise ValueError(f"stall_iterations must be at least 1, got {self.stall_iterations}")
+
+    @classmethod
+    def from_options(cls, **options) -> FabrikSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ValueError(f"fabrik: unknown option(s) {unknown}; known: {sorted(known)}")
+        if "leg_rules" in options:
+            options["leg_rules"] = tuple(options["leg_rules"])
+        return cls(**options)
+
+
+# Bend added to every joint of a straight start whose target lies on the chain's axis.
+SYMMETRY_BREAK_RAD = 1e-3
+
+
+def _collinear(robot, q0: np.ndarray, target: np.ndarray) -> bool:
+    """Whether the start chain is straight and the target lies on its line."""
+    B, _ = geo.frames(q0, robot.twists_rad)
+    axis = B[0][:, 2]
+    if np.max(np.linalg.norm(np.cross(B[:, :, 2], axis), axis=1)) > 1e-12:
+        return False
+    return float(np.linalg.norm(np.cross(target - robot.p1_m, axis))) < 1e-12
+
+
+def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    n = math.sqrt(float(v @ v))
+    return v / n if n > 1e-14 else fallback
+
+
+def _bend_axis(fixed: np.ndarray, candidate: np.ndarray) -> np.ndarray:
+    """Unit rotation axis h = fixed x candidate (Eq. 17, 19); any normal if they are parallel."""
+    h = np.cross(fixed, candidate)
+    n = math.sqrt(float(h @ h))
+    if n > 1e-14:
+        return h / n
+    # Parallel or opposite: pick a deterministic axis normal to `fixed`.
+    helper = np.array([1.0, 0.0, 0.0]) if abs(fixed[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    h = np.cross(fixed, helper)
+    return h / math.sqrt(float(h @ h))
+
+
+def _rotate(fixed: np.ndarray, h: np.ndarray, theta: float) -> np.ndarray:
+    """``fixed`` turned about the unit axis h (normal to it) by theta: Rodrigues' formula."""
+    return math.cos(theta) * fixed + math.sin(theta) * np.cross(h, fixed)
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return math.atan2(math.sqrt(float(np.cross(a, b) @ np.cross(a, b))), float(a @ b))
+
+
+class _Chain:
+    """Work arrays and the two passes for one robot and settings."""
+
+    def __init__(self, problem: Problem, settings: FabrikSettings, q_start: np.ndarray) -> None:
+        robot = problem.robot
+        self.robot = robot
+        self.settings = settings
+        self.n = robot.n_modules
+        self.d = robot.link_lengths_m
+        self.theta_max = robot.theta_max_rad
+        self.twist_R = [geo.rot_z(t) for t in robot.twists_rad]
+        self.constrained = problem.constraints
+        self.legs_on = bool(self.constrained and settings.variant != "cone" and settings.leg_rules)
+        self.legs_forward = self.legs_on and settings.variant == "both"
+        self.target = problem.target.position
+        self.normal = problem.target.normal
+        B, _ = geo.frames(q_start, robot.twists_rad)
+        self.B = B.copy()  # base frames of the last backward pass (n, 3, 3)
+        self.P = geo.points_from_frames(B, self.d)  # P0..Pn (n+1, 3)
+        self.q = np.empty(robot.nq)
+        self.end_normal = np.array([0.0, 0.0, 1.0])
+
+    # -- the leg rules ---------------------------------------------------------------
+    def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
+        """Smallest margin of module k's enforced leg constraints, base frame B."""
+        m = self.robot.modules[k]
+        F = geo.moving_frame(B, moving_dir)
+        values = geo.module_leg_values(
+            B, F, m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
+        )
+        margins = module_leg_margins(m, *values)
+        return min(float(np.min(margins[kind])) for kind in self.settings.leg_rules)
+
+    def _reduce_theta(self, theta: float, margin_at) -> float:
+        """The paper's rule: theta <- theta - delta_theta until the module's legs fit.
+
+        ``margin_at(theta)`` is the module's smallest leg margin at bend theta. Returns the
+        admissible bend (0 if even the straight module fails, which it cannot for a valid
+        robot: construction checks the straight configuration).
+        """
+        if margin_at(theta) >= 0.0:
+            return theta
+        step = self.settings.delta_theta_rad
+        high = theta
+        low = max(theta - step, 0.0)
+        while margin_at(low) < 0.0:
+            if low == 0.0:
+                return 0.0
+            high, low = low, max(low - step, 0.0)
+        if not self.settings.refine:
+            return low
+        # margin(low) >= 0 > margin(high): the boundary lies between
+        return brentq(margin_at, low, high, xtol=1e-15, rtol=1e-15) if high > low else low
+
+    def _limit(self, k: int, fixed: np.ndarray, candidate: np.ndarray, frame_of) -> np.ndarray:
+        """Direction within module k's limits between ``fixed`` and ``candidate`` links.
+
+        ``frame_of(direction)`` returns (base frame, moving-platform direction) of module k
+        when the new link takes ``direction``.
+        """
+        if not self.constrained:
+            return candidate
+        theta = _angle(fixed, candidate)
+        h = _bend_axis(fixed, candidate)
+        limited = min(theta, self.theta_max[k])  # the cone rule: rotate by theta_max about h
+        if frame_of is not None:
+
+            def margin_at(t: float) -> float:
+                B, moving = frame_of(_rotate(fixed, h, t))
+                return self._legs_margin(k, B, moving)
+
+            limited = self._reduce_theta(limited, margin_at)
+        return candidate if limited == theta else _rotate(fixed, h, limited)
+
+    # -- Eq. (8)-(10) with Eq. (16)-(17) -----------------------------------------------
+    def forward(self) -> None:
+        P, d, n = self.P, self.d, self.n
+        old = P.copy()
+        P[n] = self.target
+        nxt = self.normal  # direction of link j+1 (virtual link n+1 = target normal)
+        for j in range(n, 1, -1):  # place P'_{j-1}; link j joins P'_{j-1} and P'_j
+            u = _unit(P[j] - old[j - 1], fallback=nxt if nxt is not None else self.B[j - 1][:, 2])
+            if nxt is not None:
+                frame_of = None
+                if self.legs_forward:
+                    w = nxt
+                    B_prev = self.B[j - 1]
+
+                    def frame_of(direction, w=w, B_prev=B_prev):
+                        return geo.align_z(B_prev, direction), w
+
+                u = self._limit(j - 1, nxt, u, frame_of)
+            P[j - 1] = P[j] - d[j - 1] * u
+            nxt = u
+        P[0] = 0.0
+
+    # -- Eq. (11)-(13) with Eq. (18)-(19) and the leg rules ------------------------------
+    def backward(self) -> None:
+        P, d, n, q = self.P, self.d, self.n, self.q
+        P[0] = 0.0
+        P[1] = [0.0, 0.0, d[0]]
+        B = self.twist_R[0].copy()  # base frame of module 1
+        for j in range(2, n + 1):  # place P''_j; module j-1 bends link j-1 into link j
+            k = j - 2  # 0-based index of module j-1
+            self.B[k] = B
+            fixed = B[:, 2]
+            u = _unit(P[j] - P[j - 1], fallback=fixed)
+            frame_of = None
+            if self.legs_on:
+
+                def frame_of(direction, B=B):
+                    return B, direction
+
+            u = self._limit(k, fixed, u, frame_of)
+            P[j] = P[j - 1] + d[j - 1] * u
+            phi_y, phi_x = geo.yx_angles_of_direction(B.T @ u)
+            q[2 * k], q[2 * k + 1] = phi_y, phi_x
+            B = B @ geo.u_joint_rotation(phi_y, phi_x) @ self.twist_R[k + 1]
+        # The last module turns link n into the virtual link n+1, the end normal: towards
+        # the target normal under the same rules as every link (straight if none is asked).
+        self.B[n - 1] = B
+        end = B[:, 2]
+        if self.normal is not None:
+            frame_of = None
+            if self.legs_on:
+
+                def frame_of(direction, B=B):
+                    return B, direction
+
+            end = self._limit(n - 1, B[:, 2], self.normal, frame_of)
+        self.end_normal = end
+        phi_y, phi_x = geo.yx_angles_of_direction(B.T @ end)
+        q[2 * n - 2], q[2 * n - 1] = phi_y, phi_x
+
+    def error(self) -> float:
+        e = self.P[self.n] - self.target
+        return math.sqrt(float(e @ e))
+
+    def normal_error(self) -> float:
+        """Angle between the end normal of the last backward pass and the target's [rad]."""
+        if self.normal is None:
+            return 0.0
+        return _angle(self.end_normal, self.normal)
+
+
+def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with the paper's forward/backward iteration.
+
+    Args:
+        problem: The validated problem (tolerance, iteration cap, start, constraints).
+        **options: Fields of :class:`FabrikSettings`.
+
+    Returns:
+        Joint angles of the last backward pass, the error after each iteration and the
+        reason for stopping (``converged``, ``unreachable``, ``stalled``, ``max_iterations``).
+    """
+    settings = FabrikSettings.from_options(**options)
+    robot = problem.robot
+    chain = _Chain(problem, settings, problem.q0)
+    # Eq. (6)-(7): reachable only if the target is within the last n-1 links of P1.
+    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
+    unreachable = d_t > robot.reach_m
+
+    history: list[float] = []
+    err = chain.error()
+    if err <= problem.tol_m and not unreachable:  # Fig. 8: d_f <= epsilon before iterating
+        chain.q[:] = problem.q0
+        return _output(chain, history, Status.CONVERGED, d_t)
+    if _collinear(robot, problem.q0, problem.target.position):
+        # A straight chain aimed along its own axis cannot leave that line by Eq. (8)-(13)
+        # alone (every point stays on it); start from a slightly bent copy instead.
+        chain = _Chain(problem, settings, problem.q0 + SYMMETRY_BREAK_RAD)
+    best_err, since_best = err, 0
+    status = Status.MAX_ITERATIONS
+    for _ in range(problem.max_iter):
+        chain.forward()
+        chain.backward()
+        err = chain.error()
+        history.append(err)
+        # Fig. 8 stops on d_f <= epsilon; the end normal, a virtual link placed by the same
+        # rules, must also be within its tolerance for the configuration to count.
+        if err <= problem.tol_m and chain.normal_error() <= problem.normal_tol_rad:
+            status = Status.CONVERGED
+            break
+        if err < best_err * (1.0 - 1e-12):
+            best_err, since_best = err, 0
+        else:
+            since_best += 1
+            if since_best >= settings.stall_iterations:
+                status = Status.STALLED
+                break
+    if unreachable:
+        status = Status.UNREACHABLE
+    return _output(chain, history, status, d_t)
+
+
+def _output(chain: _Chain, history: list[float], status: Status, d_t: float) -> SolverOutput:
+    return SolverOutput(
+        q=chain.q.copy(),
+        iterations=len(history),
+        history=np.array(history),
+        status=status,
+        info={"variant": chain.settings.variant, "target_distance_from_p1_m": d_t},
+    )
