@@ -9,12 +9,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import sys
+from pathlib import Path
 
 import numpy as np
 
 import solvers
+from hretr_bench import table3
 from hretr_bench.api import solve
 from hretr_bench.robot import Robot
 
@@ -131,6 +134,22 @@ def _cmd_solve(args, robot: Robot) -> int:
     return 0 if result.converged else 1
 
 
+def _cmd_table3(args, robot: Robot) -> int:
+    if args.repeats < 0:
+        raise UsageError(f"--repeats must be 0 or more, got {args.repeats}")
+    out = Path(args.out)
+    try:  # fail before the work, not after it
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise UsageError(f"cannot write to {out}: {exc.strerror or exc}") from None
+    paths = table3.write(table3.run(robot, repeats=args.repeats), out)
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
 def _cmd_urdf(args, robot: Robot) -> int:
     try:
         path = robot.to_urdf(args.path)
@@ -173,6 +192,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-constraints", action="store_true", help="ignore mechanical limits")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_solve)
+
+    p = _subparser(sub, "table3", help="regenerate the paper's Table III into results/")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--repeats", type=int, default=5, help="timed solves per case")
+    p.set_defaults(run=_cmd_table3)
 
     p = _subparser(sub, "urdf", help="write the robot as a URDF file")
     p.add_argument("path")
