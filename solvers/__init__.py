@@ -15,6 +15,7 @@ from hretr_bench.result import SolverOutput
 SolveFunction = Callable[..., SolverOutput]
 
 _REGISTRY: dict[str, SolveFunction] = {}
+_MISSING: dict[str, str] = {}  # solver name -> why it is not available
 
 
 class UnknownSolverError(ValueError):
@@ -36,13 +37,25 @@ def get(name: str) -> SolveFunction:
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
+        if isinstance(name, str) and name in _MISSING:
+            raise UnknownSolverError(
+                f"solver {name!r} is not available: {_MISSING[name]}"
+            ) from None
         raise UnknownSolverError(
             f"unknown solver {name!r}; available: {', '.join(available()) or '(none)'}"
         ) from None
 
 
-from solvers import fabrik  # noqa: E402  (registered below; it imports the model only)
+from solvers import dls, fabrik  # noqa: E402  (they import the model only)
 
 register("fabrik", fabrik.fabrik_solve_problem)
+register("dls", dls.dls_solve_problem)
+
+try:
+    from solvers import ipopt  # noqa: E402
+except ImportError as exc:  # CasADi missing or broken
+    _MISSING["ipopt"] = f"it needs CasADi ({exc}); install it with: pip install casadi"
+else:
+    register("ipopt", ipopt.ipopt_solve_problem)
 
 __all__ = ["Problem", "SolverOutput", "UnknownSolverError", "available", "get", "register"]

@@ -115,7 +115,7 @@ def test_solve_unreachable_is_reported_not_raised(capsys):
 
 def test_solve_bad_input(capsys):
     for argv, needle in [
-        (["solve", "--solver", "nope", "--target", "0", "0", "1"], "available: fabrik"),
+        (["solve", "--solver", "nope", "--target", "0", "0", "1"], "available: dls, fabrik, ipopt"),
         (["solve", "--target", "0", "nan", "1"], "not finite"),
         (["solve", "--target", "0", "0", "1", "--normal", "0", "0", "0"], "non-zero"),
         (["solve", "--target", "0", "0", "1", "--tol-mm", "-1"], "--tol-mm"),
@@ -123,3 +123,27 @@ def test_solve_bad_input(capsys):
     ]:
         code, out, err = run(capsys, *argv)
         assert code == 2 and needle in err and out == "", (argv, err)
+
+
+def test_solve_with_each_baseline(capsys):
+    for name in ("ipopt", "dls"):
+        code, out, _ = run(
+            capsys,
+            "solve",
+            "--solver",
+            name,
+            "--target",
+            "0.4",
+            "0.4",
+            "0.9",
+            "--normal",
+            "0",
+            "0",
+            "1",
+            "--json",
+            "--max-iter",
+            "1000",
+        )
+        data = json.loads(out)
+        assert code == 0 and data["solver"] == name and data["converged"] is True
+        assert data["constraints_ok"] is True and data["position_error_m"] <= 1e-6

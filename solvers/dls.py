@@ -1,0 +1,190 @@
+"""Damped least squares on Pinocchio frame Jacobians (Levenberg-Marquardt), a baseline.
+
+The task is 5-D: the tip position (3) and the two degrees of freedom of the end normal
+(the rotation that takes the current normal onto the target's, in a basis of the plane
+normal to the current normal); 3-D for a position-only target. The normal rows are
+weighted by a length (the last link by default) so that both parts are in metres.
+
+Each iteration solves ``(J^T J + lambda I) dq = J^T e`` with the error-dependent damping
+of Sugihara (2011), ``lambda = damping * ||e||^2 + damping_bias``, scaled up by 10 when a
+step does not reduce the error and back down when it does (the Levenberg-Marquardt trust
+rule). Steps are applied with ``pin.integrate``.
+
+Limits: with constraints on, a step is projected module by module. Each module's limits
+(central U-joint cone, leg stroke, leg U joints, spherical joints) depend on its own two
+angles only, so a module whose new angles break one is moved back along its step to the
+last admissible point (bisection, from the previous admissible angles or, if the start is
+not admissible, from the straight module). The box |q_j| <= theta_max is kept the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pinocchio as pin
+
+from hretr_bench.problem import Problem
+from hretr_bench.result import SolverOutput, Status
+
+
+@dataclass(frozen=True)
+class DlsSettings:
+    """Settings of the damped-least-squares baseline.
+
+    Attributes:
+        damping: Weight of ||e||^2 in the damping lambda [1/m^2].
+        damping_bias: Smallest damping [-], keeps the step bounded near singularities.
+        normal_weight_m: Length that turns the normal error [rad] into metres; None: the
+            last link length.
+        max_step_rad: Largest change of one joint in one step [rad].
+        stall_iterations: Stop with ``stalled`` after this many steps without progress.
+        bisections: Bisection steps of the limit projection.
+    """
+
+    damping: float = 1.0
+    damping_bias: float = 1e-9
+    normal_weight_m: float | None = None
+    max_step_rad: float = 0.3
+    stall_iterations: int = 30
+    bisections: int = 30
+
+    def __post_init__(self) -> None:
+        for name in ("damping", "damping_bias", "max_step_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be positive, got {value}")
+        if self.normal_weight_m is not None and not self.normal_weight_m > 0:
+            raise ValueError(f"normal_weight_m must be positive, got {self.normal_weight_m}")
+        if self.stall_iterations < 1 or self.bisections < 1:
+            raise ValueError("stall_iterations and bisections must be at least 1")
+
+    @classmethod
+    def from_options(cls, **options) -> DlsSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ValueError(f"dls: unknown option(s) {unknown}; known: {sorted(known)}")
+        return cls(**options)
+
+
+def _tangent_basis(n: np.ndarray) -> np.ndarray:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, helper)
+    t1 /= np.linalg.norm(t1)
+    return np.stack([t1, np.cross(n, t1)])
+
+
+class _Task:
+    """Task error and Jacobian at q, from Pinocchio."""
+
+    def __init__(self, problem: Problem, settings: DlsSettings) -> None:
+        self.robot = problem.robot
+        self.model, self.data = self.robot.model, self.robot.model.createData()
+        self.frame = self.robot.end_frame_id
+        self.p_t = problem.target.position
+        self.n_t = problem.target.normal
+        self.w = settings.normal_weight_m or float(self.robot.link_lengths_m[-1])
+
+    def errors(self, q: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Task error vector, tip position error [m], normal error [rad]."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        M = self.data.oMf[self.frame]
+        e_p = self.p_t - M.translation
+        if self.n_t is None:
+            return e_p, float(np.linalg.norm(e_p)), 0.0
+        n = M.rotation[:, 2]
+        axis = np.cross(n, self.n_t)
+        s = float(np.linalg.norm(axis))
+        angle = math.atan2(s, float(n @ self.n_t))
+        rot = (
+            axis * (angle / s)
+            if s > 1e-15
+            else (np.zeros(3) if angle < 1.0 else _tangent_basis(n)[0] * angle)
+        )
+        self.T = _tangent_basis(n)
+        e = np.concatenate([e_p, self.w * (self.T @ rot)])
+        return e, float(np.linalg.norm(e_p)), angle
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Jacobian of the task at q (after ``errors(q)``)."""
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+        if self.n_t is None:
+            return J[:3]
+        return np.vstack([J[:3], self.w * (self.T @ J[3:])])
+
+
+def _project(robot, q_new: np.ndarray, q_old: np.ndarray, bisections: int) -> np.ndarray:
+    """Move each module that breaks a limit back along its step to an admissible point."""
+    q = q_new.copy()
+    for k in range(robot.n_modules):
+        new = q_new[2 * k : 2 * k + 2]
+        if robot.module_worst_margin(k, *new) >= 0.0:
+            continue
+        anchor = q_old[2 * k : 2 * k + 2]
+        if robot.module_worst_margin(k, *anchor) < 0.0:
+            anchor = np.zeros(2)  # the straight module is admissible by construction
+        lo, hi = 0.0, 1.0  # lo admissible, hi not
+        for _ in range(bisections):
+            mid = 0.5 * (lo + hi)
+            if robot.module_worst_margin(k, *(anchor + mid * (new - anchor))) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        q[2 * k : 2 * k + 2] = anchor + lo * (new - anchor)
+    return q
+
+
+def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with Levenberg-Marquardt damped least squares (see the module docstring)."""
+    settings = DlsSettings.from_options(**options)
+    robot = problem.robot
+    task = _Task(problem, settings)
+    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
+    q = problem.q0.copy()
+    e, pos_err, n_err = task.errors(q)
+    cost = float(e @ e)
+    history: list[float] = []
+    status = Status.MAX_ITERATIONS
+    scale, since_best = 1.0, 0
+    nq = robot.nq
+    if pos_err <= problem.tol_m and n_err <= problem.normal_tol_rad:
+        status = Status.CONVERGED
+    else:
+        for _ in range(problem.max_iter):
+            J = task.jacobian(q)
+            lam = scale * (settings.damping * cost + settings.damping_bias)
+            dq = np.linalg.solve(J.T @ J + lam * np.eye(nq), J.T @ e)
+            biggest = float(np.max(np.abs(dq)))
+            if biggest > settings.max_step_rad:
+                dq *= settings.max_step_rad / biggest
+            q_try = pin.integrate(robot.model, q, dq)
+            if problem.constraints:
+                q_try = _project(robot, q_try, q, settings.bisections)
+            e_try, pos_try, n_try = task.errors(q_try)
+            cost_try = float(e_try @ e_try)
+            if cost_try < cost:
+                q, e, cost, pos_err, n_err = q_try, e_try, cost_try, pos_try, n_try
+                scale = max(scale / 10.0, 1.0)
+                since_best = 0
+            else:
+                task.errors(q)  # restore the basis of the accepted point
+                scale *= 10.0
+                since_best += 1
+            history.append(pos_err)
+            if pos_err <= problem.tol_m and n_err <= problem.normal_tol_rad:
+                status = Status.CONVERGED
+                break
+            if since_best >= settings.stall_iterations:
+                status = Status.STALLED
+                break
+    if d_t > robot.reach_m:
+        status = Status.UNREACHABLE
+    return SolverOutput(
+        q=q,
+        iterations=len(history),
+        history=np.array(history),
+        status=status,
+        info={"target_distance_from_p1_m": d_t},
+    )

@@ -1,0 +1,381 @@
+"""CasADi/IPOPT baseline: least motion subject to the target and every mechanical limit.
+
+The NLP, for joint angles q (2n variables) and parameters (P_t, n_t, q0)::
+
+    minimise    ||q - q0||^2
+    subject to  P_n(q) = P_t                                   (3 equalities)
+                t1 . n_n(q) = 0,  t2 . n_n(q) = 0               (2 equalities)
+                n_t . n_n(q) >= 0                               (picks n_t, not -n_t)
+                per module: cos(phi_x) cos(phi_y) >= cos(theta_max)       (Eq. 15)
+                            l_b <= ||leg_i|| <= l_b + l_r                 (Eq. 14)
+                            |phi_x,i|, |phi_y,i| <= leg_u_max             (Eq. 20-23)
+                            eta_i <= spherical_max                        (Eq. 24-25)
+                |q_j| <= theta_max                              (joint bounds)
+
+The end normal is a unit vector with two degrees of freedom, so ``n_n = n_t`` is written
+as two equalities on a basis (t1, t2) of the plane normal to n_t, plus one inequality:
+IPOPT then sees 5 independent equalities, not 3 redundant ones. A position-only target
+drops the normal rows.
+
+Every mechanical constraint depends on its own module's two angles only (a module's legs
+are fixed in its base frame), so each is written on (phi_y, phi_x) with unit leg
+directions, in units close to metres and radians. The inequalities are backed off by
+``backoff`` so that IPOPT's admissible violation (``constr_viol_tol``) cannot make the
+shared evaluator see a broken limit.
+
+The forward kinematics is a CasADi SX expression built by walking the Pinocchio model's
+joints and placements (PyPI's ``pin`` has no ``pinocchio.casadi``). One ``nlpsol`` is built
+per (robot, settings, tolerance, target kind) and reused across solves.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass, fields
+
+import casadi as ca
+import numpy as np
+
+from hretr_bench import geometry as geo
+from hretr_bench.problem import Problem
+from hretr_bench.result import SolverOutput, Status
+
+# IPOPT return statuses and what they mean here (the framework still judges the answer).
+_STATUS = {
+    "Solve_Succeeded": Status.CONVERGED,
+    "Solved_To_Acceptable_Level": Status.CONVERGED,
+    "Maximum_Iterations_Exceeded": Status.MAX_ITERATIONS,
+    "Maximum_CpuTime_Exceeded": Status.MAX_ITERATIONS,
+    "Maximum_WallTime_Exceeded": Status.MAX_ITERATIONS,
+    "Search_Direction_Becomes_Too_Small": Status.STALLED,
+    "Restoration_Failed": Status.STALLED,
+    "Infeasible_Problem_Detected": Status.FAILED,
+}
+
+
+def check_available() -> None:
+    """Raise ``RuntimeError`` naming what to install if CasADi's IPOPT plugin is missing."""
+    if not ca.has_nlpsol("ipopt"):
+        raise RuntimeError(
+            "CasADi was found but not its IPOPT plugin; install the PyPI wheel, which ships "
+            "it: pip install --force-reinstall casadi"
+        )
+
+
+@dataclass(frozen=True)
+class IpoptSettings:
+    """Settings of the IPOPT baseline.
+
+    Attributes:
+        optimality_tol: IPOPT ``tol`` (scaled KKT error) [-]: how minimal the motion must
+            be. The target itself is held by ``constr_viol_tol`` = min(epsilon / 2, 1e-10).
+        backoff: Margin by which every mechanical inequality is tightened [m or rad].
+        linear_solver: IPOPT's linear solver (MUMPS ships with CasADi's wheel).
+        mu_strategy: IPOPT's barrier update; ``adaptive`` needs fewer iterations here than
+            ``monotone`` (Table III: 44 against 65; 100 random targets: median 10 vs 12).
+        hessian_approximation: ``exact`` (CasADi's exact Hessian) or ``limited-memory``.
+        record_history: Keep the iterate of each IPOPT iteration to report the tip error
+            history (a callback per iteration; off for timing runs).
+    """
+
+    optimality_tol: float = 1e-8
+    backoff: float = 1e-10
+    linear_solver: str = "mumps"
+    mu_strategy: str = "adaptive"
+    hessian_approximation: str = "exact"
+    record_history: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.optimality_tol) and self.optimality_tol > 0):
+            raise ValueError(f"optimality_tol must be positive, got {self.optimality_tol}")
+        if not (math.isfinite(self.backoff) and self.backoff >= 0):
+            raise ValueError(f"backoff must be non-negative, got {self.backoff}")
+        if self.mu_strategy not in ("adaptive", "monotone"):
+            raise ValueError(f"mu_strategy must be adaptive or monotone, got {self.mu_strategy!r}")
+        if self.hessian_approximation not in ("exact", "limited-memory"):
+            raise ValueError(
+                "hessian_approximation must be exact or limited-memory, "
+                f"got {self.hessian_approximation!r}"
+            )
+
+    @classmethod
+    def from_options(cls, **options) -> IpoptSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ValueError(f"ipopt: unknown option(s) {unknown}; known: {sorted(known)}")
+        return cls(**options)
+
+
+# ---------------------------------------------------------------------- symbolic model
+def _axis_rotation(kind: str, angle):
+    c, s = ca.cos(angle), ca.sin(angle)
+    if kind == "JointModelRX":
+        return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+    if kind == "JointModelRY":
+        return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+    if kind == "JointModelRZ":
+        return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+    raise ValueError(f"casadi_fk: joint type {kind} is not supported (revolute x/y/z only)")
+
+
+def casadi_fk(model, frame_id: int, q):
+    """Placement of frame ``frame_id`` as CasADi expressions, walking the Pinocchio model.
+
+    Args:
+        model: A ``pinocchio.Model`` of revolute joints about x, y or z.
+        frame_id: The frame whose placement is wanted.
+        q: A CasADi vector (SX or MX) of the model's ``nq`` joint positions.
+
+    Returns:
+        ``(R, p)``: the frame's rotation (3x3) and position (3) in the world frame.
+    """
+    oMi = [(ca.SX.eye(3) if isinstance(q, ca.SX) else ca.MX.eye(3), ca.DM.zeros(3))]
+    for j in range(1, model.njoints):
+        R_parent, p_parent = oMi[model.parents[j]]
+        M = model.jointPlacements[j]
+        joint = model.joints[j]
+        p = p_parent + R_parent @ ca.DM(M.translation)
+        R = R_parent @ ca.DM(M.rotation) @ _axis_rotation(joint.shortname(), q[joint.idx_q])
+        oMi.append((R, p))
+    frame = model.frames[frame_id]
+    R_joint, p_joint = oMi[frame.parentJoint]
+    return (
+        R_joint @ ca.DM(frame.placement.rotation),
+        p_joint + R_joint @ ca.DM(frame.placement.translation),
+    )
+
+
+def _module_constraints(module, phi_y, phi_x):
+    """One module's mechanical constraints as (expressions, lower bounds, upper bounds)."""
+    R = _axis_rotation("JointModelRY", phi_y) @ _axis_rotation("JointModelRX", phi_x)
+    exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
+    lower = [math.cos(module.theta_max_rad)]
+    upper = [math.inf]
+    sin_u, cos_u = math.sin(module.leg_u_max_rad), math.cos(module.leg_u_max_rad)
+    cos_s = math.cos(module.spherical_max_rad)
+    g0 = module.gamma0_rad
+    for beta in geo.LEG_ANGLES_RAD:
+        u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
+        leg = (
+            ca.DM([0.0, 0.0, module.link_length_m])
+            + module.r_moving_m * (R @ u)
+            - module.r_base_m * u
+        )
+        length = ca.sqrt(ca.dot(leg, leg))
+        w = leg / length
+        exprs.append(length)  # Eq. (14)
+        lower.append(module.leg_min_m)
+        upper.append(module.leg_max_m)
+        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
+        w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
+        exprs += [
+            sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
+            sin_u + w_u[1],  # phi_x <= max
+            w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
+            w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
+        ]
+        lower += [0.0] * 4
+        upper += [math.inf] * 4
+        # Eq. (24-25): socket axis, in the module's base frame
+        socket = R @ ca.DM(
+            [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
+        )
+        exprs.append(ca.dot(socket, w))
+        lower.append(cos_s)
+        upper.append(math.inf)
+    return exprs, lower, upper
+
+
+@dataclass
+class _Built:
+    solver: ca.Function
+    lbg: np.ndarray
+    ubg: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    n_eq: int
+    build_time_s: float
+    callback: object
+
+
+class _History(ca.Callback):
+    """IPOPT iteration callback that keeps each iterate (for the error history)."""
+
+    def __init__(self, nx: int, ng: int, np_: int) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.iterates: list[np.ndarray] = []
+        self.construct("hretr_ipopt_history", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        sizes = {
+            "f": 1,
+            "x": self.nx,
+            "lam_x": self.nx,
+            "g": self.ng,
+            "lam_g": self.ng,
+            "lam_p": self.np_,
+        }
+        return ca.Sparsity.dense(sizes[name], 1)
+
+    def eval(self, args):
+        self.iterates.append(np.array(args[0]).ravel())
+        return [0]
+
+
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _build(
+    robot, settings: IpoptSettings, tol_m: float, with_normal: bool, constraints: bool
+) -> _Built:
+    key = (settings, tol_m, with_normal, constraints)
+    per_robot = _CACHE.setdefault(robot, {})
+    if key in per_robot:
+        return per_robot[key]
+    check_available()
+    start = time.perf_counter()
+    nq = robot.nq
+    q = ca.SX.sym("q", nq)
+    p_t = ca.SX.sym("p_t", 3)
+    n_t = ca.SX.sym("n_t", 3)
+    t1 = ca.SX.sym("t1", 3)
+    t2 = ca.SX.sym("t2", 3)
+    q0 = ca.SX.sym("q0", nq)
+    R_end, p_end = casadi_fk(robot.model, robot.end_frame_id, q)
+    normal = R_end[:, 2]
+    g = [p_end - p_t]
+    lbg = [0.0] * 3
+    ubg = [0.0] * 3
+    if with_normal:
+        g += [ca.dot(t1, normal), ca.dot(t2, normal)]
+        lbg += [0.0, 0.0]
+        ubg += [0.0, 0.0]
+    n_eq = len(lbg)
+    if with_normal:
+        g.append(ca.dot(n_t, normal))
+        lbg.append(0.0)
+        ubg.append(math.inf)
+    if constraints:
+        for k, m in enumerate(robot.modules):
+            exprs, lo, hi = _module_constraints(m, q[2 * k], q[2 * k + 1])
+            g += exprs
+            lbg += [v + settings.backoff for v in lo]
+            ubg += [v - settings.backoff for v in hi]
+        lbx, ubx = robot.joint_limits()
+    else:
+        lbx, ubx = np.full(nq, -np.inf), np.full(nq, np.inf)
+    params = ca.vertcat(p_t, n_t, t1, t2, q0)
+    nlp = {"x": q, "p": params, "f": ca.sumsqr(q - q0), "g": ca.vertcat(*g)}
+    viol = min(tol_m / 2.0, 1e-10)
+    opts = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.tol": settings.optimality_tol,
+        "ipopt.constr_viol_tol": viol,
+        "ipopt.acceptable_constr_viol_tol": viol,
+        "ipopt.bound_relax_factor": 0.0,
+        "ipopt.linear_solver": settings.linear_solver,
+        "ipopt.mu_strategy": settings.mu_strategy,
+        "ipopt.hessian_approximation": settings.hessian_approximation,
+        "ipopt.max_iter": 3000,
+    }
+    callback = None
+    if settings.record_history:
+        callback = _History(nq, len(lbg), params.numel())
+        opts["iteration_callback"] = callback
+    solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
+    built = _Built(
+        solver=solver,
+        lbg=np.array(lbg),
+        ubg=np.array(ubg),
+        lbx=lbx,
+        ubx=ubx,
+        n_eq=n_eq,
+        build_time_s=time.perf_counter() - start,
+        callback=callback,
+    )
+    per_robot[key] = built
+    return built
+
+
+def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, helper)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with IPOPT through CasADi (see the module docstring for the NLP).
+
+    Returns IPOPT's iterate, its iteration count, the tip error of each iterate (if
+    ``record_history``), and in ``info`` IPOPT's return status, the time of the nlpsol call
+    alone (``ipopt_time_s``) and of its function evaluations (``nlp_eval_time_s``), and
+    the NLP build time (``build_time_s``, 0 when a built solver was reused).
+    """
+    settings = IpoptSettings.from_options(**options)
+    robot = problem.robot
+    target = problem.target
+    with_normal = target.normal is not None
+    cached = (
+        robot in _CACHE
+        and (settings, problem.tol_m, with_normal, problem.constraints) in _CACHE[robot]
+    )
+    built = _build(robot, settings, problem.tol_m, with_normal, problem.constraints)
+    n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
+    t1, t2 = _tangent_basis(n_t)
+    params = np.concatenate([target.position, n_t, t1, t2, problem.q0])
+    x0 = np.clip(problem.q0, built.lbx, built.ubx)
+    if built.callback is not None:
+        built.callback.iterates.clear()
+    start = time.perf_counter()
+    sol = built.solver(x0=x0, p=params, lbg=built.lbg, ubg=built.ubg, lbx=built.lbx, ubx=built.ubx)
+    call_time = time.perf_counter() - start
+    stats = built.solver.stats()
+    q = np.array(sol["x"]).ravel()
+    return_status = stats.get("return_status", "unknown")
+    status = _STATUS.get(return_status, Status.FAILED)
+    d_t = float(np.linalg.norm(target.position - robot.p1_m))
+    if d_t > robot.reach_m:
+        status = Status.UNREACHABLE
+    history = np.array([])
+    if built.callback is not None:
+        history = np.array(
+            [
+                np.linalg.norm(robot.end_position(x) - target.position)
+                for x in built.callback.iterates[1:]
+            ]
+        )
+    return SolverOutput(
+        q=q,
+        iterations=int(stats.get("iter_count", 0)),
+        history=history,
+        status=status,
+        info={
+            "ipopt_status": return_status,
+            "ipopt_time_s": call_time,
+            "nlp_eval_time_s": float(
+                sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+            ),
+            "build_time_s": 0.0 if cached else built.build_time_s,
+            "target_distance_from_p1_m": d_t,
+        },
+    )

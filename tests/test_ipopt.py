@@ -1,0 +1,116 @@
+import casadi as ca
+import numpy as np
+import pytest
+
+import solvers
+from hretr_bench import Robot, Status, Target, paper, solve
+from solvers import ipopt
+from tests.conftest import random_feasible_q
+
+TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+
+
+@pytest.mark.parametrize("robot_", [Robot.paper(), Robot.uniform(9)], ids=["paper", "uniform9"])
+def test_symbolic_fk_and_jacobian_equal_pinocchio(robot_, rng):
+    q = ca.SX.sym("q", robot_.nq)
+    R, p = ipopt.casadi_fk(robot_.model, robot_.end_frame_id, q)
+    task = ca.vertcat(p, R[:, 2])
+    f = ca.Function("f", [q], [task, ca.jacobian(task, q)])
+    for _ in range(20):
+        qv = rng.uniform(-1.2, 1.2, robot_.nq)
+        value, jac = (np.array(v) for v in f(qv))
+        points, normal = robot_.forward(qv)
+        np.testing.assert_allclose(value.ravel(), np.r_[points[-1], normal], atol=1e-12)
+        np.testing.assert_allclose(jac, robot_.jacobian(qv), atol=1e-12)
+
+
+def test_symbolic_constraints_agree_with_the_shared_evaluator(robot, rng):
+    phi_y, phi_x = ca.SX.sym("phi_y"), ca.SX.sym("phi_x")
+    for k, module in enumerate(robot.modules):
+        exprs, lo, hi = ipopt._module_constraints(module, phi_y, phi_x)
+        g = ca.Function("g", [phi_y, phi_x], [ca.vertcat(*exprs)])
+        agree = 0
+        for _ in range(300):
+            a = rng.uniform(-0.8, 0.8, 2)
+            values = np.array(g(*a)).ravel()
+            inside = bool(
+                np.all(values >= np.array(lo) - 1e-12) and np.all(values <= np.array(hi) + 1e-12)
+            )
+            assert inside == (robot.module_worst_margin(k, *a) >= -1e-12), (k, a)
+            agree += inside
+        assert 0 < agree < 300  # the samples cover both sides of the boundary
+
+
+@pytest.mark.parametrize("eps", [1e-4, 1e-6, 1e-9])
+def test_table3_target(robot, eps):
+    res = solve(robot, TABLE3, solver="ipopt", tol=eps)
+    assert res.status is Status.CONVERGED, res.info
+    assert res.position_error_m <= eps and robot.check(res.q).ok
+    assert res.normal_error_rad <= eps / 0.2
+    assert res.info["ipopt_status"] == "Solve_Succeeded"
+    assert len(res.history) == res.iterations
+
+
+def test_built_once_and_reused(robot):
+    solve(robot, TABLE3, solver="ipopt", tol=1e-7)
+    again = solve(robot, TABLE3, solver="ipopt", tol=1e-7)
+    assert again.info["build_time_s"] == 0.0 and again.converged
+
+
+def test_warm_start_at_the_answer_stays_there(robot):
+    first = solve(robot, TABLE3, solver="ipopt", tol=1e-8)
+    again = solve(robot, TABLE3, solver="ipopt", tol=1e-8, q0=first.q)
+    assert again.converged and again.iterations < first.iterations
+    # least motion from the answer is the answer, up to the interior point's optimality tolerance
+    np.testing.assert_allclose(again.q, first.q, atol=1e-4)
+
+
+def test_random_targets_success_rate(robot):
+    rng = np.random.default_rng(4)
+    qs = random_feasible_q(robot, rng, 100)
+    ok = 0
+    for q in qs:
+        points, normal = robot.forward(q)
+        res = solve(robot, Target(points[-1], normal), solver="ipopt", tol=1e-6)
+        ok += res.converged
+        if res.converged:
+            assert robot.check(res.q).ok and res.position_error_m <= 1e-6
+    assert ok >= 95, f"{ok}/100"
+
+
+@pytest.mark.parametrize("position", [[0.0, 0.0, 1.3], [1.5, 0.0, 0.2]])
+def test_unreachable_is_not_success(robot, position):
+    res = solve(robot, Target(position), solver="ipopt", tol=1e-6)
+    assert res.status is Status.UNREACHABLE and not res.converged
+    assert np.all(np.isfinite(res.q))
+
+
+def test_position_only_target(robot):
+    res = solve(robot, Target([0.3, -0.2, 0.8]), solver="ipopt", tol=1e-8)
+    assert res.converged and res.normal_error_rad is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"tol": -1e-6}, "tol"),
+        ({"max_iter": 0}, "max_iter"),
+        ({"no_such_option": 3}, "unknown option"),
+        ({"mu_strategy": "fast"}, "mu_strategy"),
+        ({"backoff": -1.0}, "backoff"),
+    ],
+)
+def test_bad_settings_raise(robot, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        solve(robot, TABLE3, solver="ipopt", **kwargs)
+
+
+def test_missing_ipopt_plugin_names_what_to_install(monkeypatch):
+    monkeypatch.setattr(ipopt.ca, "has_nlpsol", lambda name: False)
+    fresh = Robot.uniform(2)  # nothing cached for it
+    with pytest.raises(RuntimeError, match="pip install"):
+        solve(fresh, Target([0.0, 0.1, 0.35]), solver="ipopt")
+
+
+def test_registered():
+    assert {"fabrik", "ipopt", "dls"} <= set(solvers.available())
