@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import ConstraintReport, evaluate, module_leg_margins
+from hretr_bench.constraints import ConstraintReport, evaluate, module_worst_margins
 from hretr_bench.urdf import urdf_string
 from hretr_bench.validation import as_vector
 
@@ -413,14 +413,7 @@ class Robot:
         A module's legs are fixed in its base frame, so its four constraints depend on its
         two joint angles only: this is ``check`` restricted to one module [rad or m].
         """
-        m = self.modules[k]
-        F = geo.u_joint_rotation(phi_y, phi_x)
-        values = geo.module_leg_values(
-            np.eye(3), F, m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
-        )
-        margins = module_leg_margins(m, *values)
-        theta = math.acos(min(1.0, max(-1.0, math.cos(phi_x) * math.cos(phi_y))))
-        return min(m.theta_max_rad - theta, *(float(np.min(v)) for v in margins.values()))
+        return float(module_worst_margins(self.modules[k], phi_y, phi_x)[0])
 
     # ------------------------------------------------------------------ export
     def to_urdf(self, path) -> Path:

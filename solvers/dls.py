@@ -13,7 +13,7 @@ rule). Steps are applied with ``pin.integrate``.
 Limits: with constraints on, a step is projected module by module. Each module's limits
 (central U-joint cone, leg stroke, leg U joints, spherical joints) depend on its own two
 angles only, so a module whose new angles break one is moved back along its step to the
-last admissible point (bisection, from the previous admissible angles or, if the start is
+last admissible point (sampled and refined, from the previous admissible angles or, if the start is
 not admissible, from the straight module). The box |q_j| <= theta_max is kept the same way.
 """
 
@@ -25,6 +25,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import pinocchio as pin
 
+from hretr_bench.constraints import module_worst_margins
 from hretr_bench.problem import Problem
 from hretr_bench.result import SolverOutput, Status
 
@@ -40,7 +41,8 @@ class DlsSettings:
             last link length.
         max_step_rad: Largest change of one joint in one step [rad].
         stall_iterations: Stop with ``stalled`` after this many steps without progress.
-        bisections: Bisection steps of the limit projection.
+        projection_rounds: Refinements of the limit projection; each narrows the admissible
+            fraction of a step by 32.
     """
 
     damping: float = 1.0
@@ -48,7 +50,7 @@ class DlsSettings:
     normal_weight_m: float | None = None
     max_step_rad: float = 0.3
     stall_iterations: int = 30
-    bisections: int = 30
+    projection_rounds: int = 6
 
     def __post_init__(self) -> None:
         for name in ("damping", "damping_bias", "max_step_rad"):
@@ -57,8 +59,8 @@ class DlsSettings:
                 raise ValueError(f"{name} must be positive, got {value}")
         if self.normal_weight_m is not None and not self.normal_weight_m > 0:
             raise ValueError(f"normal_weight_m must be positive, got {self.normal_weight_m}")
-        if self.stall_iterations < 1 or self.bisections < 1:
-            raise ValueError("stall_iterations and bisections must be at least 1")
+        if self.stall_iterations < 1 or self.projection_rounds < 1:
+            raise ValueError("stall_iterations and projection_rounds must be at least 1")
 
     @classmethod
     def from_options(cls, **options) -> DlsSettings:
@@ -115,23 +117,29 @@ class _Task:
         return np.vstack([J[:3], self.w * (self.T @ J[3:])])
 
 
-def _project(robot, q_new: np.ndarray, q_old: np.ndarray, bisections: int) -> np.ndarray:
-    """Move each module that breaks a limit back along its step to an admissible point."""
+def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.ndarray:
+    """Move each module that breaks a limit back along its step to an admissible point.
+
+    The segment from the admissible anchor to the new angles is sampled at 33 points at
+    once; the last admissible sample before the first inadmissible one brackets the limit,
+    and ``rounds`` such refinements narrow it by 32 each.
+    """
     q = q_new.copy()
-    for k in range(robot.n_modules):
+    fractions = np.linspace(0.0, 1.0, 33)
+    for k, module in enumerate(robot.modules):
         new = q_new[2 * k : 2 * k + 2]
-        if robot.module_worst_margin(k, *new) >= 0.0:
+        if module_worst_margins(module, new[:1], new[1:])[0] >= 0.0:
             continue
         anchor = q_old[2 * k : 2 * k + 2]
-        if robot.module_worst_margin(k, *anchor) < 0.0:
+        if module_worst_margins(module, anchor[:1], anchor[1:])[0] < 0.0:
             anchor = np.zeros(2)  # the straight module is admissible by construction
         lo, hi = 0.0, 1.0  # lo admissible, hi not
-        for _ in range(bisections):
-            mid = 0.5 * (lo + hi)
-            if robot.module_worst_margin(k, *(anchor + mid * (new - anchor))) >= 0.0:
-                lo = mid
-            else:
-                hi = mid
+        for _ in range(rounds):
+            t = lo + (hi - lo) * fractions
+            pts = anchor[None, :] + t[:, None] * (new - anchor)[None, :]
+            bad = np.flatnonzero(module_worst_margins(module, pts[:, 0], pts[:, 1]) < 0.0)
+            first_bad = int(bad[0]) if bad.size else len(t) - 1
+            lo, hi = t[max(first_bad - 1, 0)], t[first_bad]
         q[2 * k : 2 * k + 2] = anchor + lo * (new - anchor)
     return q
 
@@ -161,7 +169,7 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
                 dq *= settings.max_step_rad / biggest
             q_try = pin.integrate(robot.model, q, dq)
             if problem.constraints:
-                q_try = _project(robot, q_try, q, settings.bisections)
+                q_try = _project(robot, q_try, q, settings.projection_rounds)
             e_try, pos_try, n_try = task.errors(q_try)
             cost_try = float(e_try @ e_try)
             if cost_try < cost:

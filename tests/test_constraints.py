@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot
+from hretr_bench.constraints import module_worst_margins
 
 
 def test_past_theta_max_names_the_module(robot):
@@ -67,3 +68,19 @@ def test_spherical_angle_is_zero_when_socket_follows_leg(robot):
     u = robot.leg_u_angles(robot.q_home())
     np.testing.assert_allclose(u[..., 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(u[..., 1], math.atan2(0.025, 0.2), atol=1e-12)
+
+
+def test_vectorised_module_margins_equal_check(robot, rng):
+    for _ in range(30):
+        q = rng.uniform(-0.9, 0.9, robot.nq)
+        report = robot.check(q)
+        for k, m in enumerate(robot.modules):
+            expected = min(
+                float(report.margins["central_u"][k]),
+                *(
+                    float(report.margins[kind][k].min())
+                    for kind in ("leg_length", "leg_u", "spherical")
+                ),
+            )
+            got = module_worst_margins(m, [q[2 * k]], [q[2 * k + 1]])[0]
+            assert got == pytest.approx(expected, abs=1e-12)
