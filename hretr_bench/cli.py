@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import solvers
-from hretr_bench import table3
+from hretr_bench import reproduce, table3
 from hretr_bench.api import solve
 from hretr_bench.robot import Robot
 
@@ -137,16 +137,27 @@ def _cmd_solve(args, robot: Robot) -> int:
 def _cmd_table3(args, robot: Robot) -> int:
     if args.repeats < 0:
         raise UsageError(f"--repeats must be 0 or more, got {args.repeats}")
-    out = Path(args.out)
+    out = _writable(args.out)
+    paths = table3.write(table3.run(robot, repeats=args.repeats), out)
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _writable(path: str) -> Path:
+    out = Path(path)
     try:  # fail before the work, not after it
         out.mkdir(parents=True, exist_ok=True)
         if not os.access(out, os.W_OK):
             raise PermissionError(13, "Permission denied")
     except OSError as exc:
         raise UsageError(f"cannot write to {out}: {exc.strerror or exc}") from None
-    paths = table3.write(table3.run(robot, repeats=args.repeats), out)
-    for path in paths:
-        print(f"wrote {path}")
+    return out
+
+
+def _cmd_reproduce(args, robot: Robot) -> int:
+    paths = reproduce.reproduce(_writable(args.out), quick=args.quick)
+    print(f"wrote {len(paths)} files under {Path(args.out) / ('quick' if args.quick else '')}")
     return 0
 
 
@@ -192,6 +203,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-constraints", action="store_true", help="ignore mechanical limits")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_solve)
+
+    p = _subparser(sub, "reproduce", help="run every experiment and write results/")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--quick", action="store_true", help="small versions, into OUT/quick/")
+    p.set_defaults(run=_cmd_reproduce)
 
     p = _subparser(sub, "table3", help="regenerate the paper's Table III into results/")
     p.add_argument("--out", default="results", help="output folder (default: results)")

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot
+from hretr_bench.targets import random_configurations
 
 
 @pytest.fixture(scope="session")
@@ -16,9 +17,4 @@ def rng() -> np.random.Generator:
 
 def random_feasible_q(robot: Robot, rng: np.random.Generator, count: int) -> np.ndarray:
     """Seeded random joint angles that pass ``check``, (count, 2n)."""
-    out = []
-    while len(out) < count:
-        q = rng.uniform(-0.8, 0.8, robot.nq) * robot.theta_max_rad.repeat(2)
-        if robot.check(q).ok:
-            out.append(q)
-    return np.array(out)
+    return random_configurations(robot, count, seed=int(rng.integers(2**31)))
