@@ -229,3 +229,11 @@ def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
     k = axis / s
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return (np.eye(3) + s * K + (1.0 - c) * (K @ K)) @ R
+
+
+def tangent_basis(n: np.ndarray) -> np.ndarray:
+    """Two orthonormal vectors spanning the plane normal to unit ``n``, (2, 3)."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(n, helper)
+    t1 /= np.linalg.norm(t1)
+    return np.stack([t1, np.cross(n, t1)])

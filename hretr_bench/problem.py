@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -63,3 +63,15 @@ class Problem:
         if not isinstance(constraints, (bool, np.bool_)):
             raise ValueError(f"constraints must be True or False, got {constraints!r}")
         return cls(robot, target, tol, normal_tol, max_iter, q0, bool(constraints))
+
+
+def settings_from_options(cls, solver: str, options: dict):
+    """Build a solver's frozen settings dataclass ``cls`` from keyword options.
+
+    Unknown names raise ``ValueError`` listing the known ones; the dataclass validates values.
+    """
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"{solver}: unknown option(s) {unknown}; known: {sorted(known)}")
+    return cls(**options)

@@ -69,7 +69,7 @@ def reproduce(out_dir: Path | str = "results", quick: bool = False, stream=None)
     out_dir.mkdir(parents=True, exist_ok=True)
     robot = Robot.paper()
     info = provenance()
-    n_paths = 2 * 3 * len(sizes.traj_eps_mm)
+    n_paths = 2 * len(trajectories.DEFAULT_RUNS) * len(sizes.traj_eps_mm)
     bar = Progress(3 + n_paths + sizes.compare_targets + (1 if sizes.figures else 0), stream)
     paths: list[Path] = []
 

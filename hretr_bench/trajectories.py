@@ -24,10 +24,20 @@ from hretr_bench.targets import circle_path
 # paper prints none).
 DEFAULT_TILTS_RAD = {1: 0.0, 2: math.radians(30.0)}
 
+# (label, solver, options) of each run. "fabrik-cone" is FABRIK with the cone rule only, the
+# reading whose iteration counts come closest to the paper's Table IV; its configurations
+# break leg limits, and the framework reports those points as infeasible.
+DEFAULT_RUNS = (
+    ("fabrik", "fabrik", {}),
+    ("ipopt", "ipopt", {}),
+    ("dls", "dls", {}),
+    ("fabrik-cone", "fabrik", {"variant": "cone"}),
+)
+
 
 def run(
     robot: Robot | None = None,
-    solvers: tuple[str, ...] = ("fabrik", "ipopt", "dls"),
+    runs: tuple = DEFAULT_RUNS,
     eps_mm: tuple[float, ...] = paper.TABLE3_EPS_MM,
     n_points: int = 60,
     tilts_rad: dict | None = None,
@@ -38,7 +48,7 @@ def run(
 
     Args:
         robot: The paper's robot by default.
-        solvers: Registry names.
+        runs: ``(label, solver, options)`` triples; the label fills the ``solver`` column.
         eps_mm: Tolerances [mm].
         n_points: Points per circle.
         tilts_rad: Trajectory number -> normal tilt [rad].
@@ -50,7 +60,7 @@ def run(
     rows = []
     for traj, tilt in tilts.items():
         positions, normals = circle_path(n_points, tilt_rad=tilt)
-        for solver in solvers:
+        for label, solver, options in runs:
             for eps in eps_mm:
                 q = robot.q_home()
                 for i in range(n_points):
@@ -61,12 +71,13 @@ def run(
                         tol=eps * 1e-3,
                         max_iter=max_iter,
                         q0=q,
+                        **options,
                     )
                     rows.append(
                         {
                             "trajectory": traj,
                             "tilt_deg": math.degrees(tilt),
-                            "solver": solver,
+                            "solver": label,
                             "eps_mm": eps,
                             "point": i,
                             "status": str(res.status),
@@ -137,9 +148,11 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
     lines += [
         "",
         "The smallest margin is the worst constraint margin over the path (rad for angles, m "
-        "for legs); negative means a limit broke at some point. The largest joint step is the "
-        "largest change of one joint between consecutive points: a measure of how smooth the "
-        "motion is.",
+        "for legs); below -1e-12 (the evaluator's round-off allowance) a limit broke at some "
+        "point. The largest joint step is the largest change of one joint between consecutive "
+        "points: a measure of how smooth the motion is. `fabrik-cone` is FABRIK with the cone "
+        "rule only (no leg rules): the reading of the paper whose iteration counts come "
+        "closest to its Table IV; its points that break a leg limit count as not converged.",
         "",
     ]
     return "\n".join(lines)

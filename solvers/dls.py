@@ -13,20 +13,22 @@ rule). Steps are applied with ``pin.integrate``.
 Limits: with constraints on, a step is projected module by module. Each module's limits
 (central U-joint cone, leg stroke, leg U joints, spherical joints) depend on its own two
 angles only, so a module whose new angles break one is moved back along its step to the
-last admissible point (sampled and refined, from the previous admissible angles or, if the start is
-not admissible, from the straight module). The box |q_j| <= theta_max is kept the same way.
+last admissible point (sampled and refined, from the previous admissible angles). A start
+past a limit is first moved the same way from the straight module, which is admissible.
+The box |q_j| <= theta_max follows from the cone (|phi_x|, |phi_y| <= theta).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from hretr_bench import geometry as geo
 from hretr_bench.constraints import module_worst_margins
-from hretr_bench.problem import Problem
+from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 
 
@@ -64,18 +66,7 @@ class DlsSettings:
 
     @classmethod
     def from_options(cls, **options) -> DlsSettings:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"dls: unknown option(s) {unknown}; known: {sorted(known)}")
-        return cls(**options)
-
-
-def _tangent_basis(n: np.ndarray) -> np.ndarray:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1)
-    return np.stack([t1, np.cross(n, t1)])
+        return settings_from_options(cls, "dls", options)
 
 
 class _Task:
@@ -103,9 +94,9 @@ class _Task:
         rot = (
             axis * (angle / s)
             if s > 1e-15
-            else (np.zeros(3) if angle < 1.0 else _tangent_basis(n)[0] * angle)
+            else (np.zeros(3) if angle < 1.0 else geo.tangent_basis(n)[0] * angle)
         )
-        self.T = _tangent_basis(n)
+        self.T = geo.tangent_basis(n)
         e = np.concatenate([e_p, self.w * (self.T @ rot)])
         return e, float(np.linalg.norm(e_p)), angle
 
@@ -151,6 +142,8 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     task = _Task(problem, settings)
     d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
     q = problem.q0.copy()
+    if problem.constraints:  # a start past a limit: move its modules back to admissible
+        q = _project(robot, q, np.zeros_like(q), settings.projection_rounds)
     e, pos_err, n_err = task.errors(q)
     cost = float(e @ e)
     history: list[float] = []

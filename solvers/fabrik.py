@@ -25,14 +25,14 @@ pass applies which rule; :data:`VARIANTS` names the readings this module impleme
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
-from hretr_bench.problem import Problem
+from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
@@ -84,13 +84,9 @@ class FabrikSettings:
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"fabrik: unknown option(s) {unknown}; known: {sorted(known)}")
         if "leg_rules" in options:
             options["leg_rules"] = tuple(options["leg_rules"])
-        return cls(**options)
+        return settings_from_options(cls, "fabrik", options)
 
 
 # Bend added to every joint of a straight start whose target lies on the chain's axis.

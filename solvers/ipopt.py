@@ -33,13 +33,13 @@ from __future__ import annotations
 import math
 import time
 import weakref
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from hretr_bench import geometry as geo
-from hretr_bench.problem import Problem
+from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 
 # IPOPT return statuses and what they mean here (the framework still judges the answer).
@@ -102,11 +102,7 @@ class IpoptSettings:
 
     @classmethod
     def from_options(cls, **options) -> IpoptSettings:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"ipopt: unknown option(s) {unknown}; known: {sorted(known)}")
-        return cls(**options)
+        return settings_from_options(cls, "ipopt", options)
 
 
 # ---------------------------------------------------------------------- symbolic model
@@ -316,13 +312,6 @@ def _build(
     return built
 
 
-def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1)
-    return t1, np.cross(n, t1)
-
-
 def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with IPOPT through CasADi (see the module docstring for the NLP).
 
@@ -341,7 +330,7 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     )
     built = _build(robot, settings, problem.tol_m, with_normal, problem.constraints)
     n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
-    t1, t2 = _tangent_basis(n_t)
+    t1, t2 = geo.tangent_basis(n_t)
     params = np.concatenate([target.position, n_t, t1, t2, problem.q0])
     x0 = np.clip(problem.q0, built.lbx, built.ubx)
     if built.callback is not None:
