@@ -111,7 +111,8 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     ).reset_index()
     paper_its = dict(zip(paper.TABLE3_EPS_MM, paper.TABLE4_ITERATIONS, strict=True))
     paper_time = dict(zip(paper.TABLE3_EPS_MM, paper.TABLE4_TIME_S, strict=True))
-    is_1 = out["trajectory"] == 1
+    # the paper's numbers are for its 60-point trajectory 1 only
+    is_1 = (out["trajectory"] == 1) & (out["points"] == 60)
     out["paper_iterations"] = np.where(is_1, out["eps_mm"].map(paper_its), np.nan)
     out["paper_time_s"] = np.where(is_1, out["eps_mm"].map(paper_time), np.nan)
     return out
