@@ -25,7 +25,7 @@ shared evaluator see a broken limit.
 
 The forward kinematics is a CasADi SX expression built by walking the Pinocchio model's
 joints and placements (PyPI's ``pin`` has no ``pinocchio.casadi``). One ``nlpsol`` is built
-per (robot, settings, tolerance, target kind) and reused across solves.
+per (robot, settings, tolerance, iteration cap, target kind) and reused.
 """
 
 from __future__ import annotations
@@ -239,9 +239,14 @@ _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _build(
-    robot, settings: IpoptSettings, tol_m: float, with_normal: bool, constraints: bool
+    robot,
+    settings: IpoptSettings,
+    tol_m: float,
+    max_iter: int,
+    with_normal: bool,
+    constraints: bool,
 ) -> _Built:
-    key = (settings, tol_m, with_normal, constraints)
+    key = (settings, tol_m, max_iter, with_normal, constraints)
     per_robot = _CACHE.setdefault(robot, {})
     if key in per_robot:
         return per_robot[key]
@@ -291,7 +296,7 @@ def _build(
         "ipopt.linear_solver": settings.linear_solver,
         "ipopt.mu_strategy": settings.mu_strategy,
         "ipopt.hessian_approximation": settings.hessian_approximation,
-        "ipopt.max_iter": 3000,
+        "ipopt.max_iter": max_iter,
     }
     callback = None
     if settings.record_history:
@@ -324,11 +329,9 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     robot = problem.robot
     target = problem.target
     with_normal = target.normal is not None
-    cached = (
-        robot in _CACHE
-        and (settings, problem.tol_m, with_normal, problem.constraints) in _CACHE[robot]
-    )
-    built = _build(robot, settings, problem.tol_m, with_normal, problem.constraints)
+    key = (settings, problem.tol_m, problem.max_iter, with_normal, problem.constraints)
+    cached = key in _CACHE.get(robot, {})
+    built = _build(robot, settings, *key[1:])
     n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
     t1, t2 = geo.tangent_basis(n_t)
     params = np.concatenate([target.position, n_t, t1, t2, problem.q0])

@@ -114,3 +114,9 @@ def test_missing_ipopt_plugin_names_what_to_install(monkeypatch):
 
 def test_registered():
     assert {"fabrik", "ipopt", "dls"} <= set(solvers.available())
+
+
+def test_iteration_cap_is_ipopts(robot):
+    res = solve(robot, TABLE3, solver="ipopt", tol=1e-9, max_iter=3)
+    assert res.iterations <= 3 and res.status is Status.MAX_ITERATIONS
+    assert res.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
