@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hretr_bench.geometry import LEG_ANGLES_RAD
+from hretr_bench.geometry import leg_values_local
 
 KINDS = ("central_u", "leg_length", "leg_u", "spherical")
 LEG_KINDS = ("leg_length", "leg_u", "spherical")
@@ -174,8 +174,7 @@ def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
 
     A module's legs are fixed in its base frame, so its constraints depend on its own two
     angles only. This is :meth:`Robot.check` restricted to one module and vectorised over
-    the angles (the same Eq. 5, 14, 15, 20-25 as ``geometry``), for solvers that probe many
-    candidate bends at once.
+    the angles, for solvers that probe many candidate bends at once.
 
     Args:
         module: A :class:`~hretr_bench.robot.Module`.
@@ -184,39 +183,16 @@ def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
     """
     a = np.atleast_1d(np.asarray(phi_y, dtype=float))
     b = np.atleast_1d(np.asarray(phi_x, dtype=float))
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    # R = Ry(a) Rx(b), (N, 3, 3)
-    R = np.empty((a.size, 3, 3))
-    R[:, 0] = np.stack([ca, sa * sb, sa * cb], axis=1)
-    R[:, 1] = np.stack([np.zeros_like(a), cb, -sb], axis=1)
-    R[:, 2] = np.stack([-sa, ca * sb, ca * cb], axis=1)
-    beta = LEG_ANGLES_RAD
-    u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=1)  # (3 legs, 3)
-    leg = (
-        module.r_moving_m * np.einsum("nij,lj->nli", R, u)
-        - module.r_base_m * u[None]
-        + np.array([0.0, 0.0, module.link_length_m])
-    )  # (N, 3 legs, 3)
-    length = np.linalg.norm(leg, axis=2)
-    w = leg / length[..., None]
-    # leg U-joint frame: z normal, x to the centre (Rz(beta + pi)), Eq. (20-22)
-    wx = -(np.cos(beta) * w[..., 0] + np.sin(beta) * w[..., 1])
-    wy = np.sin(beta) * w[..., 0] - np.cos(beta) * w[..., 1]
-    u_phi_x = -np.arcsin(np.clip(wy, -1.0, 1.0))
-    u_phi_y = np.arctan2(wx, w[..., 2])
-    g0 = module.gamma0_rad
-    s_local = np.stack(
-        [-np.sin(g0) * np.cos(beta), -np.sin(g0) * np.sin(beta), np.full(3, np.cos(g0))], axis=1
+    lengths, leg_u, spherical = leg_values_local(
+        module.link_length_m, module.r_base_m, module.r_moving_m, module.gamma0_rad, a, b
     )
-    s = np.einsum("nij,lj->nli", R, s_local)
-    eta = np.arccos(np.clip(np.sum(s * w, axis=2), -1.0, 1.0))
-    theta = np.arccos(np.clip(ca * cb, -1.0, 1.0))
+    m = module_leg_margins(module, lengths, leg_u, spherical)
+    theta = np.arccos(np.clip(np.cos(a) * np.cos(b), -1.0, 1.0))
     return np.minimum.reduce(
         [
             module.theta_max_rad - theta,
-            np.min(np.minimum(length - module.leg_min_m, module.leg_max_m - length), axis=1),
-            np.min(module.leg_u_max_rad - np.abs(u_phi_x), axis=1),
-            np.min(module.leg_u_max_rad - np.abs(u_phi_y), axis=1),
-            np.min(module.spherical_max_rad - eta, axis=1),
+            np.min(m["leg_length"], axis=1),
+            np.min(m["leg_u"], axis=(1, 2)),
+            np.min(m["spherical"], axis=1),
         ]
     )

@@ -237,3 +237,44 @@ def tangent_basis(n: np.ndarray) -> np.ndarray:
     t1 = np.cross(n, helper)
     t1 /= np.linalg.norm(t1)
     return np.stack([t1, np.cross(n, t1)])
+
+
+def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi_x):
+    """Leg lengths, leg U angles and spherical angles of modules at their own angles.
+
+    Vectorised over N (module, angle) pairs: every argument broadcasts to shape (N,). A
+    module's legs are fixed in its base frame, so they are computed there (base frame = I,
+    moving frame = Ry(phi_y) Rx(phi_x)): the same Eq. (5), (20-22), (24-25) as
+    :func:`module_leg_values`, which takes the frames in the world.
+
+    Returns:
+        ``(lengths (N, 3) [m], leg_u (N, 3, 2) [rad] as (phi_x, phi_y), spherical (N, 3))``.
+    """
+    a, b, d, r_b, r_m, g0 = np.broadcast_arrays(
+        *(
+            np.atleast_1d(np.asarray(x, dtype=float))
+            for x in (phi_y, phi_x, link_length_m, r_base_m, r_moving_m, gamma0_rad)
+        )
+    )
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    R = np.empty((a.size, 3, 3))  # Ry(a) Rx(b)
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = ca, sa * sb, sa * cb
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = 0.0, cb, -sb
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sa, ca * sb, ca * cb
+    beta = LEG_ANGLES_RAD
+    u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=1)  # (3 legs, 3)
+    leg = r_m[:, None, None] * np.einsum("nij,lj->nli", R, u) - r_b[:, None, None] * u[None]
+    leg[..., 2] += d[:, None]
+    lengths = np.linalg.norm(leg, axis=2)
+    w = leg / lengths[..., None]
+    # U-joint frame Rz(beta + pi): z normal, x to the centre
+    wx = -(np.cos(beta) * w[..., 0] + np.sin(beta) * w[..., 1])
+    wy = np.sin(beta) * w[..., 0] - np.cos(beta) * w[..., 1]
+    leg_u = np.stack([-np.arcsin(np.clip(wy, -1.0, 1.0)), np.arctan2(wx, w[..., 2])], axis=2)
+    sg, cg = np.sin(g0)[:, None], np.cos(g0)[:, None]
+    s_local = np.stack(
+        [-sg * np.cos(beta), -sg * np.sin(beta), np.broadcast_to(cg, (a.size, 3))], axis=2
+    )  # (N, 3 legs, 3)
+    s = np.einsum("nij,nlj->nli", R, s_local)
+    spherical = np.arccos(np.clip(np.sum(s * w, axis=2), -1.0, 1.0))
+    return lengths, leg_u, spherical

@@ -132,6 +132,9 @@ class Robot:
         self.link_lengths_m = np.array([m.link_length_m for m in modules])
         self.twists_rad = np.array([m.twist_rad for m in modules])
         self.theta_max_rad = np.array([m.theta_max_rad for m in modules])
+        self._r_base = np.array([m.r_base_m for m in modules])
+        self._r_moving = np.array([m.r_moving_m for m in modules])
+        self._gamma0 = np.array([m.gamma0_rad for m in modules])
         self.model = _build_pinocchio_model(modules)
         self.data = self.model.createData()
         self.end_frame_id = self.model.getFrameId("end")
@@ -389,14 +392,9 @@ class Robot:
             length_tol_m: Allowance on every leg-length limit [m].
         """
         q = self.validate_q(q)
-        B, F = self.frames(q)
-        values = [
-            geo.module_leg_values(
-                B[k], F[k], m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
-            )
-            for k, m in enumerate(self.modules)
-        ]
-        legs, leg_u, spherical = (np.stack(v) for v in zip(*values, strict=True))
+        legs, leg_u, spherical = geo.leg_values_local(
+            self.link_lengths_m, self._r_base, self._r_moving, self._gamma0, q[0::2], q[1::2]
+        )
         return evaluate(
             self,
             theta=geo.bend_angles(q),

@@ -25,6 +25,7 @@ pass applies which rule; :data:`VARIANTS` names the readings this module impleme
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,7 @@ from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from solvers import _fabrik_kernel as _kernel
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -63,6 +65,9 @@ class FabrikSettings:
             ``("leg_length", "leg_u", "spherical")``).
         stall_iterations: Stop with status ``stalled`` when the error has not fallen for
             this many iterations in a row.
+        backend: ``compiled`` (the numba kernel of :mod:`solvers._fabrik_kernel`) or
+            ``reference`` (this module's plain implementation, which the kernel is tested
+            against). ``refine=True`` always runs the reference.
     """
 
     variant: str = "both"
@@ -70,8 +75,11 @@ class FabrikSettings:
     refine: bool = False
     leg_rules: tuple[str, ...] = LEG_KINDS
     stall_iterations: int = 25
+    backend: str = "compiled"
 
     def __post_init__(self) -> None:
+        if self.backend not in ("compiled", "reference"):
+            raise ValueError(f"backend must be compiled or reference, got {self.backend!r}")
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if not (math.isfinite(self.delta_theta_rad) and self.delta_theta_rad > 0):
@@ -285,6 +293,8 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
         reason for stopping (``converged``, ``unreachable``, ``stalled``, ``max_iterations``).
     """
     settings = FabrikSettings.from_options(**options)
+    if settings.backend == "compiled" and not settings.refine:
+        return _solve_compiled(problem, settings)
     robot = problem.robot
     chain = _Chain(problem, settings, problem.q0)
     # Eq. (6)-(7): reachable only if the target is within the last n-1 links of P1.
@@ -331,4 +341,89 @@ def _output(chain: _Chain, history: list[float], status: Status, d_t: float) -> 
         history=np.array(history),
         status=status,
         info={"variant": chain.settings.variant, "target_distance_from_p1_m": d_t},
+    )
+
+
+_KERNEL_STATUS = {
+    _kernel.CONVERGED: Status.CONVERGED,
+    _kernel.MAX_ITERATIONS: Status.MAX_ITERATIONS,
+    _kernel.STALLED: Status.STALLED,
+}
+_ROBOT_ARRAYS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def kernel_arrays(robot) -> dict:
+    """The robot's parameters as the flat arrays the compiled kernel takes (cached)."""
+    arrays = _ROBOT_ARRAYS.get(robot)
+    if arrays is None:
+        params = np.array(
+            [
+                [
+                    m.link_length_m,
+                    m.r_base_m,
+                    m.r_moving_m,
+                    m.leg_min_m,
+                    m.leg_max_m,
+                    m.leg_u_max_rad,
+                    m.spherical_max_rad,
+                    m.gamma0_rad,
+                ]
+                for m in robot.modules
+            ]
+        )
+        arrays = {
+            "twists": robot.twists_rad.copy(),
+            "params": params,
+            "theta_max": robot.theta_max_rad.copy(),
+            "reach": robot.reach_m,
+            "p1": robot.p1_m,
+        }
+        _ROBOT_ARRAYS[robot] = arrays
+    return arrays
+
+
+def _kernel_flags(problem: Problem, settings: FabrikSettings) -> tuple:
+    legs_on = bool(problem.constraints and settings.variant != "cone" and settings.leg_rules)
+    rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
+    return legs_on, legs_on and settings.variant == "both", rules
+
+
+def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
+    robot = problem.robot
+    a = kernel_arrays(robot)
+    legs_on, legs_forward, rules = _kernel_flags(problem, settings)
+    has_normal = problem.target.normal is not None
+    normal = problem.target.normal if has_normal else np.zeros(3)
+    q = np.empty(robot.nq)
+    history = np.empty(problem.max_iter)
+    iterations, code, unreachable = _kernel.fabrik_kernel(
+        problem.q0,
+        a["twists"],
+        a["params"],
+        a["theta_max"],
+        problem.target.position,
+        normal,
+        has_normal,
+        problem.tol_m,
+        problem.normal_tol_rad,
+        problem.max_iter,
+        problem.constraints,
+        legs_on,
+        legs_forward,
+        rules,
+        settings.delta_theta_rad,
+        settings.stall_iterations,
+        a["reach"],
+        a["p1"],
+        q,
+        history,
+    )
+    status = Status.UNREACHABLE if unreachable else _KERNEL_STATUS[code]
+    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
+    return SolverOutput(
+        q=q,
+        iterations=int(iterations),
+        history=history[:iterations].copy(),
+        status=status,
+        info={"variant": settings.variant, "target_distance_from_p1_m": d_t},
     )

@@ -1,0 +1,72 @@
+"""The compiled FABRIK kernel gives the reference implementation's answers."""
+
+import numpy as np
+import pytest
+
+from hretr_bench import Problem, Robot, Status, Target, paper
+from hretr_bench.targets import circle_path, nearby_starts, random_targets
+from solvers.fabrik import fabrik_solve_problem
+
+
+def both(problem, **options):
+    fast = fabrik_solve_problem(problem, backend="compiled", **options)
+    slow = fabrik_solve_problem(problem, backend="reference", **options)
+    return fast, slow
+
+
+def assert_same(fast, slow):
+    assert fast.status is slow.status
+    assert fast.iterations == slow.iterations
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(fast.history, slow.history, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("variant", ["both", "backward", "cone"])
+@pytest.mark.parametrize("constraints", [True, False])
+def test_random_targets_and_starts(robot, variant, constraints):
+    q_true, positions, normals = random_targets(robot, 25, seed=31)
+    starts = nearby_starts(robot, q_true, seed=32)
+    for i in range(25):
+        for q0 in (None, starts[i]):
+            problem = Problem.make(
+                robot, Target(positions[i], normals[i]), 1e-7, 300, q0, constraints
+            )
+            assert_same(*both(problem, variant=variant))
+
+
+def test_statuses_agree_on_hard_and_degenerate_targets(robot):
+    seen = set()
+    positions, normals = circle_path(24)
+    targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
+    targets += [
+        Target([0, 0, 0.2]),
+        Target([0, 0, 0.9], [0, 0, 1]),
+        Target([0, 0, 1.3]),
+        Target([1.5, 0, 0.2]),
+        Target([0.3, 0.2, 0.9]),
+        Target([0, 0, 1.2], [0, 0, 1]),
+    ]
+    for target in targets:
+        for constraints in (True, False):
+            problem = Problem.make(robot, target, 1e-6, 200, None, constraints)
+            fast, slow = both(problem)
+            assert_same(fast, slow)
+            seen.add(fast.status)
+    assert {Status.CONVERGED, Status.STALLED, Status.UNREACHABLE} <= seen
+
+
+@pytest.mark.parametrize("n", [1, 3, 12])
+def test_other_trunks_and_settings(n):
+    r = Robot.uniform(n)
+    _, positions, normals = random_targets(r, 5, seed=n)
+    for p, nn in zip(positions, normals, strict=True):
+        problem = Problem.make(r, Target(p, nn), 1e-8, 500)
+        assert_same(*both(problem, delta_theta_rad=0.003, leg_rules=("leg_length",)))
+
+
+def test_table3_every_epsilon(robot):
+    for eps_mm in paper.TABLE3_EPS_MM:
+        problem = Problem.make(
+            robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), eps_mm * 1e-3
+        )
+        assert_same(*both(problem))
