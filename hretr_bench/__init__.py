@@ -6,6 +6,7 @@ solvers build on it.
 
 # Entry points last: they import the solvers, which import the model above.
 from hretr_bench.api import solve  # noqa: E402, I001
+from hretr_bench.batch import BatchResult, solve_batch  # noqa: E402
 from hretr_bench.constraints import ConstraintReport, Violation
 from hretr_bench.problem import Problem
 from hretr_bench.result import Result, SolverOutput, Status
@@ -25,5 +26,7 @@ __all__ = [
     "Target",
     "Violation",
     "solve",
+    "solve_batch",
+    "BatchResult",
     "__version__",
 ]

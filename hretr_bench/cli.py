@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import solvers
-from hretr_bench import reproduce, table3
+from hretr_bench import perf, reproduce, table3
 from hretr_bench.api import solve
 from hretr_bench.robot import Robot
 
@@ -161,6 +161,13 @@ def _cmd_reproduce(args, robot: Robot) -> int:
     return 0
 
 
+def _cmd_perf(args, robot: Robot) -> int:
+    out = _writable(args.out)
+    for path in perf.write(perf.run(robot), out):
+        print(f"wrote {path}")
+    return 0
+
+
 def _cmd_urdf(args, robot: Robot) -> int:
     try:
         path = robot.to_urdf(args.path)
@@ -208,6 +215,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--quick", action="store_true", help="small versions, into OUT/quick/")
     p.set_defaults(run=_cmd_reproduce)
+
+    p = _subparser(sub, "perf", help="time every solver into results/perf.{csv,md}")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.set_defaults(run=_cmd_perf)
 
     p = _subparser(sub, "table3", help="regenerate the paper's Table III into results/")
     p.add_argument("--out", default="results", help="output folder (default: results)")

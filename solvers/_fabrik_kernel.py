@@ -439,3 +439,63 @@ def fabrik_kernel(
                 status = STALLED
                 break
     return iterations, status, unreachable
+
+
+@njit(cache=True)
+def fabrik_batch(
+    q0s,
+    twists,
+    params,
+    theta_max,
+    positions,
+    normals,
+    has_normal,
+    tol,
+    normal_tol,
+    max_iter,
+    constrained,
+    legs_on,
+    legs_forward,
+    rules,
+    delta,
+    stall_iterations,
+    reach,
+    p1,
+    chain,
+    q_out,
+    iterations,
+    codes,
+    unreachable,
+):
+    """:func:`fabrik_kernel` over N targets in order; with ``chain`` each target after the
+    first starts from the previous answer (a path), otherwise from its row of ``q0s``."""
+    history = np.empty(max_iter)
+    q = np.empty(q0s.shape[1])
+    for i in range(positions.shape[0]):
+        start = q_out[i - 1] if chain and i > 0 else q0s[i]
+        it, code, unr = fabrik_kernel(
+            start,
+            twists,
+            params,
+            theta_max,
+            positions[i],
+            normals[i],
+            has_normal,
+            tol,
+            normal_tol,
+            max_iter,
+            constrained,
+            legs_on,
+            legs_forward,
+            rules,
+            delta,
+            stall_iterations,
+            reach,
+            p1,
+            q,
+            history,
+        )
+        q_out[i] = q
+        iterations[i] = it
+        codes[i] = code
+        unreachable[i] = unr

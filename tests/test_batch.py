@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from hretr_bench import Target, solve, solve_batch
+from hretr_bench.batch import chain_fk, worst_margins
+from hretr_bench.targets import circle_path, nearby_starts, random_targets
+
+
+def test_chain_fk_and_margins_equal_the_shared_model(robot, rng):
+    Q = rng.uniform(-1.0, 1.0, (30, robot.nq))
+    tips, ends = chain_fk(robot, Q)
+    margins = worst_margins(robot, Q)
+    for i, q in enumerate(Q):
+        points, normal = robot.forward(q)
+        np.testing.assert_allclose(tips[i], points[-1], atol=1e-12)
+        np.testing.assert_allclose(ends[i], normal, atol=1e-12)
+        assert margins[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
+
+
+def test_batch_equals_solve_one_by_one(robot):
+    q_true, positions, normals = random_targets(robot, 40, seed=77)
+    hard_p, hard_n = circle_path(10)  # trajectory 1: several stall
+    positions = np.vstack([positions, hard_p, [[0, 0, 1.4], [0.0, 0.0, 0.2]]])
+    normals = np.vstack([normals, hard_n, [[0, 0, 1], [0, 0, 1]]])
+    starts = np.vstack([nearby_starts(robot, q_true, seed=78), np.zeros((12, robot.nq))])
+    batch = solve_batch(robot, positions, normals, tol=1e-7, max_iter=300, q0=starts)
+    statuses = set()
+    for i in range(len(positions)):
+        one = solve(robot, Target(positions[i], normals[i]), tol=1e-7, max_iter=300, q0=starts[i])
+        assert batch.status[i] == one.status.value
+        assert batch.iterations[i] == one.iterations
+        np.testing.assert_allclose(batch.q[i], one.q, atol=1e-12)
+        assert batch.position_error_m[i] == pytest.approx(one.position_error_m, abs=1e-12)
+        statuses.add(one.status.value)
+    assert {"converged", "stalled", "unreachable"} <= statuses
+    assert batch.converged.sum() == sum(s == "converged" for s in batch.status)
+
+
+def test_position_only_and_shared_start(robot):
+    _, positions, _ = random_targets(robot, 5, seed=5)
+    batch = solve_batch(robot, positions, tol=1e-8, q0=robot.q_home())
+    assert batch.converged.all() and np.isnan(batch.normal_error_rad).all()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"positions": np.zeros((3, 2))}, "positions"),
+        ({"positions": np.array([[0, 0, np.nan]])}, "NaN"),
+        ({"normals": np.zeros((1, 3))}, "non-zero"),
+        ({"normals": np.ones((2, 3))}, "normals"),
+        ({"tol": -1.0}, "tol"),
+        ({"max_iter": 0}, "max_iter"),
+        ({"q0": np.zeros((1, 5))}, "q0"),
+        ({"refine": True}, "refine"),
+        ({"nope": 1}, "unknown option"),
+    ],
+)
+def test_bad_input(robot, kwargs, match):
+    args = {"positions": np.array([[0.3, 0.2, 0.9]]), "normals": None} | kwargs
+    with pytest.raises(ValueError, match=match):
+        solve_batch(robot, **args)
+
+
+def test_chained_batch_is_the_warm_started_path(robot):
+    positions, normals = circle_path(12, tilt_rad=0.5)
+    path = solve_batch(robot, positions, normals, tol=1e-6, chain=True)
+    q = robot.q_home()
+    for i in range(12):
+        one = solve(robot, Target(positions[i], normals[i]), tol=1e-6, q0=q)
+        assert path.status[i] == one.status.value and path.iterations[i] == one.iterations
+        np.testing.assert_allclose(path.q[i], one.q, atol=1e-12)
+        q = one.q
