@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hretr_bench import compare, convergence, figures, table3, trajectories
+from hretr_bench import compare, convergence, figures, perf, scaling, table3, trajectories
 from hretr_bench.provenance import provenance
 from hretr_bench.robot import Robot
 
@@ -27,10 +27,11 @@ class Sizes:
     compare_targets: int
     convergence_random: int
     figures: bool
+    timings: bool  # the perf report and the scaling study (timing studies: full run only)
 
 
-FULL = Sizes(5, table3.READINGS, 60, (1e-1, 1e-3, 1e-6, 1e-10), 1000, 3, True)
-QUICK = Sizes(0, (table3.DEFAULT_READING, table3.READINGS[-1]), 12, (1e-1,), 20, 1, False)
+FULL = Sizes(5, table3.READINGS, 60, (1e-1, 1e-3, 1e-6, 1e-10), 1000, 3, True, True)
+QUICK = Sizes(0, (table3.DEFAULT_READING, table3.READINGS[-1]), 12, (1e-1,), 20, 1, False, False)
 
 
 class Progress:
@@ -70,7 +71,9 @@ def reproduce(out_dir: Path | str = "results", quick: bool = False, stream=None)
     robot = Robot.paper()
     info = provenance()
     n_paths = 2 * len(trajectories.DEFAULT_RUNS) * len(sizes.traj_eps_mm)
-    bar = Progress(3 + n_paths + sizes.compare_targets + (1 if sizes.figures else 0), stream)
+    n_scaling = len(scaling.MODULES) * 3 if sizes.timings else 0
+    total = 3 + n_paths + sizes.compare_targets + (1 if sizes.figures else 0)
+    bar = Progress(total + (1 + n_scaling if sizes.timings else 0), stream)
     paths: list[Path] = []
 
     bar.set("table III")
@@ -90,5 +93,9 @@ def reproduce(out_dir: Path | str = "results", quick: bool = False, stream=None)
     if sizes.figures:
         bar.set("figures")
         paths += figures.write(robot, dft, out_dir)
-        bar.step("done")
+        bar.step("perf" if sizes.timings else "done")
+    if sizes.timings:
+        paths += perf.write(perf.run(robot), out_dir, info)
+        bar.step("scaling")
+        paths += scaling.write(scaling.run(progress=bar.step), out_dir, info)
     return paths

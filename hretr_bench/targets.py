@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from hretr_bench.constraints import module_worst_margins
 from hretr_bench.robot import Robot
 
 
@@ -71,3 +72,27 @@ def circle_path(
     s, c = math.sin(tilt_rad), math.cos(tilt_rad)
     normals = np.stack([s * np.cos(phi), s * np.sin(phi), np.full(n_points, c)], axis=1)
     return positions, normals
+
+
+def random_configurations_by_module(
+    robot: Robot, count: int, seed: int, scale: float = 0.8
+) -> np.ndarray:
+    """Seeded admissible random joint angles, drawn module by module, (count, 2n).
+
+    A module's limits depend on its own two angles only, so each module's pair is drawn
+    uniformly in ``+-scale * theta_max`` and redrawn until that module's limits hold. Unlike
+    :func:`random_configurations` (which redraws the whole configuration) this stays cheap
+    for long trunks, where a whole admissible draw becomes vanishingly rare.
+    """
+    rng = np.random.default_rng(seed)
+    out = np.empty((count, robot.nq))
+    for k, module in enumerate(robot.modules):
+        bound = scale * module.theta_max_rad
+        filled = 0
+        while filled < count:
+            cand = rng.uniform(-bound, bound, (2 * (count - filled) + 8, 2))
+            ok = cand[module_worst_margins(module, cand[:, 0], cand[:, 1]) >= 0.0]
+            take = ok[: count - filled]
+            out[filled : filled + len(take), 2 * k : 2 * k + 2] = take
+            filled += len(take)
+    return out

@@ -2,7 +2,13 @@ import math
 
 import numpy as np
 
-from hretr_bench.targets import circle_path, nearby_starts, random_targets
+from hretr_bench import Robot
+from hretr_bench.targets import (
+    circle_path,
+    nearby_starts,
+    random_configurations_by_module,
+    random_targets,
+)
 
 
 def test_random_targets_are_reachable_and_seeded(robot):
@@ -37,3 +43,12 @@ def test_circle_path():
     np.testing.assert_allclose(n[:, 2], math.cos(math.radians(30)))
     _, n1 = circle_path()
     np.testing.assert_allclose(n1, [[0, 0, 1]] * 60, atol=1e-16)
+
+
+def test_module_by_module_draws_are_admissible_for_long_trunks():
+    r = Robot.uniform(48)
+    Q = random_configurations_by_module(r, 10, seed=1)
+    assert Q.shape == (10, 96)
+    assert all(r.check(q).ok for q in Q)
+    np.testing.assert_array_equal(Q, random_configurations_by_module(r, 10, seed=1))
+    assert np.max(np.abs(Q)) <= 0.8 * r.theta_max_rad[0]

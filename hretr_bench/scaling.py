@@ -1,0 +1,143 @@
+"""How cost grows with the trunk: every solver on uniform robots of 6 to 96 modules.
+
+The modules are the paper's middle modules (d = 0.2 m, sleeve and rod 0.142 m, equal
+platform radii 0.125 m). Targets are FK of admissible random configurations drawn module by
+module, with their end normal. One row per (modules, solver) in ``scaling.csv``; the
+log-log figure and the fitted exponents (time ~ n^k) are made from it.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hretr_bench.api import solve
+from hretr_bench.compare import TIMING_OPTIONS
+from hretr_bench.plotting import plt
+from hretr_bench.provenance import markdown_header, provenance
+from hretr_bench.robot import Robot
+from hretr_bench.target import Target
+from hretr_bench.targets import random_configurations_by_module
+
+MODULES = (6, 12, 24, 48, 96)
+
+
+def run(
+    modules=MODULES,
+    solvers=("fabrik", "ipopt", "dls"),
+    n_targets: int = 12,
+    seed: int = 48,
+    tol_m: float = 1e-4,
+    max_iter: int = 1000,
+    progress=None,
+):
+    rows = []
+    for n in modules:
+        robot = Robot.uniform(n)
+        Q = random_configurations_by_module(robot, n_targets, seed + n)
+        targets = []
+        for q in Q:
+            points, normal = robot.forward(q)
+            targets.append(Target(points[-1], normal))
+        for solver in solvers:
+            options = TIMING_OPTIONS.get(solver, {})
+            start = time.perf_counter()
+            first = solve(
+                robot, targets[0], solver=solver, tol=tol_m, max_iter=max_iter, **options
+            )  # warm-up; IPOPT builds its NLP here
+            warm_up = time.perf_counter() - start
+            times, its, ok = [], [], 0
+            for t in targets:
+                res = solve(robot, t, solver=solver, tol=tol_m, max_iter=max_iter, **options)
+                times.append(res.time_s)
+                its.append(res.iterations)
+                ok += res.converged
+            rows.append(
+                {
+                    "modules": n,
+                    "solver": solver,
+                    "targets": n_targets,
+                    "median_time_s": float(np.median(times)),
+                    "p95_time_s": float(np.percentile(times, 95)),
+                    "median_iterations": float(np.median(its)),
+                    "success_rate": ok / n_targets,
+                    "build_time_s": float(first.info.get("build_time_s", 0.0)),
+                    "warm_up_s": warm_up,
+                }
+            )
+            if progress is not None:
+                progress()
+    return pd.DataFrame(rows)
+
+
+def exponents(df: pd.DataFrame) -> dict:
+    """Least-squares slope of log(median time) against log(modules), per solver."""
+    out = {}
+    for solver, g in df.groupby("solver", sort=False):
+        x, y = np.log(g["modules"].to_numpy(float)), np.log(g["median_time_s"].to_numpy())
+        out[solver] = float(np.polyfit(x, y, 1)[0]) if len(g) > 1 else float("nan")
+    return out
+
+
+def plot(df: pd.DataFrame, path: Path) -> Path:
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    k = exponents(df)
+    for i, (solver, g) in enumerate(df.groupby("solver", sort=False)):
+        axes[0].loglog(
+            g["modules"],
+            1e3 * g["median_time_s"],
+            "o-",
+            color=f"C{i}",
+            label=f"{solver} (~n^{k[solver]:.2f})",
+        )
+        axes[1].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
+        axes[2].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
+    axes[0].set_ylabel("median time per solve [ms]")
+    axes[1].set_ylabel("median iterations")
+    axes[2].set_ylabel("success rate [%]")
+    axes[2].set_ylim(0, 105)
+    for ax in axes:
+        ax.set_xlabel("modules")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
+    k = exponents(df)
+    lines = [markdown_header("Scaling with the number of modules", info)]
+    lines += [
+        "Uniform trunks of the paper's middle modules; "
+        f"{int(df['targets'].iloc[0])} seeded admissible targets per size, epsilon 0.1 mm, "
+        "straight start. Times are per `solve` call (judging included), IPOPT's build "
+        "excluded and listed. Fitted exponents (median time ~ n^k): "
+        + ", ".join(f"{s} k = {v:.2f}" for s, v in k.items())
+        + ". Regenerate with `python experiments/scaling.py`.",
+        "",
+        "| modules | solver | median time | p95 time | median iterations | success | build |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in df.itertuples():
+        lines.append(
+            f"| {r.modules} | {r.solver} | {1e3 * r.median_time_s:.3f} ms "
+            f"| {1e3 * r.p95_time_s:.3f} ms | {r.median_iterations:g} "
+            f"| {100 * r.success_rate:.0f} % | {r.build_time_s:.3f} s |"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "scaling.csv", out_dir / "scaling.md", out_dir / "scaling.png"]
+    df.to_csv(paths[0], index=False, float_format="%.6g")
+    paths[1].write_text(markdown(df, info if info is not None else provenance()))
+    plot(df, paths[2])
+    return paths
