@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from hretr_bench import geometry as geo
+from hretr_bench.constraints import worst_margins_local
 from hretr_bench.problem import settings_from_options
 from hretr_bench.result import Status
 from hretr_bench.validation import as_count, as_positive
 from solvers import _fabrik_kernel as kernel
-from solvers.fabrik import FabrikSettings, kernel_arrays
+from solvers.fabrik import FabrikSettings, kernel_arrays, kernel_flags
 
 _CODES = np.array([Status.CONVERGED.value, Status.MAX_ITERATIONS.value, Status.STALLED.value])
 
@@ -69,29 +70,8 @@ def chain_fk(robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def worst_margins(robot, Q: np.ndarray) -> np.ndarray:
     """Smallest margin of every constraint of each of N configurations, (N,)."""
     N, n = Q.shape[0], robot.n_modules
-    phi_y, phi_x = Q[:, 0::2].ravel(), Q[:, 1::2].ravel()
-    mods = robot.modules
-    tile = lambda values: np.tile(values, N)  # noqa: E731
-    lengths, leg_u, spherical = geo.leg_values_local(
-        tile(robot.link_lengths_m),
-        tile([m.r_base_m for m in mods]),
-        tile([m.r_moving_m for m in mods]),
-        tile([m.gamma0_rad for m in mods]),
-        phi_y,
-        phi_x,
-    )
-    lmin = tile([m.leg_min_m for m in mods])[:, None]
-    lmax = tile([m.leg_max_m for m in mods])[:, None]
-    umax = tile([m.leg_u_max_rad for m in mods])[:, None, None]
-    smax = tile([m.spherical_max_rad for m in mods])[:, None]
-    theta = np.arccos(np.clip(np.cos(phi_y) * np.cos(phi_x), -1.0, 1.0))
-    per_module = np.minimum.reduce(
-        [
-            tile(robot.theta_max_rad) - theta,
-            np.min(np.minimum(lengths - lmin, lmax - lengths), axis=1),
-            np.min(umax - np.abs(leg_u), axis=(1, 2)),
-            np.min(smax - spherical, axis=1),
-        ]
+    per_module = worst_margins_local(
+        list(robot.modules) * N, Q[:, 0::2].ravel(), Q[:, 1::2].ravel()
     )
     return per_module.reshape(N, n).min(axis=1)
 
@@ -162,8 +142,7 @@ def solve_batch(
     else:
         Q0 = _as_rows("q0", q0, robot.nq, N)
     a = kernel_arrays(robot)
-    legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
-    rules = np.array([kind in settings.leg_rules for kind in ("leg_length", "leg_u", "spherical")])
+    legs_on, legs_forward, rules = kernel_flags(bool(constraints), settings)
     Q = np.empty((N, robot.nq))
     iterations = np.empty(N, dtype=np.int64)
     codes = np.empty(N, dtype=np.int64)
@@ -182,7 +161,7 @@ def solve_batch(
         max_iter,
         bool(constraints),
         legs_on,
-        legs_on and settings.variant == "both",
+        legs_forward,
         rules,
         settings.delta_theta_rad,
         settings.stall_iterations,

@@ -169,30 +169,41 @@ def evaluate(
     )
 
 
-def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
-    """Smallest margin of all four constraints of one module at many angle pairs, (N,).
+def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
+    """Smallest margin of all four constraints of N (module, angles) pairs, (N,).
 
     A module's legs are fixed in its base frame, so its constraints depend on its own two
-    angles only. This is :meth:`Robot.check` restricted to one module and vectorised over
-    the angles, for solvers that probe many candidate bends at once.
+    angles only. This is :meth:`Robot.check` for one module at a time, vectorised.
 
     Args:
-        module: A :class:`~hretr_bench.robot.Module`.
+        modules: N :class:`~hretr_bench.robot.Module` (one per pair), or one for all.
         phi_y: Angles about y [rad], (N,).
         phi_x: Angles about x [rad], (N,).
     """
     a = np.atleast_1d(np.asarray(phi_y, dtype=float))
     b = np.atleast_1d(np.asarray(phi_x, dtype=float))
+    single = not isinstance(modules, (list, tuple))
+
+    def field(name):
+        if single:
+            return np.full(a.size, getattr(modules, name))
+        return np.array([getattr(m, name) for m in modules])
+
     lengths, leg_u, spherical = leg_values_local(
-        module.link_length_m, module.r_base_m, module.r_moving_m, module.gamma0_rad, a, b
+        field("link_length_m"), field("r_base_m"), field("r_moving_m"), field("gamma0_rad"), a, b
     )
-    m = module_leg_margins(module, lengths, leg_u, spherical)
     theta = np.arccos(np.clip(np.cos(a) * np.cos(b), -1.0, 1.0))
+    lmin, lmax = field("leg_min_m")[:, None], field("leg_max_m")[:, None]
     return np.minimum.reduce(
         [
-            module.theta_max_rad - theta,
-            np.min(m["leg_length"], axis=1),
-            np.min(m["leg_u"], axis=(1, 2)),
-            np.min(m["spherical"], axis=1),
+            field("theta_max_rad") - theta,
+            np.min(np.minimum(lengths - lmin, lmax - lengths), axis=1),
+            np.min(field("leg_u_max_rad")[:, None, None] - np.abs(leg_u), axis=(1, 2)),
+            np.min(field("spherical_max_rad")[:, None] - spherical, axis=1),
         ]
     )
+
+
+def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
+    """:func:`worst_margins_local` of one module at many angle pairs, (N,)."""
+    return worst_margins_local(module, phi_y, phi_x)

@@ -173,6 +173,17 @@ def _legs_margin(k, B, moving, params, rules, F, work):
 
 
 @njit(cache=True)
+def _margin_at(k, fixed, h, theta, align, B_legs, params, rules, S):
+    """Module k's leg margin when the new link is ``fixed`` turned by theta about h."""
+    Bk, F, work, new = S[2:5], S[5:8], S[8:11], S[11]
+    _rotate(fixed, h, theta, new)
+    if align:  # forward pass: base frame carried over, moving direction = fixed
+        _align_z(B_legs, new, Bk)
+        return _legs_margin(k, Bk, fixed, params, rules, F, work)
+    return _legs_margin(k, B_legs, new, params, rules, F, work)
+
+
+@njit(cache=True)
 def _limit(
     k,
     fixed,
@@ -181,7 +192,6 @@ def _limit(
     theta_max,
     use_legs,
     B_legs,
-    moving_is_fixed,
     align,
     params,
     rules,
@@ -194,33 +204,15 @@ def _limit(
     the moving direction is ``fixed`` (forward pass); otherwise the base frame is ``B_legs``
     and the moving direction is the new one (backward pass).
     """
-    h, tmp, Bk, F, work, new = S[0], S[1], S[2:5], S[5:8], S[8:11], S[11]
+    h, tmp = S[0], S[1]
     theta = _angle(fixed, candidate, tmp)
     _bend_axis(fixed, candidate, h)
     limited = min(theta, theta_max[k])
-    if use_legs:
-        # margin_at(limited)
-        _rotate(fixed, h, limited, new)
-        if align:
-            _align_z(B_legs, new, Bk)
-            m = _legs_margin(k, Bk, fixed, params, rules, F, work)
-        else:
-            m = _legs_margin(k, B_legs, new, params, rules, F, work)
-        if m < 0.0:
-            low = max(limited - delta, 0.0)
-            while True:
-                _rotate(fixed, h, low, new)
-                if align:
-                    _align_z(B_legs, new, Bk)
-                    m = _legs_margin(k, Bk, fixed, params, rules, F, work)
-                else:
-                    m = _legs_margin(k, B_legs, new, params, rules, F, work)
-                if m >= 0.0:
-                    break
-                if low == 0.0:
-                    break
-                low = max(low - delta, 0.0)
-            limited = low
+    if use_legs and _margin_at(k, fixed, h, limited, align, B_legs, params, rules, S) < 0.0:
+        low = max(limited - delta, 0.0)
+        while _margin_at(k, fixed, h, low, align, B_legs, params, rules, S) < 0.0 and low > 0.0:
+            low = max(low - delta, 0.0)
+        limited = low
     if limited == theta:
         out[:] = candidate
     else:
@@ -349,7 +341,6 @@ def fabrik_kernel(
                     legs_forward,
                     Bs[j - 1],
                     True,
-                    True,
                     params,
                     rules,
                     delta,
@@ -385,7 +376,6 @@ def fabrik_kernel(
                     legs_on,
                     R,
                     False,
-                    False,
                     params,
                     rules,
                     delta,
@@ -411,7 +401,6 @@ def fabrik_kernel(
                     theta_max,
                     legs_on,
                     R,
-                    False,
                     False,
                     params,
                     rules,

@@ -382,8 +382,9 @@ def kernel_arrays(robot) -> dict:
     return arrays
 
 
-def _kernel_flags(problem: Problem, settings: FabrikSettings) -> tuple:
-    legs_on = bool(problem.constraints and settings.variant != "cone" and settings.leg_rules)
+def kernel_flags(constraints: bool, settings: FabrikSettings) -> tuple:
+    """(legs_on, legs_forward, rules) of the compiled kernel, as ``_Chain`` derives them."""
+    legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
     rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
     return legs_on, legs_on and settings.variant == "both", rules
 
@@ -391,7 +392,7 @@ def _kernel_flags(problem: Problem, settings: FabrikSettings) -> tuple:
 def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     robot = problem.robot
     a = kernel_arrays(robot)
-    legs_on, legs_forward, rules = _kernel_flags(problem, settings)
+    legs_on, legs_forward, rules = kernel_flags(problem.constraints, settings)
     has_normal = problem.target.normal is not None
     normal = problem.target.normal if has_normal else np.zeros(3)
     q = np.empty(robot.nq)
