@@ -225,8 +225,9 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
         "modules 1 and 2 agree to 0.1 mm and 0.8 mm.",
         "- The cone-only reading reaches the target but breaks module 2's leg stroke: the "
         "framework reports it `infeasible`, as it must.",
-        "- Times: the paper's are MATLAB; ours are this library's reference Python "
-        "implementation. Iteration counts are the comparable figure.",
+        "- Times: the paper's are MATLAB; ours are `solve()` calls from Python (the compiled "
+        "FABRIK kernel plus the framework's judging). Iteration counts are the comparable "
+        "figure.",
         "",
     ]
     return "\n".join(lines)
