@@ -18,9 +18,9 @@ from hretr_bench.problem import settings_from_options
 from hretr_bench.result import Status
 from hretr_bench.validation import as_count, as_positive
 from solvers import _fabrik_kernel as kernel
-from solvers.fabrik import FabrikSettings, kernel_arrays, kernel_flags
+from solvers.fabrik import KERNEL_STATUS, FabrikSettings, kernel_arrays, kernel_flags
 
-_CODES = np.array([Status.CONVERGED.value, Status.MAX_ITERATIONS.value, Status.STALLED.value])
+_CODES = np.array([KERNEL_STATUS[code].value for code in sorted(KERNEL_STATUS)])
 
 
 @dataclass(frozen=True)

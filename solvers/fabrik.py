@@ -97,8 +97,9 @@ class FabrikSettings:
         return settings_from_options(cls, "fabrik", options)
 
 
-# Bend added to every joint of a straight start whose target lies on the chain's axis.
-SYMMETRY_BREAK_RAD = 1e-3
+# Bend added to every joint of a straight start whose target lies on the chain's axis
+# (one value for both implementations).
+SYMMETRY_BREAK_RAD = _kernel.SYMMETRY_BREAK_RAD
 
 
 def _collinear(robot, q0: np.ndarray, target: np.ndarray) -> bool:
@@ -344,7 +345,7 @@ def _output(chain: _Chain, history: list[float], status: Status, d_t: float) -> 
     )
 
 
-_KERNEL_STATUS = {
+KERNEL_STATUS = {  # the compiled kernel's status codes
     _kernel.CONVERGED: Status.CONVERGED,
     _kernel.MAX_ITERATIONS: Status.MAX_ITERATIONS,
     _kernel.STALLED: Status.STALLED,
@@ -419,7 +420,7 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
         q,
         history,
     )
-    status = Status.UNREACHABLE if unreachable else _KERNEL_STATUS[code]
+    status = Status.UNREACHABLE if unreachable else KERNEL_STATUS[code]
     d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
     return SolverOutput(
         q=q,
