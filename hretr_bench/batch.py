@@ -150,9 +150,8 @@ def solve_batch(
     start = time.perf_counter()
     kernel.fabrik_batch(
         Q0,
-        a["twists"],
+        a["twist_R"],
         a["params"],
-        a["theta_max"],
         P,
         Nn,
         has_normal,

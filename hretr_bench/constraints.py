@@ -8,6 +8,7 @@ length margins in metres; ``worst_margin`` is the smallest of all of them in tho
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -207,3 +208,51 @@ def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
 def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
     """:func:`worst_margins_local` of one module at many angle pairs, (N,)."""
     return worst_margins_local(module, phi_y, phi_x)
+
+
+SAFE_BEND_STEP_RAD = np.radians(0.25)  # grid of bends for safe_bend_rad
+SAFE_BEND_DIRECTIONS = 360  # grid of bend directions
+SAFE_BEND_BACKOFF_RAD = np.radians(0.5)  # covers what lies between the grid's directions
+
+
+def safe_bend_rad(module) -> float:
+    """A bend up to which the module's legs fit in every direction [rad].
+
+    Every bend theta <= this value, towards any direction, satisfies the leg-length, leg
+    U-joint and spherical-joint limits (the central U-joint limit is not included), so a
+    solver can skip those checks for such bends. Found on a grid of bends
+    (:data:`SAFE_BEND_STEP_RAD`) and directions: the first bend at which any direction
+    fails, less one step and :data:`SAFE_BEND_BACKOFF_RAD`. ``module.theta_max_rad`` when no
+    bend up to ``theta_max + backoff`` fails. Cached per geometry.
+    """
+    return _safe_bend(
+        module.link_length_m,
+        module.r_base_m,
+        module.r_moving_m,
+        module.leg_min_m,
+        module.leg_max_m,
+        module.leg_u_max_rad,
+        module.spherical_max_rad,
+        module.gamma0_rad,
+        module.theta_max_rad,
+    )
+
+
+@lru_cache(maxsize=256)
+def _safe_bend(d, r_b, r_m, leg_min, leg_max, u_max, s_max, gamma0, theta_max) -> float:
+    step, backoff = SAFE_BEND_STEP_RAD, SAFE_BEND_BACKOFF_RAD
+    theta = np.arange(0.0, theta_max + backoff + step, step)
+    psi = np.linspace(0.0, 2.0 * np.pi, SAFE_BEND_DIRECTIONS, endpoint=False)
+    T, S = np.meshgrid(theta, psi, indexing="ij")
+    lx, ly, lz = np.sin(T) * np.cos(S), np.sin(T) * np.sin(S), np.cos(T)
+    phi_y, phi_x = np.arctan2(lx, lz).ravel(), -np.arcsin(np.clip(ly, -1.0, 1.0)).ravel()
+    lengths, leg_u, spherical = leg_values_local(d, r_b, r_m, gamma0, phi_y, phi_x)
+    fits = (
+        np.all((lengths >= leg_min) & (lengths <= leg_max), axis=1)
+        & np.all(np.abs(leg_u) <= u_max, axis=(1, 2))
+        & np.all(spherical <= s_max, axis=1)
+    ).reshape(T.shape)
+    failing = np.flatnonzero(~np.all(fits, axis=1))
+    if failing.size == 0:
+        return float(theta_max)
+    return float(max(0.0, theta[failing[0]] - step - backoff))

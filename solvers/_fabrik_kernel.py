@@ -6,6 +6,23 @@ loop, no allocation per iteration. ``tests/test_fabrik_kernel.py`` checks that b
 same joint angles (1e-12), iterations and statuses. Only ``refine=False`` (the default) is
 compiled; the reference keeps the Brent refinement.
 
+What the kernel does differently, none of which changes an answer beyond round-off:
+
+* a bend no larger than the module's safe bend (:func:`hretr_bench.constraints.
+  safe_bend_rad`), at which every leg fits in every direction, is not checked leg by leg:
+  the check could only pass. The cone test compares cosines, so such a link costs one dot
+  product, inlined in the loop; only links that need limiting call :func:`_limit`;
+* frames are built from a link's direction by square roots (the U joints' angles are
+  needed only at the end, when ``q`` is written), limits are compared as sines and cosines
+  rather than as angles, and the legs are evaluated in the module's own base frame;
+* the leg check stops at the first leg that does not fit, and the Delta-theta steps turn
+  (cos, sin) by the angle-difference formulas.
+
+Measured on the Table III case (results/perf.md): the first and the last two bullets took
+the kernel from 79 to 19 us a call; splitting the cone test from :func:`_limit` took the
+random-target batch from 43k to 123k targets/s (inlining the whole of ``_limit`` into the
+loop had made every link pay for its rare slow path).
+
 Status codes: 0 converged, 1 max_iterations, 2 stalled (the caller turns any of them into
 ``unreachable`` when the target is beyond the reach).
 """
@@ -20,9 +37,42 @@ from numba import njit
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
 _BETA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
+_COS_BETA = np.cos(_BETA)
+_SIN_BETA = np.sin(_BETA)
+
+# Columns of the per-module parameter array (fabrik.kernel_arrays builds it).
+D, R_BASE, R_MOVING, LEG_MIN, LEG_MAX, U_MAX, S_MAX, GAMMA0 = range(8)
+THETA_MAX, COS_THETA_MAX, SIN_THETA_MAX, SAFE, COS_FAST = range(8, 13)
+COS_GAMMA0, SIN_GAMMA0, SIN_U_MAX, COS_U_MAX, COS_S_MAX = range(13, 18)
+N_PARAMS = 18
 
 
-@njit(cache=True, fastmath=False)
+def module_params(module, safe_bend_rad: float) -> list[float]:
+    """One row of the kernel's parameter array (columns as named above)."""
+    theta_max = module.theta_max_rad
+    return [
+        module.link_length_m,
+        module.r_base_m,
+        module.r_moving_m,
+        module.leg_min_m,
+        module.leg_max_m,
+        module.leg_u_max_rad,
+        module.spherical_max_rad,
+        module.gamma0_rad,
+        theta_max,
+        math.cos(theta_max),
+        math.sin(theta_max),
+        safe_bend_rad,
+        math.cos(min(safe_bend_rad, theta_max)),
+        math.cos(module.gamma0_rad),
+        math.sin(module.gamma0_rad),
+        math.sin(module.leg_u_max_rad),
+        math.cos(module.leg_u_max_rad),
+        math.cos(module.spherical_max_rad),
+    ]
+
+
+@njit(cache=True, inline="always")
 def _ry_rx(phi_y, phi_x, out):
     cy, sy, cx, sx = math.cos(phi_y), math.sin(phi_y), math.cos(phi_x), math.sin(phi_x)
     # Ry(phi_y) @ Rx(phi_x)
@@ -31,200 +81,258 @@ def _ry_rx(phi_y, phi_x, out):
     out[2, 0], out[2, 1], out[2, 2] = -sy, cy * sx, cy * cx
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _turned_frame(B, lx, ly, lz, out):
+    """out = B Ry(phi_y) Rx(phi_x) for the angles with Ry Rx e_z = l (a unit local direction).
+
+    phi_y = atan2(lx, lz) and phi_x = -asin(ly) (geometry.yx_angles_of_direction), whose
+    sines and cosines are ratios of l's components: no trigonometric function is needed.
+    """
+    cx = math.sqrt(lx * lx + lz * lz)
+    sx = -ly
+    if cx > 0.0:
+        cy, sy = lz / cx, lx / cx
+    else:  # atan2(0, 0) = 0
+        cy, sy = 1.0, 0.0
+    m00, m01, m02 = cy, sy * sx, lx
+    m11, m12 = cx, ly
+    m20, m21, m22 = -sy, cy * sx, lz
+    for i in range(3):
+        b0, b1, b2 = B[i, 0], B[i, 1], B[i, 2]
+        out[i, 0] = b0 * m00 + b2 * m20
+        out[i, 1] = b0 * m01 + b1 * m11 + b2 * m21
+        out[i, 2] = b0 * m02 + b1 * m12 + b2 * m22
+
+
+@njit(cache=True, inline="always")
 def _matmul(A, B, out):
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
-@njit(cache=True)
-def _yx_of_local(B, v):
-    """(phi_y, phi_x) with Ry Rx e_z = B^T v."""
-    lx = B[0, 0] * v[0] + B[1, 0] * v[1] + B[2, 0] * v[2]
-    ly = B[0, 1] * v[0] + B[1, 1] * v[1] + B[2, 1] * v[2]
-    lz = B[0, 2] * v[0] + B[1, 2] * v[1] + B[2, 2] * v[2]
+@njit(cache=True, inline="always")
+def _matmul_twist(A, twist_R, k, out):
+    """out = A @ twist_R[k] (a rotation about z: its third column is e_z)."""
+    c, s = twist_R[k, 0, 0], twist_R[k, 1, 0]
+    for i in range(3):
+        a0, a1 = A[i, 0], A[i, 1]
+        out[i, 0] = a0 * c + a1 * s
+        out[i, 1] = a1 * c - a0 * s
+        out[i, 2] = A[i, 2]
+
+
+@njit(cache=True, inline="always")
+def _local(B, v, out):
+    """out = B^T v."""
+    out[0] = B[0, 0] * v[0] + B[1, 0] * v[1] + B[2, 0] * v[2]
+    out[1] = B[0, 1] * v[0] + B[1, 1] * v[1] + B[2, 1] * v[2]
+    out[2] = B[0, 2] * v[0] + B[1, 2] * v[1] + B[2, 2] * v[2]
+
+
+@njit(cache=True, inline="always")
+def _yx_angles(lx, ly, lz):
+    """(phi_y, phi_x) with Ry Rx e_z = l (geometry.yx_angles_of_direction)."""
     ly = min(1.0, max(-1.0, ly))
     return math.atan2(lx, lz), -math.asin(ly)
 
 
-@njit(cache=True)
-def _cross(a, b, out):
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
+@njit(cache=True, inline="always")
+def _angle(a, b):
+    c0 = a[1] * b[2] - a[2] * b[1]
+    c1 = a[2] * b[0] - a[0] * b[2]
+    c2 = a[0] * b[1] - a[1] * b[0]
+    dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), dot)
 
 
-@njit(cache=True)
-def _angle(a, b, tmp):
-    _cross(a, b, tmp)
-    return math.atan2(
-        math.sqrt(tmp[0] * tmp[0] + tmp[1] * tmp[1] + tmp[2] * tmp[2]),
-        a[0] * b[0] + a[1] * b[1] + a[2] * b[2],
-    )
-
-
-@njit(cache=True)
-def _bend_axis(fixed, candidate, h):
-    _cross(fixed, candidate, h)
-    n = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-    if n > 1e-14:
-        h /= n
-        return
-    if abs(fixed[0]) < 0.9:
-        hx, hy, hz = 1.0, 0.0, 0.0
-    else:
-        hx, hy, hz = 0.0, 1.0, 0.0
-    h[0] = fixed[1] * hz - fixed[2] * hy
-    h[1] = fixed[2] * hx - fixed[0] * hz
-    h[2] = fixed[0] * hy - fixed[1] * hx
-    n = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-    h /= n
-
-
-@njit(cache=True)
-def _rotate(fixed, h, theta, out):
-    c, s = math.cos(theta), math.sin(theta)
+@njit(cache=True, inline="always")
+def _rotate(fixed, h, c, s, out):
+    """``fixed`` turned about the unit axis h (normal to it) by the angle (cos c, sin s)."""
     out[0] = c * fixed[0] + s * (h[1] * fixed[2] - h[2] * fixed[1])
     out[1] = c * fixed[1] + s * (h[2] * fixed[0] - h[0] * fixed[2])
     out[2] = c * fixed[2] + s * (h[0] * fixed[1] - h[1] * fixed[0])
 
 
-@njit(cache=True)
-def _align_z(R, z_new, out):
-    """R turned by the smallest rotation taking its z axis onto z_new (geometry.align_z)."""
+@njit(cache=True, inline="always")
+def _local_aligned(R, z_new, v, tmp, out):
+    """out = align_z(R, z_new)^T v: v in the frame R turned by the smallest rotation that
+    takes its z axis onto z_new (geometry.align_z).
+
+    With a = z x z_new (|a| = sin, c = cos of the turn) the turn's transpose takes v to
+    c v - a x v + (a.v) / (1 + c) a, Rodrigues' formula without a square root.
+    """
     z0, z1, z2 = R[0, 2], R[1, 2], R[2, 2]
     a0 = z1 * z_new[2] - z2 * z_new[1]
     a1 = z2 * z_new[0] - z0 * z_new[2]
     a2 = z0 * z_new[1] - z1 * z_new[0]
-    s = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     c = z0 * z_new[0] + z1 * z_new[1] + z2 * z_new[2]
-    if s < 1e-15:
-        if c > 0:
-            out[:, :] = R
-        else:  # R @ rot_x(pi)
-            for i in range(3):
-                out[i, 0] = R[i, 0]
-                out[i, 1] = -R[i, 1]
-                out[i, 2] = -R[i, 2]
+    if a0 * a0 + a1 * a1 + a2 * a2 < 1e-30:  # parallel: R itself, or R @ rot_x(pi) when opposite
+        _local(R, v, out)
+        if c <= 0:
+            out[1], out[2] = -out[1], -out[2]
         return
-    k0, k1, k2 = a0 / s, a1 / s, a2 / s
-    t = 1.0 - c
-    # M = I + s K + (1 - c) K^2 (Rodrigues), K the cross-product matrix of k
-    m00, m01, m02 = 1.0 + t * (-k2 * k2 - k1 * k1), -s * k2 + t * (k0 * k1), s * k1 + t * (k0 * k2)
-    m10, m11, m12 = s * k2 + t * (k0 * k1), 1.0 + t * (-k2 * k2 - k0 * k0), -s * k0 + t * (k1 * k2)
-    m20, m21, m22 = -s * k1 + t * (k0 * k2), s * k0 + t * (k1 * k2), 1.0 + t * (-k1 * k1 - k0 * k0)
-    for j in range(3):
-        r0, r1, r2 = R[0, j], R[1, j], R[2, j]
-        out[0, j] = m00 * r0 + m01 * r1 + m02 * r2
-        out[1, j] = m10 * r0 + m11 * r1 + m12 * r2
-        out[2, j] = m20 * r0 + m21 * r1 + m22 * r2
+    av = (a0 * v[0] + a1 * v[1] + a2 * v[2]) / (1.0 + c)
+    tmp[0] = c * v[0] - (a1 * v[2] - a2 * v[1]) + av * a0
+    tmp[1] = c * v[1] - (a2 * v[0] - a0 * v[2]) + av * a1
+    tmp[2] = c * v[2] - (a0 * v[1] - a1 * v[0]) + av * a2
+    _local(R, tmp, out)
 
 
-@njit(cache=True)
-def _legs_margin(k, B, moving, params, rules, F, work):
-    """Smallest margin of module k's enforced leg rules (constraints.module_leg_margins)."""
-    d, r_b, r_m = params[k, 0], params[k, 1], params[k, 2]
-    lmin, lmax, umax, smax, g0 = (
-        params[k, 3],
-        params[k, 4],
-        params[k, 5],
-        params[k, 6],
-        params[k, 7],
-    )
-    phi_y, phi_x = _yx_of_local(B, moving)
-    _ry_rx(phi_y, phi_x, work)
-    _matmul(B, work, F)
-    best = math.inf
-    sg, cg = math.sin(g0), math.cos(g0)
+@njit(cache=True, inline="always")
+def _legs_fit(k, lx, ly, lz, params, rules):
+    """Whether module k's enforced leg rules hold (constraints.module_leg_margins >= 0).
+
+    ``l`` is the unit direction of the module's next link in its own base frame: a module's
+    legs are fixed in that frame, so Eq. (5), (20-22) and (24-25) are evaluated there, as
+    geometry.leg_values_local does. Limits are compared as sines and cosines, unnormalised:
+    |asin(y/|w|)| <= u_max is |y| <= sin(u_max) |w| (u_max <= pi/2), |atan2(x, z)| <= u_max
+    is z sin(u_max) >= |x| cos(u_max), and acos(c/|w|) <= s_max is c >= cos(s_max) |w|.
+    """
+    p = params[k]
+    d, r_b, r_m = p[D], p[R_BASE], p[R_MOVING]
+    # the moving frame M = Ry(phi_y) Rx(phi_x) with M e_z = l (see _turned_frame)
+    cx = math.sqrt(lx * lx + lz * lz)
+    if cx > 0.0:
+        cy, sy = lz / cx, lx / cx
+    else:
+        cy, sy = 1.0, 0.0
+    sx = -ly
+    m00, m01 = cy, sy * sx
+    m11 = cx
+    m20, m21 = -sy, cy * sx
+    sg, cg = p[SIN_GAMMA0], p[COS_GAMMA0]
+    su, cu = p[SIN_U_MAX], p[COS_U_MAX]
     for i in range(3):
-        cb, sb = math.cos(_BETA[i]), math.sin(_BETA[i])
-        # b = r_b B u, a = d B e_z + r_m F u
-        w0 = d * B[0, 2] + r_m * (F[0, 0] * cb + F[0, 1] * sb) - r_b * (B[0, 0] * cb + B[0, 1] * sb)
-        w1 = d * B[1, 2] + r_m * (F[1, 0] * cb + F[1, 1] * sb) - r_b * (B[1, 0] * cb + B[1, 1] * sb)
-        w2 = d * B[2, 2] + r_m * (F[2, 0] * cb + F[2, 1] * sb) - r_b * (B[2, 0] * cb + B[2, 1] * sb)
+        cb, sb = _COS_BETA[i], _SIN_BETA[i]
+        # M u with u = (cb, sb, 0); the leg w = d e_z + r_m M u - r_b u
+        a0, a1, a2 = m00 * cb + m01 * sb, m11 * sb, m20 * cb + m21 * sb
+        w0 = r_m * a0 - r_b * cb
+        w1 = r_m * a1 - r_b * sb
+        w2 = d + r_m * a2
         length = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        if rules[0]:
-            best = min(best, length - lmin, lmax - length)
-        w0, w1, w2 = w0 / length, w1 / length, w2 / length
+        if rules[0] and (length < p[LEG_MIN] or length > p[LEG_MAX]):
+            return False
         if rules[1]:
-            # U-joint frame R_u = B Rz(beta + pi): columns -(B0 cb + B1 sb), (B0 sb - B1 cb), B2
-            lx = -(
-                (B[0, 0] * cb + B[0, 1] * sb) * w0
-                + (B[1, 0] * cb + B[1, 1] * sb) * w1
-                + (B[2, 0] * cb + B[2, 1] * sb) * w2
-            )
-            ly = (
-                (B[0, 0] * sb - B[0, 1] * cb) * w0
-                + (B[1, 0] * sb - B[1, 1] * cb) * w1
-                + (B[2, 0] * sb - B[2, 1] * cb) * w2
-            )
-            lz = B[0, 2] * w0 + B[1, 2] * w1 + B[2, 2] * w2
-            ly = min(1.0, max(-1.0, ly))
-            u_phi_y, u_phi_x = math.atan2(lx, lz), -math.asin(ly)
-            best = min(best, umax - abs(u_phi_x), umax - abs(u_phi_y))
+            # the leg in its U-joint frame Rz(beta + pi): x towards the centre, z normal
+            ux = -(cb * w0 + sb * w1)
+            uy = sb * w0 - cb * w1
+            if abs(uy) > su * length or w2 * su < abs(ux) * cu:
+                return False
         if rules[2]:
-            s0 = -sg * cb * F[0, 0] - sg * sb * F[0, 1] + cg * F[0, 2]
-            s1 = -sg * cb * F[1, 0] - sg * sb * F[1, 1] + cg * F[1, 2]
-            s2 = -sg * cb * F[2, 0] - sg * sb * F[2, 1] + cg * F[2, 2]
-            dot = min(1.0, max(-1.0, s0 * w0 + s1 * w1 + s2 * w2))
-            best = min(best, smax - math.acos(dot))
-    return best
+            # the socket axis M s_local, s_local = (-sg cb, -sg sb, cg)
+            dot = cg * (lx * w0 + ly * w1 + lz * w2) - sg * (a0 * w0 + a1 * w1 + a2 * w2)
+            if dot < p[COS_S_MAX] * length:
+                return False
+    return True
 
 
-@njit(cache=True)
-def _margin_at(k, fixed, h, theta, align, B_legs, params, rules, S):
-    """Module k's leg margin when the new link is ``fixed`` turned by theta about h."""
-    Bk, F, work, new = S[2:5], S[5:8], S[8:11], S[11]
-    _rotate(fixed, h, theta, new)
+@njit(cache=True, inline="always")
+def _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
+    """Whether module k's legs fit when the new link is ``fixed`` turned by (c, s) about h."""
+    tmp, new, loc = S[1], S[2], S[3]
+    _rotate(fixed, h, c, s, new)
     if align:  # forward pass: base frame carried over, moving direction = fixed
-        _align_z(B_legs, new, Bk)
-        return _legs_margin(k, Bk, fixed, params, rules, F, work)
-    return _legs_margin(k, B_legs, new, params, rules, F, work)
+        _local_aligned(B_legs, new, fixed, tmp, loc)
+    else:  # backward pass: base frame known, moving direction = the new link
+        _local(B_legs, new, loc)
+    return _legs_fit(k, loc[0], loc[1], loc[2], params, rules)
+
+
+@njit(cache=True, inline="always")
+def _within(k, fixed, candidate, use_legs, params):
+    """Whether the bend from ``fixed`` to ``candidate`` (unit vectors) needs no limiting:
+    within module k's cone and, if the legs are checked, within its safe bend."""
+    dot = fixed[0] * candidate[0] + fixed[1] * candidate[1] + fixed[2] * candidate[2]
+    return dot >= (params[k, COS_FAST] if use_legs else params[k, COS_THETA_MAX])
 
 
 @njit(cache=True)
-def _limit(
-    k,
-    fixed,
-    candidate,
-    out,
-    theta_max,
-    use_legs,
-    B_legs,
-    align,
-    params,
-    rules,
-    delta,
-    S,
-):
+def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, S):
     """The cone rule and the Delta-theta leg rule for module k (fabrik._Chain._limit).
 
-    With ``align``, the module's base frame is ``B_legs`` turned onto the new direction and
-    the moving direction is ``fixed`` (forward pass); otherwise the base frame is ``B_legs``
-    and the moving direction is the new one (backward pass).
+    With ``align``, the module's base frame is ``Bs[k]`` turned onto the new direction and
+    the moving direction is ``fixed`` (forward pass); otherwise the base frame is ``Bs[k]``
+    and the moving direction is the new one (backward pass). ``fixed`` and ``candidate``
+    are unit vectors. The common case, a bend within the cone and the safe bend, touches
+    no array view (each would cost a reference count).
     """
-    h, tmp = S[0], S[1]
-    theta = _angle(fixed, candidate, tmp)
-    _bend_axis(fixed, candidate, h)
-    limited = min(theta, theta_max[k])
-    if use_legs and _margin_at(k, fixed, h, limited, align, B_legs, params, rules, S) < 0.0:
-        low = max(limited - delta, 0.0)
-        while _margin_at(k, fixed, h, low, align, B_legs, params, rules, S) < 0.0 and low > 0.0:
-            low = max(low - delta, 0.0)
-        limited = low
-    if limited == theta:
-        out[:] = candidate
+    dot = fixed[0] * candidate[0] + fixed[1] * candidate[1] + fixed[2] * candidate[2]
+    p = params[k]
+    B_legs = Bs[k]
+    c0 = fixed[1] * candidate[2] - fixed[2] * candidate[1]
+    c1 = fixed[2] * candidate[0] - fixed[0] * candidate[2]
+    c2 = fixed[0] * candidate[1] - fixed[1] * candidate[0]
+    cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    h = S[0]
+    if cn > 1e-14:  # the bend axis h = fixed x candidate (Eq. 17, 19)
+        h[0], h[1], h[2] = c0 / cn, c1 / cn, c2 / cn
+    else:  # opposite: a deterministic axis normal to `fixed` (fabrik._bend_axis)
+        if abs(fixed[0]) < 0.9:
+            hx, hy, hz = 1.0, 0.0, 0.0
+        else:
+            hx, hy, hz = 0.0, 1.0, 0.0
+        h[0] = fixed[1] * hz - fixed[2] * hy
+        h[1] = fixed[2] * hx - fixed[0] * hz
+        h[2] = fixed[0] * hy - fixed[1] * hx
+        hn = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+        h[0], h[1], h[2] = h[0] / hn, h[1] / hn, h[2] / hn
+    # the cone rule: beyond theta_max, rotate by theta_max about h; (c, s) is the bend's
+    # cosine and sine (the candidate's own: dot and |fixed x candidate| of unit vectors)
+    at_max = dot < p[COS_THETA_MAX]
+    if at_max:
+        c, s = p[COS_THETA_MAX], p[SIN_THETA_MAX]
     else:
-        _rotate(fixed, h, limited, out)
+        c, s = dot, cn
+    changed = at_max
+    if (
+        use_legs
+        and (not at_max or p[THETA_MAX] > p[SAFE])
+        and not _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S)
+    ):
+        # theta <- theta - delta until the legs fit; (c, s) follow by the angle-difference
+        # formulas, and directly where the step is clipped at 0
+        low = (p[THETA_MAX] if at_max else math.atan2(cn, dot)) - delta
+        cd, sd = math.cos(delta), math.sin(delta)
+        while True:
+            if low <= 0.0:
+                low, c, s = 0.0, 1.0, 0.0
+            else:
+                c, s = c * cd + s * sd, s * cd - c * sd
+            if low <= p[SAFE] or _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
+                break
+            low -= delta
+        changed = True
+    if changed:
+        _rotate(fixed, h, c, s, out)
+    else:
+        out[:] = candidate
+
+
+@njit(cache=True)
+def twist_rotations(twists):
+    """Rz(twist) of each module's base frame, (n, 3, 3)."""
+    n = twists.shape[0]
+    twist_R = np.zeros((n, 3, 3))
+    for k in range(n):
+        c, s = math.cos(twists[k]), math.sin(twists[k])
+        twist_R[k, 0, 0], twist_R[k, 0, 1] = c, -s
+        twist_R[k, 1, 0], twist_R[k, 1, 1] = s, c
+        twist_R[k, 2, 2] = 1.0
+    return twist_R
+
+
+@njit(cache=True)
+def _workspace(n):
+    """Work arrays of one run: frames (n, 3, 3), bends and points, and 3x3 / 3-vector scratch."""
+    return np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
 
 
 @njit(cache=True)
 def fabrik_kernel(
     q0,
-    twists,
+    twist_R,
     params,
-    theta_max,
     target,
     normal,
     has_normal,
@@ -242,36 +350,70 @@ def fabrik_kernel(
     q_out,
     history,
 ):
-    """Run the iteration from q0; returns (iterations, status code, unreachable).
+    """Run the iteration from q0; returns (iterations, status code, unreachable, ||P_t - P_1||).
 
-    ``params[k] = (d, r_base, r_moving, leg_min, leg_max, leg_u_max, spherical_max, gamma0)``.
-    ``q_out`` (2n,) receives the joint angles, ``history`` (max_iter,) the tip errors.
+    ``twist_R`` (n, 3, 3) are the modules' twists (:func:`twist_rotations`), ``params``
+    (n, N_PARAMS) each module's geometry and limits (:func:`module_params`). ``q_out`` (2n,)
+    receives the joint angles, ``history`` (max_iter,) the tip errors.
     """
-    n = twists.shape[0]
-    d = params[:, 0]
-    twist_R = np.zeros((n, 3, 3))
-    for k in range(n):
-        c, s = math.cos(twists[k]), math.sin(twists[k])
-        twist_R[k, 0, 0], twist_R[k, 0, 1] = c, -s
-        twist_R[k, 1, 0], twist_R[k, 1, 1] = s, c
-        twist_R[k, 2, 2] = 1.0
-    Bs = np.empty((n, 3, 3))
-    P = np.zeros((n + 1, 3))
-    old = np.empty((n + 1, 3))
-    R = np.eye(3)
-    tmpR = np.empty((3, 3))
-    rot = np.empty((3, 3))
-    S = np.empty((12, 3))  # scratch vectors and 3x3 blocks for _limit
-    S3 = S.reshape(12, 3)
-    u = np.empty(3)
-    cand = np.empty(3)
-    v = np.empty(3)
-    fixed = np.empty(3)
-    nxt = np.empty(3)
-    end = np.empty(3)
+    return _run(
+        q0,
+        twist_R,
+        params,
+        target,
+        normal,
+        has_normal,
+        tol,
+        normal_tol,
+        max_iter,
+        constrained,
+        legs_on,
+        legs_forward,
+        rules,
+        delta,
+        stall_iterations,
+        reach,
+        p1,
+        q_out,
+        history,
+        _workspace(twist_R.shape[0]),
+    )
+
+
+@njit(cache=True)
+def _run(
+    q0,
+    twist_R,
+    params,
+    target,
+    normal,
+    has_normal,
+    tol,
+    normal_tol,
+    max_iter,
+    constrained,
+    legs_on,
+    legs_forward,
+    rules,
+    delta,
+    stall_iterations,
+    reach,
+    p1,
+    q_out,
+    history,
+    workspace,
+):
+    n = twist_R.shape[0]
+    Bs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
+    R, tmpR, rot = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    S = np.empty((4, 3))  # scratch for _limit: the bend axis and three vectors
+    u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    cand, loc = np.empty(3), np.empty(3)
 
     def start_chain(qs):
-        Rl = np.eye(3)
+        Rl = R
+        Rl[:, :] = 0.0
+        Rl[0, 0], Rl[1, 1], Rl[2, 2] = 1.0, 1.0, 1.0
         for k in range(n):
             _matmul(Rl, twist_R[k], tmpR)
             Bs[k] = tmpR
@@ -279,19 +421,21 @@ def fabrik_kernel(
             _matmul(tmpR, rot, Rl)
         P[0, :] = 0.0
         for k in range(n):
+            dk = params[k, D]
             for i in range(3):
-                P[k + 1, i] = P[k, i] + d[k] * Bs[k, i, 2]
+                P[k + 1, i] = P[k, i] + dk * Bs[k, i, 2]
 
+    q_out[:] = q0
     start_chain(q0)
     dt0 = target[0] - p1[0]
     dt1 = target[1] - p1[1]
     dt2 = target[2] - p1[2]
-    unreachable = math.sqrt(dt0 * dt0 + dt1 * dt1 + dt2 * dt2) > reach
+    distance = math.sqrt(dt0 * dt0 + dt1 * dt1 + dt2 * dt2)  # ||P_t - P_1||, Eq. (6)-(7)
+    unreachable = distance > reach
     e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]
     err = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     if err <= tol and not unreachable:
-        q_out[:] = q0
-        return 0, CONVERGED, unreachable
+        return 0, CONVERGED, unreachable, distance
     # a straight chain aimed along its own axis: start slightly bent (fabrik._collinear)
     straight = True
     a0, a1, a2 = Bs[0, 0, 2], Bs[0, 1, 2], Bs[0, 2, 2]
@@ -311,113 +455,85 @@ def fabrik_kernel(
     best_err, since_best = err, 0
     status = MAX_ITERATIONS
     iterations = 0
-    end[0], end[1], end[2] = 0.0, 0.0, 1.0
     for _ in range(max_iter):
         # ---- forward iteration, Eq. (8)-(10) with (16)-(17)
-        old[:, :] = P
-        P[n, :] = target
-        have_nxt = has_normal
-        if has_normal:
-            nxt[:] = normal
-        for j in range(n, 1, -1):
+        for j in range(n + 1):
             for i in range(3):
-                v[i] = P[j, i] - old[j - 1, i]
-            nv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                old[j, i] = P[j, i]
+        for i in range(3):
+            P[n, i] = target[i]
+            P[0, i] = 0.0
+            if has_normal:
+                nxt[i] = normal[i]
+        have_nxt = has_normal
+        for j in range(n, 1, -1):
+            v0 = P[j, 0] - old[j - 1, 0]
+            v1 = P[j, 1] - old[j - 1, 1]
+            v2 = P[j, 2] - old[j - 1, 2]
+            nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             if nv > 1e-14:
-                u[0], u[1], u[2] = v[0] / nv, v[1] / nv, v[2] / nv
+                u[0], u[1], u[2] = v0 / nv, v1 / nv, v2 / nv
             elif have_nxt:
-                u[:] = nxt
+                u[0], u[1], u[2] = nxt[0], nxt[1], nxt[2]
             else:
                 u[0], u[1], u[2] = Bs[j - 1, 0, 2], Bs[j - 1, 1, 2], Bs[j - 1, 2, 2]
             if have_nxt and constrained:
-                fixed[:] = nxt
-                cand[:] = u
-                _limit(
-                    j - 1,
-                    fixed,
-                    cand,
-                    u,
-                    theta_max,
-                    legs_forward,
-                    Bs[j - 1],
-                    True,
-                    params,
-                    rules,
-                    delta,
-                    S3,
-                )
+                if not _within(j - 1, nxt, u, legs_forward, params):
+                    cand[0], cand[1], cand[2] = u[0], u[1], u[2]
+                    _limit(j - 1, nxt, cand, u, legs_forward, Bs, True, params, rules, delta, S)
+            dk = params[j - 1, D]
             for i in range(3):
-                P[j - 1, i] = P[j, i] - d[j - 1] * u[i]
-            nxt[:] = u
+                P[j - 1, i] = P[j, i] - dk * u[i]
+                nxt[i] = u[i]
             have_nxt = True
-        P[0, :] = 0.0
         # ---- backward iteration, Eq. (11)-(13) with (18)-(19)
-        P[1, 0], P[1, 1], P[1, 2] = 0.0, 0.0, d[0]
-        R[:, :] = twist_R[0]
+        P[1, 0], P[1, 1], P[1, 2] = 0.0, 0.0, params[0, D]
+        for i in range(3):
+            for m in range(3):
+                R[i, m] = twist_R[0, i, m]
         for j in range(2, n + 1):
             k = j - 2
-            Bs[k] = R
+            for i in range(3):
+                for m in range(3):
+                    Bs[k, i, m] = R[i, m]
             fixed[0], fixed[1], fixed[2] = R[0, 2], R[1, 2], R[2, 2]
-            for i in range(3):
-                v[i] = P[j, i] - P[j - 1, i]
-            nv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            v0 = P[j, 0] - P[j - 1, 0]
+            v1 = P[j, 1] - P[j - 1, 1]
+            v2 = P[j, 2] - P[j - 1, 2]
+            nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             if nv > 1e-14:
-                u[0], u[1], u[2] = v[0] / nv, v[1] / nv, v[2] / nv
+                u[0], u[1], u[2] = v0 / nv, v1 / nv, v2 / nv
             else:
-                u[:] = fixed
+                u[0], u[1], u[2] = fixed[0], fixed[1], fixed[2]
             if constrained:
-                cand[:] = u
-                _limit(
-                    k,
-                    fixed,
-                    cand,
-                    u,
-                    theta_max,
-                    legs_on,
-                    R,
-                    False,
-                    params,
-                    rules,
-                    delta,
-                    S3,
-                )
+                if not _within(k, fixed, u, legs_on, params):
+                    cand[0], cand[1], cand[2] = u[0], u[1], u[2]
+                    _limit(k, fixed, cand, u, legs_on, Bs, False, params, rules, delta, S)
+            dk = params[j - 1, D]
             for i in range(3):
-                P[j, i] = P[j - 1, i] + d[j - 1] * u[i]
-            phi_y, phi_x = _yx_of_local(R, u)
-            q_out[2 * k], q_out[2 * k + 1] = phi_y, phi_x
-            _ry_rx(phi_y, phi_x, rot)
-            _matmul(R, rot, tmpR)
-            _matmul(tmpR, twist_R[k + 1], R)
-        Bs[n - 1] = R
+                P[j, i] = P[j - 1, i] + dk * u[i]
+            _local(R, u, loc)
+            L[k, 0], L[k, 1], L[k, 2] = loc[0], loc[1], loc[2]
+            _turned_frame(R, loc[0], loc[1], loc[2], tmpR)
+            _matmul_twist(tmpR, twist_R, k + 1, R)
+        for i in range(3):
+            for m in range(3):
+                Bs[n - 1, i, m] = R[i, m]
         end[0], end[1], end[2] = R[0, 2], R[1, 2], R[2, 2]
         if has_normal:
-            fixed[:] = end
-            if constrained:
-                _limit(
-                    n - 1,
-                    fixed,
-                    normal,
-                    end,
-                    theta_max,
-                    legs_on,
-                    R,
-                    False,
-                    params,
-                    rules,
-                    delta,
-                    S3,
-                )
+            fixed[0], fixed[1], fixed[2] = end[0], end[1], end[2]
+            if not constrained or _within(n - 1, fixed, normal, legs_on, params):
+                end[0], end[1], end[2] = normal[0], normal[1], normal[2]
             else:
-                end[:] = normal
-        phi_y, phi_x = _yx_of_local(R, end)
-        q_out[2 * n - 2], q_out[2 * n - 1] = phi_y, phi_x
+                _limit(n - 1, fixed, normal, end, legs_on, Bs, False, params, rules, delta, S)
+        _local(R, end, loc)
+        L[n - 1, 0], L[n - 1, 1], L[n - 1, 2] = loc[0], loc[1], loc[2]
         # ---- stop test (Fig. 8)
         e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]
         err = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         history[iterations] = err
         iterations += 1
-        n_err = _angle(end, normal, v) if has_normal else 0.0
-        if err <= tol and n_err <= normal_tol:
+        if err <= tol and (not has_normal or _angle(end, normal) <= normal_tol):
             status = CONVERGED
             break
         if err < best_err * (1.0 - 1e-12):
@@ -427,15 +543,17 @@ def fabrik_kernel(
             if since_best >= stall_iterations:
                 status = STALLED
                 break
-    return iterations, status, unreachable
+    if iterations > 0:  # the joint angles of the last backward pass
+        for k in range(n):
+            q_out[2 * k], q_out[2 * k + 1] = _yx_angles(L[k, 0], L[k, 1], L[k, 2])
+    return iterations, status, unreachable, distance
 
 
 @njit(cache=True)
 def fabrik_batch(
     q0s,
-    twists,
+    twist_R,
     params,
-    theta_max,
     positions,
     normals,
     has_normal,
@@ -459,14 +577,13 @@ def fabrik_batch(
     """:func:`fabrik_kernel` over N targets in order; with ``chain`` each target after the
     first starts from the previous answer (a path), otherwise from its row of ``q0s``."""
     history = np.empty(max_iter)
-    q = np.empty(q0s.shape[1])
+    workspace = _workspace(twist_R.shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
-        it, code, unr = fabrik_kernel(
+        it, code, unr, _ = _run(
             start,
-            twists,
+            twist_R,
             params,
-            theta_max,
             positions[i],
             normals[i],
             has_normal,
@@ -481,10 +598,10 @@ def fabrik_batch(
             stall_iterations,
             reach,
             p1,
-            q,
+            q_out[i],
             history,
+            workspace,
         )
-        q_out[i] = q
         iterations[i] = it
         codes[i] = code
         unreachable[i] = unr

@@ -27,12 +27,13 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import LEG_KINDS, module_leg_margins
+from hretr_bench.constraints import LEG_KINDS, module_leg_margins, safe_bend_rad
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from solvers import _fabrik_kernel as _kernel
@@ -92,10 +93,14 @@ class FabrikSettings:
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:
+        if not options:
+            return _DEFAULT_SETTINGS
         if "leg_rules" in options:
             options["leg_rules"] = tuple(options["leg_rules"])
         return settings_from_options(cls, "fabrik", options)
 
+
+_DEFAULT_SETTINGS = FabrikSettings()
 
 # Bend added to every joint of a straight start whose target lies on the chain's axis
 # (one value for both implementations).
@@ -358,24 +363,11 @@ def kernel_arrays(robot) -> dict:
     arrays = _ROBOT_ARRAYS.get(robot)
     if arrays is None:
         params = np.array(
-            [
-                [
-                    m.link_length_m,
-                    m.r_base_m,
-                    m.r_moving_m,
-                    m.leg_min_m,
-                    m.leg_max_m,
-                    m.leg_u_max_rad,
-                    m.spherical_max_rad,
-                    m.gamma0_rad,
-                ]
-                for m in robot.modules
-            ]
+            [_kernel.module_params(m, safe_bend_rad(m)) for m in robot.modules], dtype=float
         )
         arrays = {
-            "twists": robot.twists_rad.copy(),
+            "twist_R": _kernel.twist_rotations(robot.twists_rad),
             "params": params,
-            "theta_max": robot.theta_max_rad.copy(),
             "reach": robot.reach_m,
             "p1": robot.p1_m,
         }
@@ -383,10 +375,12 @@ def kernel_arrays(robot) -> dict:
     return arrays
 
 
+@lru_cache(maxsize=64)
 def kernel_flags(constraints: bool, settings: FabrikSettings) -> tuple:
     """(legs_on, legs_forward, rules) of the compiled kernel, as ``_Chain`` derives them."""
     legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
     rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
+    rules.setflags(write=False)
     return legs_on, legs_on and settings.variant == "both", rules
 
 
@@ -398,11 +392,10 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     normal = problem.target.normal if has_normal else np.zeros(3)
     q = np.empty(robot.nq)
     history = np.empty(problem.max_iter)
-    iterations, code, unreachable = _kernel.fabrik_kernel(
+    iterations, code, unreachable, d_t = _kernel.fabrik_kernel(
         problem.q0,
-        a["twists"],
+        a["twist_R"],
         a["params"],
-        a["theta_max"],
         problem.target.position,
         normal,
         has_normal,
@@ -421,7 +414,6 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
         history,
     )
     status = Status.UNREACHABLE if unreachable else KERNEL_STATUS[code]
-    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
     return SolverOutput(
         q=q,
         iterations=int(iterations),

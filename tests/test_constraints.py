@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot
-from hretr_bench.constraints import module_worst_margins
+from hretr_bench.constraints import (
+    SAFE_BEND_BACKOFF_RAD,
+    SAFE_BEND_STEP_RAD,
+    module_leg_margins,
+    module_worst_margins,
+    safe_bend_rad,
+)
+from hretr_bench.geometry import leg_values_local
 
 
 def test_past_theta_max_names_the_module(robot):
@@ -84,3 +91,42 @@ def test_vectorised_module_margins_equal_check(robot, rng):
             )
             got = module_worst_margins(m, [q[2 * k]], [q[2 * k + 1]])[0]
             assert got == pytest.approx(expected, abs=1e-12)
+
+
+def _leg_margins(module, theta, psi):
+    """Smallest leg margin (length, leg U, spherical) of bends theta towards psi, (N,)."""
+    lx, ly, lz = np.sin(theta) * np.cos(psi), np.sin(theta) * np.sin(psi), np.cos(theta)
+    lengths, leg_u, spherical = leg_values_local(
+        module.link_length_m,
+        module.r_base_m,
+        module.r_moving_m,
+        module.gamma0_rad,
+        np.arctan2(lx, lz),
+        -np.arcsin(ly),
+    )
+    margins = module_leg_margins(module, lengths, leg_u, spherical)  # elementwise, (N, ...)
+    return np.min([m.reshape(theta.size, -1).min(axis=1) for m in margins.values()], axis=0)
+
+
+@pytest.mark.parametrize("module", [*Robot.paper().modules, Robot.uniform(3).modules[0]])
+def test_safe_bend_holds_every_limit_and_is_not_far_below_the_first_failure(module, rng):
+    safe = safe_bend_rad(module)
+    assert 0.0 < safe <= module.theta_max_rad
+    # every bend up to it, in any direction, holds every limit (random, off the grid)
+    theta = safe * np.sqrt(rng.random(200_000))
+    theta[:1000] = safe
+    psi = rng.uniform(0.0, 2.0 * np.pi, theta.size)
+    assert np.min(_leg_margins(module, theta, psi)) >= 0.0
+    if safe < module.theta_max_rad:
+        # and a bend one step and the back-off beyond it fails in some direction
+        beyond = safe + SAFE_BEND_STEP_RAD + SAFE_BEND_BACKOFF_RAD + 1e-9
+        psi = np.linspace(0.0, 2.0 * np.pi, 3600, endpoint=False)
+        assert np.min(_leg_margins(module, np.full(psi.size, beyond), psi)) < 0.0
+
+
+def test_safe_bend_of_the_paper_modules(robot):
+    # modules 4-6 fit every bend up to theta_max; the wide base platforms of 1-3 do not
+    safe = np.degrees([safe_bend_rad(m) for m in robot.modules])
+    assert np.all(safe[3:] == np.degrees(robot.theta_max_rad[3:]))
+    assert np.all(safe[:3] < np.degrees(robot.theta_max_rad[:3]))
+    assert safe[0] < safe[1] < safe[2]
