@@ -129,13 +129,20 @@ def evaluate(
     leg_max = np.array([m.leg_max_m for m in mods])
     u_max = np.array([m.leg_u_max_rad for m in mods])
     s_max = np.array([m.spherical_max_rad for m in mods])
-    per_module = [
-        module_leg_margins(m, legs[k], leg_u[k], spherical[k]) for k, m in enumerate(mods)
-    ]
-    margins = {"central_u": theta_max - theta}
-    margins.update({kind: np.stack([pm[kind] for pm in per_module]) for kind in LEG_KINDS})
+    margins = {
+        "central_u": theta_max - theta,
+        "leg_length": np.minimum(legs - leg_min[:, None], leg_max[:, None] - legs),
+        "leg_u": u_max[:, None, None] - np.abs(leg_u),
+        "spherical": s_max[:, None] - spherical,
+    }  # module_leg_margins of every module at once
     violations: list[Violation] = []
-    for k in range(len(mods)):
+    broken = (
+        np.min(margins["central_u"]) < -angle_tol_rad
+        or np.min(margins["leg_length"]) < -length_tol_m
+        or np.min(margins["leg_u"]) < -angle_tol_rad
+        or np.min(margins["spherical"]) < -angle_tol_rad
+    )
+    for k in range(len(mods) if broken else 0):
         if margins["central_u"][k] < -angle_tol_rad:
             violations.append(
                 Violation("central_u", k + 1, None, theta[k], theta_max[k], margins["central_u"][k])

@@ -16,6 +16,8 @@ Joint angles ``q`` are ordered as the Pinocchio model's joints: ``q[2k] = phi_y`
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # Leg attachment angles on every platform, the paper's beta of Eq. (24).
@@ -231,12 +233,19 @@ def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
     return (np.eye(3) + s * K + (1.0 - c) * (K @ K)) @ R
 
 
+def cross3(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, without its general-case overhead (~10x faster)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def tangent_basis(n: np.ndarray) -> np.ndarray:
     """Two orthonormal vectors spanning the plane normal to unit ``n``, (2, 3)."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1)
-    return np.stack([t1, np.cross(n, t1)])
+    helper = (1.0, 0.0, 0.0) if abs(n[0]) < 0.9 else (0.0, 1.0, 0.0)
+    t1 = cross3(n, helper)
+    t1 /= math.sqrt(float(t1 @ t1))
+    return np.stack([t1, cross3(n, t1)])
 
 
 def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi_x):

@@ -8,11 +8,13 @@ constraint report computed by the shared Pinocchio model, never taken from the s
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from hretr_bench.constraints import ConstraintReport
+from hretr_bench.geometry import cross3
 from hretr_bench.target import Target
 
 
@@ -117,7 +119,8 @@ def normal_error_rad(normal: np.ndarray, target: Target) -> float | None:
         return None
     c = float(np.clip(np.dot(normal, target.normal), -1.0, 1.0))
     # atan2 of |cross| and dot stays accurate for tiny angles, where acos does not.
-    return float(np.arctan2(np.linalg.norm(np.cross(normal, target.normal)), c))
+    cross = cross3(normal, target.normal)
+    return float(np.arctan2(math.sqrt(float(cross @ cross)), c))
 
 
 def judge(

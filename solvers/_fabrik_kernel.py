@@ -34,42 +34,18 @@ import math
 import numpy as np
 from numba import njit
 
+from solvers._limits import (
+    COS_FAST,
+    COS_THETA_MAX,
+    SAFE,
+    SIN_THETA_MAX,
+    THETA_MAX,
+    D,
+    legs_fit,
+)
+
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
-_BETA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
-_COS_BETA = np.cos(_BETA)
-_SIN_BETA = np.sin(_BETA)
-
-# Columns of the per-module parameter array (fabrik.kernel_arrays builds it).
-D, R_BASE, R_MOVING, LEG_MIN, LEG_MAX, U_MAX, S_MAX, GAMMA0 = range(8)
-THETA_MAX, COS_THETA_MAX, SIN_THETA_MAX, SAFE, COS_FAST = range(8, 13)
-COS_GAMMA0, SIN_GAMMA0, SIN_U_MAX, COS_U_MAX, COS_S_MAX = range(13, 18)
-N_PARAMS = 18
-
-
-def module_params(module, safe_bend_rad: float) -> list[float]:
-    """One row of the kernel's parameter array (columns as named above)."""
-    theta_max = module.theta_max_rad
-    return [
-        module.link_length_m,
-        module.r_base_m,
-        module.r_moving_m,
-        module.leg_min_m,
-        module.leg_max_m,
-        module.leg_u_max_rad,
-        module.spherical_max_rad,
-        module.gamma0_rad,
-        theta_max,
-        math.cos(theta_max),
-        math.sin(theta_max),
-        safe_bend_rad,
-        math.cos(min(safe_bend_rad, theta_max)),
-        math.cos(module.gamma0_rad),
-        math.sin(module.gamma0_rad),
-        math.sin(module.leg_u_max_rad),
-        math.cos(module.leg_u_max_rad),
-        math.cos(module.spherical_max_rad),
-    ]
 
 
 @njit(cache=True, inline="always")
@@ -180,54 +156,6 @@ def _local_aligned(R, z_new, v, tmp, out):
 
 
 @njit(cache=True, inline="always")
-def _legs_fit(k, lx, ly, lz, params, rules):
-    """Whether module k's enforced leg rules hold (constraints.module_leg_margins >= 0).
-
-    ``l`` is the unit direction of the module's next link in its own base frame: a module's
-    legs are fixed in that frame, so Eq. (5), (20-22) and (24-25) are evaluated there, as
-    geometry.leg_values_local does. Limits are compared as sines and cosines, unnormalised:
-    |asin(y/|w|)| <= u_max is |y| <= sin(u_max) |w| (u_max <= pi/2), |atan2(x, z)| <= u_max
-    is z sin(u_max) >= |x| cos(u_max), and acos(c/|w|) <= s_max is c >= cos(s_max) |w|.
-    """
-    p = params[k]
-    d, r_b, r_m = p[D], p[R_BASE], p[R_MOVING]
-    # the moving frame M = Ry(phi_y) Rx(phi_x) with M e_z = l (see _turned_frame)
-    cx = math.sqrt(lx * lx + lz * lz)
-    if cx > 0.0:
-        cy, sy = lz / cx, lx / cx
-    else:
-        cy, sy = 1.0, 0.0
-    sx = -ly
-    m00, m01 = cy, sy * sx
-    m11 = cx
-    m20, m21 = -sy, cy * sx
-    sg, cg = p[SIN_GAMMA0], p[COS_GAMMA0]
-    su, cu = p[SIN_U_MAX], p[COS_U_MAX]
-    for i in range(3):
-        cb, sb = _COS_BETA[i], _SIN_BETA[i]
-        # M u with u = (cb, sb, 0); the leg w = d e_z + r_m M u - r_b u
-        a0, a1, a2 = m00 * cb + m01 * sb, m11 * sb, m20 * cb + m21 * sb
-        w0 = r_m * a0 - r_b * cb
-        w1 = r_m * a1 - r_b * sb
-        w2 = d + r_m * a2
-        length = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-        if rules[0] and (length < p[LEG_MIN] or length > p[LEG_MAX]):
-            return False
-        if rules[1]:
-            # the leg in its U-joint frame Rz(beta + pi): x towards the centre, z normal
-            ux = -(cb * w0 + sb * w1)
-            uy = sb * w0 - cb * w1
-            if abs(uy) > su * length or w2 * su < abs(ux) * cu:
-                return False
-        if rules[2]:
-            # the socket axis M s_local, s_local = (-sg cb, -sg sb, cg)
-            dot = cg * (lx * w0 + ly * w1 + lz * w2) - sg * (a0 * w0 + a1 * w1 + a2 * w2)
-            if dot < p[COS_S_MAX] * length:
-                return False
-    return True
-
-
-@njit(cache=True, inline="always")
 def _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
     """Whether module k's legs fit when the new link is ``fixed`` turned by (c, s) about h."""
     tmp, new, loc = S[1], S[2], S[3]
@@ -236,7 +164,7 @@ def _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
         _local_aligned(B_legs, new, fixed, tmp, loc)
     else:  # backward pass: base frame known, moving direction = the new link
         _local(B_legs, new, loc)
-    return _legs_fit(k, loc[0], loc[1], loc[2], params, rules)
+    return legs_fit(k, loc[0], loc[1], loc[2], params, rules)
 
 
 @njit(cache=True, inline="always")
@@ -353,8 +281,8 @@ def fabrik_kernel(
     """Run the iteration from q0; returns (iterations, status code, unreachable, ||P_t - P_1||).
 
     ``twist_R`` (n, 3, 3) are the modules' twists (:func:`twist_rotations`), ``params``
-    (n, N_PARAMS) each module's geometry and limits (:func:`module_params`). ``q_out`` (2n,)
-    receives the joint angles, ``history`` (max_iter,) the tip errors.
+    (n, N_PARAMS) each module's geometry and limits (:func:`solvers._limits.robot_params`).
+    ``q_out`` (2n,) receives the joint angles, ``history`` (max_iter,) the tip errors.
     """
     return _run(
         q0,

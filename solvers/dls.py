@@ -27,9 +27,10 @@ import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import module_worst_margins
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from solvers import _limits
+from solvers.fabrik import kernel_arrays
 
 
 @dataclass(frozen=True)
@@ -86,10 +87,10 @@ class _Task:
         M = self.data.oMf[self.frame]
         e_p = self.p_t - M.translation
         if self.n_t is None:
-            return e_p, float(np.linalg.norm(e_p)), 0.0
+            return e_p, math.sqrt(float(e_p @ e_p)), 0.0
         n = M.rotation[:, 2]
-        axis = np.cross(n, self.n_t)
-        s = float(np.linalg.norm(axis))
+        axis = geo.cross3(n, self.n_t)
+        s = math.sqrt(float(axis @ axis))
         angle = math.atan2(s, float(n @ self.n_t))
         rot = (
             axis * (angle / s)
@@ -98,7 +99,7 @@ class _Task:
         )
         self.T = geo.tangent_basis(n)
         e = np.concatenate([e_p, self.w * (self.T @ rot)])
-        return e, float(np.linalg.norm(e_p)), angle
+        return e, math.sqrt(float(e_p @ e_p)), angle
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Jacobian of the task at q (after ``errors(q)``)."""
@@ -111,27 +112,13 @@ class _Task:
 def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.ndarray:
     """Move each module that breaks a limit back along its step to an admissible point.
 
-    The segment from the admissible anchor to the new angles is sampled at 33 points at
-    once; the last admissible sample before the first inadmissible one brackets the limit,
-    and ``rounds`` such refinements narrow it by 32 each.
+    The segment from the admissible anchor to the new angles is sampled at 33 points; the
+    last admissible sample before the first inadmissible one brackets the limit, and
+    ``rounds`` such refinements narrow it by 32 each (compiled:
+    :func:`solvers._limits.project_modules`).
     """
-    q = q_new.copy()
-    fractions = np.linspace(0.0, 1.0, 33)
-    for k, module in enumerate(robot.modules):
-        new = q_new[2 * k : 2 * k + 2]
-        if module_worst_margins(module, new[:1], new[1:])[0] >= 0.0:
-            continue
-        anchor = q_old[2 * k : 2 * k + 2]
-        if module_worst_margins(module, anchor[:1], anchor[1:])[0] < 0.0:
-            anchor = np.zeros(2)  # the straight module is admissible by construction
-        lo, hi = 0.0, 1.0  # lo admissible, hi not
-        for _ in range(rounds):
-            t = lo + (hi - lo) * fractions
-            pts = anchor[None, :] + t[:, None] * (new - anchor)[None, :]
-            bad = np.flatnonzero(module_worst_margins(module, pts[:, 0], pts[:, 1]) < 0.0)
-            first_bad = int(bad[0]) if bad.size else len(t) - 1
-            lo, hi = t[max(first_bad - 1, 0)], t[first_bad]
-        q[2 * k : 2 * k + 2] = anchor + lo * (new - anchor)
+    q = np.empty_like(q_new)
+    _limits.project_modules(q_new, q_old, kernel_arrays(robot)["params"], rounds, q)
     return q
 
 

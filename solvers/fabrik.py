@@ -33,10 +33,11 @@ import numpy as np
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import LEG_KINDS, module_leg_margins, safe_bend_rad
+from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from solvers import _fabrik_kernel as _kernel
+from solvers._limits import robot_params
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -362,12 +363,9 @@ def kernel_arrays(robot) -> dict:
     """The robot's parameters as the flat arrays the compiled kernel takes (cached)."""
     arrays = _ROBOT_ARRAYS.get(robot)
     if arrays is None:
-        params = np.array(
-            [_kernel.module_params(m, safe_bend_rad(m)) for m in robot.modules], dtype=float
-        )
         arrays = {
             "twist_R": _kernel.twist_rotations(robot.twists_rad),
-            "params": params,
+            "params": robot_params(robot),
             "reach": robot.reach_m,
             "p1": robot.p1_m,
         }
