@@ -24,7 +24,7 @@ from hretr_bench.problem import Problem
 from hretr_bench.provenance import markdown_header, provenance
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
-from hretr_bench.targets import circle_path, random_targets
+from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 RUNS = (
     ("fabrik", "fabrik", {}),
@@ -89,25 +89,30 @@ def run(
             status=str(res.status),
         )
 
-    _, positions, normals = random_targets(robot, n_targets, seed)
+    q_true, positions, normals = random_targets(robot, n_targets, seed)
     targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
-    for label, name, options in RUNS:
-        subset = targets[: n_targets // 10] if label == "fabrik-reference" else targets
-        solve(robot, subset[0], solver=name, tol=tol_m, **options)  # warm-up and build
-        times, its, ok = [], [], 0
-        for t in subset:
-            start = time.perf_counter()
-            res = solve(robot, t, solver=name, tol=tol_m, **options)
-            times.append(time.perf_counter() - start)
-            its.append(res.iterations)
-            ok += res.converged
-        add(
-            "random targets solve()",
-            label,
-            np.array(times),
-            iterations=float(np.median(its)),
-            success_rate=ok / len(subset),
-        )
+    near = nearby_starts(robot, q_true, seed=seed + 2)
+    for case, starts in (
+        ("random targets solve()", [None] * n_targets),
+        ("random targets solve(), warm start", near),
+    ):
+        for label, name, options in RUNS:
+            count = n_targets // 10 if label == "fabrik-reference" else n_targets
+            solve(robot, targets[0], solver=name, tol=tol_m, **options)  # warm-up and build
+            times, its, ok = [], [], 0
+            for t, q0 in zip(targets[:count], starts[:count], strict=True):
+                start = time.perf_counter()
+                res = solve(robot, t, solver=name, tol=tol_m, q0=q0, **options)
+                times.append(time.perf_counter() - start)
+                its.append(res.iterations)
+                ok += res.converged
+            add(
+                case,
+                label,
+                np.array(times),
+                iterations=float(np.median(its)),
+                success_rate=ok / count,
+            )
 
     fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
     r = solve(fresh, table3, solver="ipopt", tol=tol_m)
@@ -137,11 +142,8 @@ def run(
                 q, total = res.q, total + res.iterations
             return total
 
-        start = time.perf_counter()
-        its = path()  # solvers are warm here: every earlier case ran them
-        first = time.perf_counter() - start
-        times = np.array([first]) if name == "dls" else _times(path, 3)  # DLS: ~90 s a path
-        add("trajectory 1 (60 points)", label, times, iterations=its)
+        its = path()
+        add("trajectory 1 (60 points)", label, _times(path, 3), iterations=its)
         if name == "fabrik":
             b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
             kernel_times = [
@@ -162,10 +164,14 @@ def run(
     return df
 
 
+# The goals set for this report: (case, solver) -> (median at most [s], as stated).
 TARGETS = {
-    "table3 solver call": ("fabrik", 20e-6, "<= 20 us per call"),
-    "batch, per target": ("fabrik", 5e-6, ">= 200,000 targets/s"),
-    "trajectory 1 (60 points), kernel only": ("fabrik", 2e-3, "<= 2 ms per path"),
+    ("table3 solver call", "fabrik"): (20e-6, "<= 20 us per call"),
+    ("batch, per target", "fabrik"): (5e-6, ">= 200,000 targets/s"),
+    ("trajectory 1 (60 points), kernel only", "fabrik"): (2e-3, "<= 2 ms per path"),
+    ("random targets solve(), warm start", "ipopt"): (5e-3, "<= 5 ms per solve"),
+    ("random targets solve(), warm start", "dls"): (1e-3, "<= 1 ms per solve"),
+    ("random targets solve()", "dls"): (1e-3, "<= 1 ms per solve"),
 }
 
 
@@ -175,7 +181,9 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
         "Wall times from Python on the machine above, warm-up excluded; tolerance 0.1 mm. "
         "`solver call` is the solver function alone; `solve()` adds the framework's "
         "validation and judging (Pinocchio FK and `Robot.check`). `fabrik` is the compiled "
-        "kernel, `fabrik-reference` the plain implementation it is tested against. The "
+        "kernel, `fabrik-reference` the plain implementation it is tested against. Random "
+        "targets start straight, or with `warm start` from a seeded start near the answer "
+        "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. The "
         "paper's Table III time at 0.1 mm is 0.145 s and its trajectory 1 87.0 s (MATLAB, "
         "i7-7700). Regenerate with `hretr-bench perf`.",
         "",
@@ -184,8 +192,8 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
     ]
     for r in df.itertuples():
         note = ""
-        if r.case in TARGETS and r.solver == TARGETS[r.case][0]:
-            goal, text = TARGETS[r.case][1], TARGETS[r.case][2]
+        if (r.case, r.solver) in TARGETS:
+            goal, text = TARGETS[(r.case, r.solver)]
             note = f"goal {text}: {'met' if r.median_s <= goal else 'not met'}"
         if isinstance(getattr(r, "throughput_per_s", None), float) and not np.isnan(
             r.throughput_per_s
