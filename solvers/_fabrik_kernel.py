@@ -135,20 +135,21 @@ def _local_aligned(R, z_new, v, tmp, out):
     """out = align_z(R, z_new)^T v: v in the frame R turned by the smallest rotation that
     takes its z axis onto z_new (geometry.align_z).
 
-    With a = z x z_new (|a| = sin, c = cos of the turn) the turn's transpose takes v to
-    c v - a x v + (a.v) / (1 + c) a, Rodrigues' formula without a square root.
+    With a = z x z_new (|a| = s, the sine of the turn, c its cosine) the turn's transpose
+    takes v to c v - a x v + (1 - c) / s^2 (a.v) a, Rodrigues' formula on a vector.
     """
     z0, z1, z2 = R[0, 2], R[1, 2], R[2, 2]
     a0 = z1 * z_new[2] - z2 * z_new[1]
     a1 = z2 * z_new[0] - z0 * z_new[2]
     a2 = z0 * z_new[1] - z1 * z_new[0]
     c = z0 * z_new[0] + z1 * z_new[1] + z2 * z_new[2]
-    if a0 * a0 + a1 * a1 + a2 * a2 < 1e-30:  # parallel: R itself, or R @ rot_x(pi) when opposite
+    s2 = a0 * a0 + a1 * a1 + a2 * a2
+    if s2 < 1e-30:  # parallel: R itself, or R @ rot_x(pi) when opposite
         _local(R, v, out)
         if c <= 0:
             out[1], out[2] = -out[1], -out[2]
         return
-    av = (a0 * v[0] + a1 * v[1] + a2 * v[2]) / (1.0 + c)
+    av = (a0 * v[0] + a1 * v[1] + a2 * v[2]) * ((1.0 - c) / s2)
     tmp[0] = c * v[0] - (a1 * v[2] - a2 * v[1]) + av * a0
     tmp[1] = c * v[1] - (a2 * v[0] - a0 * v[2]) + av * a1
     tmp[2] = c * v[2] - (a0 * v[1] - a1 * v[0]) + av * a2
@@ -252,7 +253,7 @@ def twist_rotations(twists):
 
 @njit(cache=True)
 def _workspace(n):
-    """Work arrays of one run: frames (n, 3, 3), bends and points, and 3x3 / 3-vector scratch."""
+    """Work arrays of one run: frames (n, 3, 3), bends (n, 3), points and old points."""
     return np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
 
 

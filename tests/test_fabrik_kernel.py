@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from hretr_bench import Problem, Robot, Status, Target, paper
+from hretr_bench import geometry as geo
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
+from solvers._fabrik_kernel import _local_aligned
 from solvers.fabrik import fabrik_solve_problem
 
 
@@ -70,3 +72,18 @@ def test_table3_every_epsilon(robot):
             robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), eps_mm * 1e-3
         )
         assert_same(*both(problem))
+
+
+def test_aligned_frame_matches_geometry_even_when_nearly_opposite():
+    rng = np.random.default_rng(3)
+    tmp, out = np.empty(3), np.empty(3)
+    for gap in (1.0, 1e-3, 1e-6, 1e-9, 1e-12, 0.0):
+        for _ in range(20):
+            R = geo.rot_z(rng.uniform(-3, 3)) @ geo.rot_y(rng.uniform(-3, 3))
+            # z_new: -z turned by `gap` (opposite when 0), then half the time z itself
+            z = R[:, 2]
+            z_new = -geo.rot_x(gap) @ z if rng.random() < 0.5 else geo.rot_x(gap) @ z
+            z_new /= np.linalg.norm(z_new)
+            v = rng.normal(size=3)
+            _local_aligned(R, z_new, v, tmp, out)
+            np.testing.assert_allclose(out, geo.align_z(R, z_new).T @ v, atol=1e-9)
