@@ -107,6 +107,14 @@ def _local(B, v, out):
 
 
 @njit(cache=True, inline="always")
+def _local_unit(B, v, out):
+    """out = B^T v / ||B^T v||."""
+    _local(B, v, out)
+    r = math.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
+    out[0], out[1], out[2] = out[0] / r, out[1] / r, out[2] / r
+
+
+@njit(cache=True, inline="always")
 def _yx_angles(lx, ly, lz):
     """(phi_y, phi_x) with Ry Rx e_z = l (geometry.yx_angles_of_direction)."""
     ly = min(1.0, max(-1.0, ly))
@@ -441,7 +449,10 @@ def _run(
             dk = params[j - 1, D]
             for i in range(3):
                 P[j, i] = P[j - 1, i] + dk * u[i]
-            _local(R, u, loc)
+            # the bend in the module's base frame, renormalised: R is orthonormal only to
+            # round-off, and an unnormalised bend would scale the next frame, compounding
+            # the error along the chain (it overflowed on a 96-module trunk)
+            _local_unit(R, u, loc)
             L[k, 0], L[k, 1], L[k, 2] = loc[0], loc[1], loc[2]
             _turned_frame(R, loc[0], loc[1], loc[2], tmpR)
             _matmul_twist(tmpR, twist_R, k + 1, R)
@@ -455,7 +466,7 @@ def _run(
                 end[0], end[1], end[2] = normal[0], normal[1], normal[2]
             else:
                 _limit(n - 1, fixed, normal, end, legs_on, Bs, False, params, rules, delta, S)
-        _local(R, end, loc)
+        _local_unit(R, end, loc)
         L[n - 1, 0], L[n - 1, 1], L[n - 1, 2] = loc[0], loc[1], loc[2]
         # ---- stop test (Fig. 8)
         e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]

@@ -5,7 +5,12 @@ import pytest
 
 from hretr_bench import Problem, Robot, Status, Target, paper
 from hretr_bench import geometry as geo
-from hretr_bench.targets import circle_path, nearby_starts, random_targets
+from hretr_bench.targets import (
+    circle_path,
+    nearby_starts,
+    random_configurations_by_module,
+    random_targets,
+)
 from solvers._fabrik_kernel import _local_aligned
 from solvers.fabrik import fabrik_solve_problem
 
@@ -87,3 +92,19 @@ def test_aligned_frame_matches_geometry_even_when_nearly_opposite():
             v = rng.normal(size=3)
             _local_aligned(R, z_new, v, tmp, out)
             np.testing.assert_allclose(out, geo.align_z(R, z_new).T @ v, atol=1e-9)
+
+
+def test_long_trunk_frames_stay_orthonormal():
+    # a 96-module trunk: frames built from bends must not compound their round-off
+    r = Robot.uniform(96)
+    for q in random_configurations_by_module(r, 2, seed=144):  # scaling.py's first case
+        points, normal = r.forward(q)
+        p = points[-1]
+        problem = Problem.make(r, Target(p, normal), 1e-4, 200)
+        fast = fabrik_solve_problem(problem)
+        assert np.all(np.isfinite(fast.q))
+        assert fast.status in (Status.CONVERGED, Status.STALLED, Status.MAX_ITERATIONS)
+        # the kernel's last tip error is the one Pinocchio sees for its answer
+        np.testing.assert_allclose(
+            fast.history[-1], np.linalg.norm(r.end_position(fast.q) - p), atol=1e-9
+        )
