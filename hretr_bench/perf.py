@@ -121,11 +121,14 @@ def run(
     _, bp, bn = random_targets(robot, batch_targets, seed + 1)
     solve_batch(robot, bp[:10], bn[:10], tol=tol_m)
     b = solve_batch(robot, bp, bn, tol=tol_m)
+    batch_s = np.array(
+        [b.time_s] + [solve_batch(robot, bp, bn, tol=tol_m).time_s for _ in range(2)]
+    )
     add(
         "batch, per target",
         "fabrik",
-        np.array([b.time_s / batch_targets]),
-        throughput_per_s=batch_targets / b.time_s,
+        batch_s / batch_targets,
+        throughput_per_s=batch_targets / float(np.median(batch_s)),
         success_rate=float(b.converged.mean()),
         iterations=float(np.median(b.iterations)),
     )

@@ -21,6 +21,7 @@ The box |q_j| <= theta_max follows from the cone (|phi_x|, |phi_y| <= theta).
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,12 +71,24 @@ class DlsSettings:
         return settings_from_options(cls, "dls", options)
 
 
+_DATA: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _data(robot) -> pin.Data:
+    """A Pinocchio data of the robot's model for this solver, made once (createData takes
+    0.04 ms for 6 modules but 190 ms for 96)."""
+    data = _DATA.get(robot)
+    if data is None:
+        data = _DATA[robot] = robot.model.createData()
+    return data
+
+
 class _Task:
     """Task error and Jacobian at q, from Pinocchio."""
 
     def __init__(self, problem: Problem, settings: DlsSettings) -> None:
         self.robot = problem.robot
-        self.model, self.data = self.robot.model, self.robot.model.createData()
+        self.model, self.data = self.robot.model, _data(self.robot)
         self.frame = self.robot.end_frame_id
         self.p_t = problem.target.position
         self.n_t = problem.target.normal
