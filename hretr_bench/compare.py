@@ -107,8 +107,9 @@ def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
         "that pass every constraint, with their end normal. Every solver from the straight "
         "configuration and from a start near the true angles (+-0.1 rad). Success: the "
         f"shared model confirms the tip within {tol_m * 1e3:g} mm, the normal within "
-        f"{tol_m / 0.2:g} rad and every limit. Times are wall times of one `solve` call "
-        "from Python (IPOPT's one-off build excluded, reported below). Regenerate with "
+        f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
+        "wall time of the solver call inside `solve`, without the framework's validation and "
+        "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
         "`python experiments/compare.py`.",
         "",
         "| solver | start | success | median time [ms] | p95 time [ms] | median iterations "
