@@ -49,11 +49,13 @@ def run(
                 robot, targets[0], solver=solver, tol=tol_m, max_iter=max_iter, **options
             )  # warm-up; IPOPT builds its NLP here
             warm_up = time.perf_counter() - start
-            times, its, ok = [], [], 0
+            times, its, per_it, ok = [], [], [], 0
             for t in targets:
                 res = solve(robot, t, solver=solver, tol=tol_m, max_iter=max_iter, **options)
                 times.append(res.time_s)
                 its.append(res.iterations)
+                if res.iterations > 0:
+                    per_it.append(res.time_s / res.iterations)
                 ok += res.converged
             rows.append(
                 {
@@ -63,6 +65,7 @@ def run(
                     "median_time_s": float(np.median(times)),
                     "p95_time_s": float(np.percentile(times, 95)),
                     "median_iterations": float(np.median(its)),
+                    "median_time_per_iteration_s": float(np.median(per_it)) if per_it else np.nan,
                     "success_rate": ok / n_targets,
                     "build_time_s": float(first.info.get("build_time_s", 0.0)),
                     "warm_up_s": warm_up,
@@ -73,18 +76,19 @@ def run(
     return pd.DataFrame(rows)
 
 
-def exponents(df: pd.DataFrame) -> dict:
-    """Least-squares slope of log(median time) against log(modules), per solver."""
+def exponents(df: pd.DataFrame, column: str = "median_time_s") -> dict:
+    """Least-squares slope of log(column) against log(modules), per solver."""
     out = {}
     for solver, g in df.groupby("solver", sort=False):
-        x, y = np.log(g["modules"].to_numpy(float)), np.log(g["median_time_s"].to_numpy())
+        x, y = np.log(g["modules"].to_numpy(float)), np.log(g[column].to_numpy())
         out[solver] = float(np.polyfit(x, y, 1)[0]) if len(g) > 1 else float("nan")
     return out
 
 
 def plot(df: pd.DataFrame, path: Path) -> Path:
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4))
     k = exponents(df)
+    k_it = exponents(df, "median_time_per_iteration_s")
     for i, (solver, g) in enumerate(df.groupby("solver", sort=False)):
         axes[0].loglog(
             g["modules"],
@@ -93,12 +97,20 @@ def plot(df: pd.DataFrame, path: Path) -> Path:
             color=f"C{i}",
             label=f"{solver} (~n^{k[solver]:.2f})",
         )
-        axes[1].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
-        axes[2].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
+        axes[1].loglog(
+            g["modules"],
+            1e6 * g["median_time_per_iteration_s"],
+            "o-",
+            color=f"C{i}",
+            label=f"{solver} (~n^{k_it[solver]:.2f})",
+        )
+        axes[2].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
+        axes[3].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
     axes[0].set_ylabel("median time per solve [ms]")
-    axes[1].set_ylabel("median iterations")
-    axes[2].set_ylabel("success rate [%]")
-    axes[2].set_ylim(0, 105)
+    axes[1].set_ylabel("median time per iteration [us]")
+    axes[2].set_ylabel("median iterations")
+    axes[3].set_ylabel("success rate [%]")
+    axes[3].set_ylim(0, 105)
     for ax in axes:
         ax.set_xlabel("modules")
         ax.grid(True, which="both", alpha=0.3)
@@ -111,23 +123,29 @@ def plot(df: pd.DataFrame, path: Path) -> Path:
 
 def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
     k = exponents(df)
+    k_it = exponents(df, "median_time_per_iteration_s")
     lines = [markdown_header("Scaling with the number of modules", info)]
     lines += [
         "Uniform trunks of the paper's middle modules; "
         f"{int(df['targets'].iloc[0])} seeded admissible targets per size, epsilon 0.1 mm, "
-        "straight start. Times are per `solve` call (judging included), IPOPT's build "
-        "excluded and listed. Fitted exponents (median time ~ n^k): "
+        "straight start. Times are each result's `time_s`, the solver call without the "
+        "framework's judging; IPOPT's build is excluded and listed. Fitted exponents, median "
+        "time per solve ~ n^k: "
         + ", ".join(f"{s} k = {v:.2f}" for s, v in k.items())
+        + "; median time per iteration ~ n^k: "
+        + ", ".join(f"{s} k = {v:.2f}" for s, v in k_it.items())
         + ". Regenerate with `python experiments/scaling.py`.",
         "",
-        "| modules | solver | median time | p95 time | median iterations | success | build |",
-        "|---|---|---|---|---|---|---|",
+        "| modules | solver | median time | p95 time | median time per iteration "
+        "| median iterations | success | build |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in df.itertuples():
         lines.append(
             f"| {r.modules} | {r.solver} | {1e3 * r.median_time_s:.3f} ms "
-            f"| {1e3 * r.p95_time_s:.3f} ms | {r.median_iterations:g} "
-            f"| {100 * r.success_rate:.0f} % | {r.build_time_s:.3f} s |"
+            f"| {1e3 * r.p95_time_s:.3f} ms | {1e6 * r.median_time_per_iteration_s:.2f} us "
+            f"| {r.median_iterations:g} | {100 * r.success_rate:.0f} % "
+            f"| {r.build_time_s:.3f} s |"
         )
     lines.append("")
     return "\n".join(lines)

@@ -24,3 +24,5 @@ def test_small_scaling_run(tmp_path):
     paths = scaling.write(df, tmp_path)
     assert all(p.exists() for p in paths)
     assert "fabrik k =" in paths[1].read_text()
+    assert (df["median_iterations"] > 1).all()
+    assert (df["median_time_per_iteration_s"] < df["median_time_s"]).all()
