@@ -190,11 +190,12 @@ def write(
     plots: bool = True,
 ) -> list[Path]:
     """Write ``compare.csv``, ``compare.md`` and (optionally) the PNG plots."""
+    info = provenance() if info is None else info  # before any file changes the tree
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "compare.csv", out_dir / "compare.md"]
     df.to_csv(paths[0], index=False, float_format="%.12g")
-    paths[1].write_text(markdown(df, tol_m, info if info is not None else provenance()))
+    paths[1].write_text(markdown(df, tol_m, info))
     if plots:
         paths += plot(df, out_dir)
     return paths

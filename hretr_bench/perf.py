@@ -222,9 +222,10 @@ def _fmt(seconds: float) -> str:
 
 
 def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
+    info = provenance() if info is None else info  # before any file changes the tree
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "perf.csv", out_dir / "perf.md"]
     df.to_csv(paths[0], index=False, float_format="%.6g")
-    paths[1].write_text(markdown(df, info if info is not None else provenance()))
+    paths[1].write_text(markdown(df, info))
     return paths

@@ -237,9 +237,10 @@ def write(
     df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None
 ) -> list[Path]:
     """Write ``table3.csv`` and ``table3.md`` into ``out_dir``; returns the paths."""
+    info = provenance() if info is None else info  # before any file changes the tree
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path, md_path = out_dir / "table3.csv", out_dir / "table3.md"
     df.to_csv(csv_path, index=False, float_format="%.12g")
-    md_path.write_text(markdown(df, info if info is not None else provenance()))
+    md_path.write_text(markdown(df, info))
     return [csv_path, md_path]

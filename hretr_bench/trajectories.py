@@ -161,10 +161,11 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
 
 def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
     """Write ``trajectories.csv``, ``table4.csv`` and ``table4.md``; returns the paths."""
+    info = provenance() if info is None else info  # before any file changes the tree
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "trajectories.csv", out_dir / "table4.csv", out_dir / "table4.md"]
     df.to_csv(paths[0], index=False, float_format="%.12g")
     summary(df).to_csv(paths[1], index=False, float_format="%.12g")
-    paths[2].write_text(markdown(df, info if info is not None else provenance()))
+    paths[2].write_text(markdown(df, info))
     return paths
