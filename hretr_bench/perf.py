@@ -120,18 +120,18 @@ def run(
 
     _, bp, bn = random_targets(robot, batch_targets, seed + 1)
     solve_batch(robot, bp[:10], bn[:10], tol=tol_m)
-    b = solve_batch(robot, bp, bn, tol=tol_m)
-    batch_s = np.array(
-        [b.time_s] + [solve_batch(robot, bp, bn, tol=tol_m).time_s for _ in range(2)]
-    )
-    add(
-        "batch, per target",
-        "fabrik",
-        batch_s / batch_targets,
-        throughput_per_s=batch_targets / float(np.median(batch_s)),
-        success_rate=float(b.converged.mean()),
-        iterations=float(np.median(b.iterations)),
-    )
+    for case, constraints in (("batch, per target", True), ("batch, limits off", False)):
+        runs = [solve_batch(robot, bp, bn, tol=tol_m, constraints=constraints) for _ in range(3)]
+        batch_s = np.array([run.time_s for run in runs])
+        add(
+            case,
+            "fabrik",
+            batch_s / batch_targets,
+            throughput_per_s=batch_targets / float(np.median(batch_s)),
+            per_iteration_s=float(np.median(batch_s)) / int(runs[0].iterations.sum()),
+            success_rate=float(runs[0].converged.mean()),
+            iterations=float(np.median(runs[0].iterations)),
+        )
 
     tp, tn = circle_path()
     for label, name, options in RUNS:
@@ -201,7 +201,10 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
         if isinstance(getattr(r, "throughput_per_s", None), float) and not np.isnan(
             r.throughput_per_s
         ):
-            note = f"{r.throughput_per_s:,.0f} targets/s; " + note
+            per_it = getattr(r, "per_iteration_s", np.nan)
+            note = (
+                f"{r.throughput_per_s:,.0f} targets/s, {per_it * 1e6:.2f} us per iteration; " + note
+            ).rstrip("; ")
         its = "" if pd.isna(getattr(r, "iterations", np.nan)) else f"{r.iterations:g}"
         rate = getattr(r, "success_rate", np.nan)
         rate = "" if pd.isna(rate) else f"{100 * rate:.1f} %"

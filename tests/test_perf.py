@@ -20,7 +20,8 @@ def test_goals_are_marked_met_or_not_per_case_and_solver():
             _row("table3 solver call", "ipopt", 30e-3),  # no goal for ipopt here
             _row("random targets solve(), warm start", "ipopt", 6e-3),
             _row("random targets solve(), warm start", "dls", 0.4e-3),
-            _row("batch, per target", "fabrik", 8e-6, throughput_per_s=125_000.0),
+            _row("batch, per target", "fabrik", 8e-6, throughput_per_s=125e3, per_iteration_s=4e-7),
+            _row("batch, limits off", "fabrik", 6e-6, throughput_per_s=16e4, per_iteration_s=3e-7),
         ]
     )
     df["ratio_to_fabrik"] = np.nan
@@ -35,5 +36,6 @@ def test_goals_are_marked_met_or_not_per_case_and_solver():
     assert lines[("random targets solve(), warm start", "ipopt")].endswith("not met")
     assert lines[("random targets solve(), warm start", "dls")].endswith(": met")
     assert lines[("batch, per target", "fabrik")] == (
-        "125,000 targets/s; goal >= 200,000 targets/s: not met"
+        "125,000 targets/s, 0.40 us per iteration; goal >= 200,000 targets/s: not met"
     )
+    assert lines[("batch, limits off", "fabrik")] == "160,000 targets/s, 0.30 us per iteration"
