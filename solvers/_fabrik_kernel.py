@@ -18,10 +18,11 @@ What the kernel does differently, none of which changes an answer beyond round-o
 * the leg check stops at the first leg that does not fit, and the Delta-theta steps turn
   (cos, sin) by the angle-difference formulas.
 
-Measured on the Table III case (results/perf.md): the first and the last two bullets took
-the kernel from 79 to 19 us a call; splitting the cone test from :func:`_limit` took the
-random-target batch from 43k to 123k targets/s (inlining the whole of ``_limit`` into the
-loop had made every link pay for its rare slow path).
+Measured here (results/perf.md has the current numbers): the first and the last two
+bullets took the Table III call from 79 to about 20 us; splitting the cone test from
+:func:`_limit` took the random-target batch from about 43,000 to about 100,000 targets/s
+(inlining the whole of ``_limit`` into the loop had made every link pay for its rare slow
+path).
 
 Status codes: 0 converged, 1 max_iterations, 2 stalled (the caller turns any of them into
 ``unreachable`` when the target is beyond the reach).
