@@ -234,7 +234,7 @@ def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
 
 
 def cross3(a, b) -> np.ndarray:
-    """``np.cross`` of two 3-vectors, without its general-case overhead (~10x faster)."""
+    """``np.cross`` of two 3-vectors, without its general-case overhead."""
     a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

@@ -192,8 +192,8 @@ def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, 
     With ``align``, the module's base frame is ``Bs[k]`` turned onto the new direction and
     the moving direction is ``fixed`` (forward pass); otherwise the base frame is ``Bs[k]``
     and the moving direction is the new one (backward pass). ``fixed`` and ``candidate``
-    are unit vectors. The common case, a bend within the cone and the safe bend, touches
-    no array view (each would cost a reference count).
+    are unit vectors. Called only where :func:`_within` is false: the common case, a bend
+    within the cone and the safe bend, is decided in the loop without a call.
     """
     dot = fixed[0] * candidate[0] + fixed[1] * candidate[1] + fixed[2] * candidate[2]
     p = params[k]

@@ -80,6 +80,9 @@ class FabrikSettings:
     backend: str = "compiled"
 
     def __post_init__(self) -> None:
+        if isinstance(self.leg_rules, str):
+            raise ValueError(f"leg_rules must be a sequence of names, got {self.leg_rules!r}")
+        object.__setattr__(self, "leg_rules", tuple(self.leg_rules))  # hashable: cached on
         if self.backend not in ("compiled", "reference"):
             raise ValueError(f"backend must be compiled or reference, got {self.backend!r}")
         if self.variant not in VARIANTS:
@@ -96,8 +99,6 @@ class FabrikSettings:
     def from_options(cls, **options) -> FabrikSettings:
         if not options:
             return _DEFAULT_SETTINGS
-        if "leg_rules" in options:
-            options["leg_rules"] = tuple(options["leg_rules"])
         return settings_from_options(cls, "fabrik", options)
 
 

@@ -42,6 +42,18 @@ def test_position_only_and_shared_start(robot):
     assert batch.converged.all() and np.isnan(batch.normal_error_rad).all()
 
 
+def test_settings_as_lists_are_the_same_settings(robot):
+    positions, normals = circle_path(6)  # trajectory 1: the leg limits bind
+    rules = ["leg_u"]  # without the stroke and spherical rules, which bind here
+    as_list = solve_batch(robot, positions, normals, leg_rules=rules)
+    as_tuple = solve_batch(robot, positions, normals, leg_rules=tuple(rules))
+    np.testing.assert_array_equal(as_list.q, as_tuple.q)
+    one = solve(robot, Target(positions[0], normals[0]), leg_rules=rules)
+    np.testing.assert_allclose(as_list.q[0], one.q, atol=1e-12)
+    everything = solve_batch(robot, positions, normals)
+    assert np.abs(as_list.q - everything.q).max() > 1e-6  # the rules reached the kernel
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -54,6 +66,7 @@ def test_position_only_and_shared_start(robot):
         ({"q0": np.zeros((1, 5))}, "q0"),
         ({"refine": True}, "refine"),
         ({"nope": 1}, "unknown option"),
+        ({"leg_rules": "leg_length"}, "sequence of names"),
     ],
 )
 def test_bad_input(robot, kwargs, match):
