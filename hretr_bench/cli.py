@@ -117,7 +117,8 @@ def _cmd_solve(args, robot: Robot) -> int:
     else:
         print(
             f"{result.solver}: {result.status} after {result.iterations} iterations "
-            f"in {result.time_s * 1e3:.3f} ms"
+            f"in {result.time_s * 1e3:.3f} ms (a first call: with the one-off loading of "
+            "compiled code or building of the NLP; `hretr-bench perf` times warm calls)"
         )
         print(f"position error: {result.position_error_m * 1e3:.3g} mm", end="")
         if result.normal_error_rad is not None:

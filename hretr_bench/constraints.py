@@ -250,16 +250,17 @@ def _safe_bend(d, r_b, r_m, leg_min, leg_max, u_max, s_max, gamma0, theta_max) -
     step, backoff = SAFE_BEND_STEP_RAD, SAFE_BEND_BACKOFF_RAD
     theta = np.arange(0.0, theta_max + backoff + step, step)
     psi = np.linspace(0.0, 2.0 * np.pi, SAFE_BEND_DIRECTIONS, endpoint=False)
-    T, S = np.meshgrid(theta, psi, indexing="ij")
-    lx, ly, lz = np.sin(T) * np.cos(S), np.sin(T) * np.sin(S), np.cos(T)
-    phi_y, phi_x = np.arctan2(lx, lz).ravel(), -np.arcsin(np.clip(ly, -1.0, 1.0)).ravel()
-    lengths, leg_u, spherical = leg_values_local(d, r_b, r_m, gamma0, phi_y, phi_x)
-    fits = (
-        np.all((lengths >= leg_min) & (lengths <= leg_max), axis=1)
-        & np.all(np.abs(leg_u) <= u_max, axis=(1, 2))
-        & np.all(spherical <= s_max, axis=1)
-    ).reshape(T.shape)
-    failing = np.flatnonzero(~np.all(fits, axis=1))
-    if failing.size == 0:
-        return float(theta_max)
-    return float(max(0.0, theta[failing[0]] - step - backoff))
+    for start in range(0, theta.size, 16):  # bends in chunks, up to the first that fails
+        T, S = np.meshgrid(theta[start : start + 16], psi, indexing="ij")
+        lx, ly, lz = np.sin(T) * np.cos(S), np.sin(T) * np.sin(S), np.cos(T)
+        phi_y, phi_x = np.arctan2(lx, lz).ravel(), -np.arcsin(np.clip(ly, -1.0, 1.0)).ravel()
+        lengths, leg_u, spherical = leg_values_local(d, r_b, r_m, gamma0, phi_y, phi_x)
+        fits = (
+            np.all((lengths >= leg_min) & (lengths <= leg_max), axis=1)
+            & np.all(np.abs(leg_u) <= u_max, axis=(1, 2))
+            & np.all(spherical <= s_max, axis=1)
+        ).reshape(T.shape)
+        failing = np.flatnonzero(~np.all(fits, axis=1))
+        if failing.size:
+            return float(max(0.0, theta[start + failing[0]] - step - backoff))
+    return float(theta_max)
