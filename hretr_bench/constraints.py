@@ -30,10 +30,28 @@ def module_leg_margins(module, lengths, leg_u, spherical) -> dict:
     Returns:
         ``{"leg_length": (3,), "leg_u": (3, 2), "spherical": (3,)}``, positive where held.
     """
+    return leg_margins(
+        module.leg_min_m,
+        module.leg_max_m,
+        module.leg_u_max_rad,
+        module.spherical_max_rad,
+        lengths,
+        leg_u,
+        spherical,
+    )
+
+
+def leg_margins(leg_min, leg_max, u_max, s_max, lengths, leg_u, spherical) -> dict:
+    """:func:`module_leg_margins` of N modules at once.
+
+    The limits are scalars or (N,) arrays, one per module; the values are as
+    ``module_leg_margins`` takes them with a leading axis of N (or without, for one module).
+    """
+    leg_min, leg_max = np.asarray(leg_min)[..., None], np.asarray(leg_max)[..., None]
     return {
-        "leg_length": np.minimum(lengths - module.leg_min_m, module.leg_max_m - lengths),
-        "leg_u": module.leg_u_max_rad - np.abs(leg_u),
-        "spherical": module.spherical_max_rad - spherical,
+        "leg_length": np.minimum(lengths - leg_min, leg_max - lengths),
+        "leg_u": np.asarray(u_max)[..., None, None] - np.abs(leg_u),
+        "spherical": np.asarray(s_max)[..., None] - spherical,
     }
 
 
@@ -129,12 +147,8 @@ def evaluate(
     leg_max = np.array([m.leg_max_m for m in mods])
     u_max = np.array([m.leg_u_max_rad for m in mods])
     s_max = np.array([m.spherical_max_rad for m in mods])
-    margins = {
-        "central_u": theta_max - theta,
-        "leg_length": np.minimum(legs - leg_min[:, None], leg_max[:, None] - legs),
-        "leg_u": u_max[:, None, None] - np.abs(leg_u),
-        "spherical": s_max[:, None] - spherical,
-    }  # module_leg_margins of every module at once
+    margins = {"central_u": theta_max - theta}
+    margins.update(leg_margins(leg_min, leg_max, u_max, s_max, legs, leg_u, spherical))
     violations: list[Violation] = []
     broken = (
         np.min(margins["central_u"]) < -angle_tol_rad
@@ -201,15 +215,21 @@ def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
         field("link_length_m"), field("r_base_m"), field("r_moving_m"), field("gamma0_rad"), a, b
     )
     theta = np.arccos(np.clip(np.cos(a) * np.cos(b), -1.0, 1.0))
-    lmin, lmax = field("leg_min_m")[:, None], field("leg_max_m")[:, None]
-    return np.minimum.reduce(
-        [
-            field("theta_max_rad") - theta,
-            np.min(np.minimum(lengths - lmin, lmax - lengths), axis=1),
-            np.min(field("leg_u_max_rad")[:, None, None] - np.abs(leg_u), axis=(1, 2)),
-            np.min(field("spherical_max_rad")[:, None] - spherical, axis=1),
-        ]
+    legs = leg_margins(
+        field("leg_min_m"),
+        field("leg_max_m"),
+        field("leg_u_max_rad"),
+        field("spherical_max_rad"),
+        lengths,
+        leg_u,
+        spherical,
     )
+    return np.minimum(field("theta_max_rad") - theta, _worst_per_row(legs))
+
+
+def _worst_per_row(margins: dict) -> np.ndarray:
+    """Smallest of every margin in each row (module) of a :func:`leg_margins` dict, (N,)."""
+    return np.min([m.reshape(m.shape[0], -1).min(axis=1) for m in margins.values()], axis=0)
 
 
 def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
@@ -254,12 +274,9 @@ def _safe_bend(d, r_b, r_m, leg_min, leg_max, u_max, s_max, gamma0, theta_max) -
         T, S = np.meshgrid(theta[start : start + 16], psi, indexing="ij")
         lx, ly, lz = np.sin(T) * np.cos(S), np.sin(T) * np.sin(S), np.cos(T)
         phi_y, phi_x = np.arctan2(lx, lz).ravel(), -np.arcsin(np.clip(ly, -1.0, 1.0)).ravel()
-        lengths, leg_u, spherical = leg_values_local(d, r_b, r_m, gamma0, phi_y, phi_x)
-        fits = (
-            np.all((lengths >= leg_min) & (lengths <= leg_max), axis=1)
-            & np.all(np.abs(leg_u) <= u_max, axis=(1, 2))
-            & np.all(spherical <= s_max, axis=1)
-        ).reshape(T.shape)
+        values = leg_values_local(d, r_b, r_m, gamma0, phi_y, phi_x)
+        margins = leg_margins(leg_min, leg_max, u_max, s_max, *values)
+        fits = (_worst_per_row(margins) >= 0.0).reshape(T.shape)
         failing = np.flatnonzero(~np.all(fits, axis=1))
         if failing.size:
             return float(max(0.0, theta[start + failing[0]] - step - backoff))

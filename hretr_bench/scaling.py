@@ -87,23 +87,15 @@ def exponents(df: pd.DataFrame, column: str = "median_time_s") -> dict:
 
 def plot(df: pd.DataFrame, path: Path) -> Path:
     fig, axes = plt.subplots(1, 4, figsize=(17, 4))
-    k = exponents(df)
-    k_it = exponents(df, "median_time_per_iteration_s")
+    timed = (  # (axis, column, scale to the axis unit): each with its fitted exponent
+        (axes[0], "median_time_s", 1e3),
+        (axes[1], "median_time_per_iteration_s", 1e6),
+    )
+    k = {column: exponents(df, column) for _, column, _ in timed}
     for i, (solver, g) in enumerate(df.groupby("solver", sort=False)):
-        axes[0].loglog(
-            g["modules"],
-            1e3 * g["median_time_s"],
-            "o-",
-            color=f"C{i}",
-            label=f"{solver} (~n^{k[solver]:.2f})",
-        )
-        axes[1].loglog(
-            g["modules"],
-            1e6 * g["median_time_per_iteration_s"],
-            "o-",
-            color=f"C{i}",
-            label=f"{solver} (~n^{k_it[solver]:.2f})",
-        )
+        for ax, column, scale in timed:
+            label = f"{solver} (~n^{k[column][solver]:.2f})"
+            ax.loglog(g["modules"], scale * g[column], "o-", color=f"C{i}", label=label)
         axes[2].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
         axes[3].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
     axes[0].set_ylabel("median time per solve [ms]")

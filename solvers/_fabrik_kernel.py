@@ -287,62 +287,20 @@ def fabrik_kernel(
     p1,
     q_out,
     history,
+    workspace=None,
 ):
     """Run the iteration from q0; returns (iterations, status code, unreachable, ||P_t - P_1||).
 
     ``twist_R`` (n, 3, 3) are the modules' twists (:func:`twist_rotations`), ``params``
     (n, N_PARAMS) each module's geometry and limits (:func:`solvers._limits.robot_params`).
     ``q_out`` (2n,) receives the joint angles, ``history`` (max_iter,) the tip errors.
+    ``workspace`` (:func:`_workspace`) is made here if not given (a batch reuses one).
     """
-    return _run(
-        q0,
-        twist_R,
-        params,
-        target,
-        normal,
-        has_normal,
-        tol,
-        normal_tol,
-        max_iter,
-        constrained,
-        legs_on,
-        legs_forward,
-        rules,
-        delta,
-        stall_iterations,
-        reach,
-        p1,
-        q_out,
-        history,
-        _workspace(twist_R.shape[0]),
-    )
-
-
-@njit(cache=True)
-def _run(
-    q0,
-    twist_R,
-    params,
-    target,
-    normal,
-    has_normal,
-    tol,
-    normal_tol,
-    max_iter,
-    constrained,
-    legs_on,
-    legs_forward,
-    rules,
-    delta,
-    stall_iterations,
-    reach,
-    p1,
-    q_out,
-    history,
-    workspace,
-):
     n = twist_R.shape[0]
-    Bs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
+    if workspace is None:
+        Bs, L, P, old = _workspace(n)
+    else:
+        Bs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
     R, tmpR, rot = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     S = np.empty((4, 3))  # scratch for _limit: the bend axis and three vectors
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -521,7 +479,7 @@ def fabrik_batch(
     workspace = _workspace(twist_R.shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
-        it, code, unr, _ = _run(
+        it, code, unr, _ = fabrik_kernel(
             start,
             twist_R,
             params,

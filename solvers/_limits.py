@@ -10,6 +10,7 @@ module's numbers travel as one row of a float array, :func:`module_params`.
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from numba import njit
@@ -53,9 +54,19 @@ def module_params(module, safe_bend_rad: float) -> list[float]:
     ]
 
 
+_PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def robot_params(robot) -> np.ndarray:
-    """The (n, N_PARAMS) parameter array of a robot's modules, with their safe bends."""
-    return np.array([module_params(m, safe_bend_rad(m)) for m in robot.modules], dtype=float)
+    """The (n, N_PARAMS) parameter array of a robot's modules, with their safe bends.
+
+    Made once per robot and shared by its callers, which must not change it.
+    """
+    params = _PARAMS.get(robot)
+    if params is None:
+        params = np.array([module_params(m, safe_bend_rad(m)) for m in robot.modules])
+        _PARAMS[robot] = params
+    return params
 
 
 @njit(cache=True, inline="always")

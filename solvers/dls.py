@@ -31,7 +31,6 @@ from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from solvers import _limits
-from solvers.fabrik import kernel_arrays
 
 
 @dataclass(frozen=True)
@@ -131,7 +130,7 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     :func:`solvers._limits.project_modules`).
     """
     q = np.empty_like(q_new)
-    _limits.project_modules(q_new, q_old, kernel_arrays(robot)["params"], rounds, q)
+    _limits.project_modules(q_new, q_old, _limits.robot_params(robot), rounds, q)
     return q
 
 
