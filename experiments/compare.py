@@ -1,25 +1,201 @@
-"""Regenerate results/compare.{csv,md} and its plots: every solver on random targets.
+"""Cross-method benchmark: every solver on seeded random reachable targets, two starts.
 
-Usage: python experiments/compare.py [--out results] [--targets 1000] [--seed 2022]
+One tidy row per (target, solver, start) in ``compare.csv``; the report and the plots are
+made from that table only.
 """
 
 from __future__ import annotations
 
-import argparse
+from pathlib import Path
 
-from hretr_bench import compare
+import numpy as np
+import pandas as pd
+from hretr_bench.experiments.plotting import plt
+from hretr_bench.experiments.provenance import markdown_header, provenance
+
+from hretr_bench.api import solve
+from hretr_bench.robot import Robot
+from hretr_bench.target import Target
+from hretr_bench.targets import nearby_starts, random_targets
+
+# Solver options for timing runs: IPOPT without the per-iteration history callback.
+TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results")
-    parser.add_argument("--targets", type=int, default=1000)
-    parser.add_argument("--seed", type=int, default=2022)
-    args = parser.parse_args()
-    df = compare.run(n_targets=args.targets, seed=args.seed)
-    for path in compare.write(df, args.out):
-        print(f"wrote {path}")
+def run(
+    robot: Robot | None = None,
+    n_targets: int = 1000,
+    seed: int = 2022,
+    solvers: tuple[str, ...] = ("fabrik", "ipopt", "dls"),
+    tol_m: float = 1e-6,
+    max_iter: int = 500,
+    progress=None,
+) -> pd.DataFrame:
+    """Solve ``n_targets`` seeded targets with every solver from two starts.
+
+    Starts: ``straight`` (the home configuration) and ``near`` (the true configuration
+    plus uniform noise of +-0.1 rad, seeded). ``progress`` is called after each target.
+    """
+    robot = Robot.paper() if robot is None else robot
+    q_true, positions, normals = random_targets(robot, n_targets, seed)
+    starts = {"straight": np.zeros_like(q_true), "near": nearby_starts(robot, q_true, seed + 1)}
+    rows = []
+    for i in range(n_targets):
+        target = Target(positions[i], normals[i])
+        for solver in solvers:
+            for start, q0 in starts.items():
+                res = solve(
+                    robot,
+                    target,
+                    solver=solver,
+                    tol=tol_m,
+                    max_iter=max_iter,
+                    q0=q0[i],
+                    **TIMING_OPTIONS.get(solver, {}),
+                )
+                rows.append(
+                    {
+                        "target_id": i,
+                        "solver": solver,
+                        "start": start,
+                        "found": res.converged,
+                        "status": str(res.status),
+                        "iterations": res.iterations,
+                        "time_s": res.time_s,
+                        "build_time_s": float(res.info.get("build_time_s", 0.0)),
+                        "position_error_m": res.position_error_m,
+                        "normal_error_rad": res.normal_error_rad,
+                        "min_constraint_margin": res.constraints.worst_margin,
+                        "constraints_ok": res.constraints_ok,
+                    }
+                )
+        if progress is not None:
+            progress()
+    return pd.DataFrame(rows)
 
 
-if __name__ == "__main__":
-    main()
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (solver, start): success rate, time and iteration percentiles, errors."""
+    g = df.groupby(["solver", "start"], sort=False)
+
+    def q(col, p):
+        return g[col].quantile(p)
+
+    out = pd.DataFrame(
+        {
+            "targets": g.size(),
+            "success_rate": g["found"].mean(),
+            "median_time_s": q("time_s", 0.5),
+            "p95_time_s": q("time_s", 0.95),
+            "median_iterations": q("iterations", 0.5),
+            "p95_iterations": q("iterations", 0.95),
+            "median_position_error_m": q("position_error_m", 0.5),
+            "p95_position_error_m": q("position_error_m", 0.95),
+            "max_position_error_m": g["position_error_m"].max(),
+            "constraint_violations": g["constraints_ok"].apply(lambda s: int((~s).sum())),
+        }
+    )
+    return out.reset_index()
+
+
+def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
+    s = summary(df)
+    n = df["target_id"].nunique()
+    lines = [markdown_header("Cross-method benchmark on random reachable targets", info)]
+    lines += [
+        f"{n} seeded targets, each the FK of random joint angles (uniform in +-0.8 theta_max) "
+        "that pass every constraint, with their end normal. Every solver from the straight "
+        "configuration and from a start near the true angles (+-0.1 rad). Success: the "
+        f"shared model confirms the tip within {tol_m * 1e3:g} mm, the normal within "
+        f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
+        "wall time of the solver call inside `solve`, without the framework's validation and "
+        "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
+        "`python experiments/compare.py`.",
+        "",
+        "| solver | start | success | median time [ms] | p95 time [ms] | median iterations "
+        "| p95 iterations | median tip error [m] | p95 tip error [m] | max tip error [m] "
+        "| results breaking a limit |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for _, r in s.iterrows():
+        lines.append(
+            f"| {r.solver} | {r.start} | {100 * r.success_rate:.1f} % "
+            f"| {1e3 * r.median_time_s:.2f} | {1e3 * r.p95_time_s:.2f} "
+            f"| {r.median_iterations:g} | {r.p95_iterations:g} "
+            f"| {r.median_position_error_m:.2e} | {r.p95_position_error_m:.2e} "
+            f"| {r.max_position_error_m:.2e} | {r.constraint_violations} |"
+        )
+    builds = df.loc[df["build_time_s"] > 0].groupby("solver")["build_time_s"].max()
+    if len(builds):
+        lines += [
+            "",
+            "One-off build times: "
+            + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in builds.items())
+            + ".",
+        ]
+    statuses = df.groupby(["solver", "start"], sort=False)["status"].value_counts()
+    lines += [
+        "",
+        "Statuses: " + "; ".join(f"{a}/{b} {c}: {k}" for (a, b, c), k in statuses.items()) + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def plot(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """Box plots of time and tip error, and a success-rate bar chart, as PNG."""
+    groups = list(df.groupby(["solver", "start"], sort=False))
+    labels = [f"{a}\n{b}" for (a, b), _ in groups]
+    paths = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    axes[0].boxplot([1e3 * g["time_s"].to_numpy() for _, g in groups], showfliers=True)
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("time per solve [ms]")
+    axes[0].set_title("Time per solve")
+    floor = 1e-17
+    axes[1].boxplot([np.maximum(g["position_error_m"].to_numpy(), floor) for _, g in groups])
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel("tip position error [m]")
+    axes[1].set_title(f"Tip error (floored at {floor:g} m)")
+    for ax in axes:
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    fig.tight_layout()
+    paths.append(out_dir / "compare_boxplots.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    rates = [100 * g["found"].mean() for _, g in groups]
+    colors = [f"C{sorted(set(df['solver'])).index(a)}" for (a, _), _ in groups]
+    bars = ax.bar(range(len(labels)), rates, color=colors)
+    for b, r in zip(bars, rates, strict=True):
+        ax.text(b.get_x() + b.get_width() / 2, r + 1, f"{r:.1f}%", ha="center", fontsize=8)
+    ax.set_xticks(range(len(labels)), labels, fontsize=8)
+    ax.set_ylim(0, 110)
+    ax.set_ylabel("success rate [%]")
+    ax.set_title("Targets solved (tip, normal and every limit confirmed)")
+    fig.tight_layout()
+    paths.append(out_dir / "compare_success.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def write(
+    df: pd.DataFrame,
+    out_dir: Path | str = "results",
+    tol_m: float = 1e-6,
+    info: dict | None = None,
+    plots: bool = True,
+) -> list[Path]:
+    """Write ``compare.csv``, ``compare.md`` and (optionally) the PNG plots."""
+    info = provenance() if info is None else info  # before any file changes the tree
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "compare.csv", out_dir / "compare.md"]
+    df.to_csv(paths[0], index=False, float_format="%.12g")
+    paths[1].write_text(markdown(df, tol_m, info))
+    if plots:
+        paths += plot(df, out_dir)
+    return paths

@@ -1,22 +1,232 @@
-"""Regenerate results/perf.csv and results/perf.md: timings of every solver.
+"""Performance report: every solver on the same targets, warm-up excluded.
 
-Usage: python experiments/perf.py [--out results]
+Measures, on this machine: the Table III solve at 0.1 mm (the paper's 0.145 s), the
+random-target set per solver (median and p95 per ``solve`` call, and the solver call alone
+without the framework's judging), IPOPT's one-off build, batch throughput of the compiled
+FABRIK, and trajectory 1 as a whole (the paper's Table IV). Written to ``perf.csv`` and
+``perf.md``; numbers go here, never into tests.
 """
 
 from __future__ import annotations
 
-import argparse
+import time
+from pathlib import Path
 
-from hretr_bench import perf
+import numpy as np
+import pandas as pd
+from hretr_bench.experiments.compare import TIMING_OPTIONS
+from hretr_bench.experiments.provenance import markdown_header, provenance
+
+from hretr_bench import paper, solvers
+from hretr_bench.api import solve, solve_batch
+from hretr_bench.problem import Problem
+from hretr_bench.robot import Robot
+from hretr_bench.target import Target
+from hretr_bench.targets import circle_path, nearby_starts, random_targets
+
+RUNS = (
+    ("fabrik", "fabrik", {}),
+    ("fabrik-reference", "fabrik", {"backend": "reference"}),
+    ("ipopt", "ipopt", TIMING_OPTIONS["ipopt"]),
+    ("dls", "dls", {}),
+)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results")
-    args = parser.parse_args()
-    for path in perf.write(perf.run(), args.out):
-        print(f"wrote {path}")
+def _times(fn, repeats: int) -> np.ndarray:
+    fn()  # warm-up (compilation, caches)
+    out = np.empty(repeats)
+    for i in range(repeats):
+        start = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - start
+    return out
 
 
-if __name__ == "__main__":
-    main()
+def run(
+    robot: Robot | None = None,
+    n_targets: int = 200,
+    seed: int = 6,
+    repeats: int = 50,
+    batch_targets: int = 20000,
+    tol_m: float = 1e-4,
+) -> pd.DataFrame:
+    """Time every solver; one row per (case, solver) with median and p95 [s]."""
+    robot = Robot.paper() if robot is None else robot
+    rows = []
+
+    def add(case, label, times, **extra):
+        rows.append(
+            {
+                "case": case,
+                "solver": label,
+                "median_s": float(np.median(times)),
+                "p95_s": float(np.percentile(times, 95)),
+                "samples": len(times),
+                **extra,
+            }
+        )
+
+    table3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    for label, name, options in RUNS:
+        reps = max(5, repeats // 10) if label == "fabrik-reference" else repeats
+        problem = Problem.make(robot, table3, tol_m)
+        fn = solvers.get(name)
+        res = solve(robot, table3, solver=name, tol=tol_m, **options)
+        add(
+            "table3 solver call",
+            label,
+            _times(lambda fn=fn, p=problem, o=options: fn(p, **o), reps),
+            iterations=res.iterations,
+            status=str(res.status),
+        )
+        add(
+            "table3 solve()",
+            label,
+            _times(lambda n=name, o=options: solve(robot, table3, solver=n, tol=tol_m, **o), reps),
+            iterations=res.iterations,
+            status=str(res.status),
+        )
+
+    q_true, positions, normals = random_targets(robot, n_targets, seed)
+    targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
+    near = nearby_starts(robot, q_true, seed=seed + 2)
+    for case, starts in (
+        ("random targets solve()", [None] * n_targets),
+        ("random targets solve(), warm start", near),
+    ):
+        for label, name, options in RUNS:
+            count = n_targets // 10 if label == "fabrik-reference" else n_targets
+            solve(robot, targets[0], solver=name, tol=tol_m, **options)  # warm-up and build
+            times, its, ok = [], [], 0
+            for t, q0 in zip(targets[:count], starts[:count], strict=True):
+                start = time.perf_counter()
+                res = solve(robot, t, solver=name, tol=tol_m, q0=q0, **options)
+                times.append(time.perf_counter() - start)
+                its.append(res.iterations)
+                ok += res.converged
+            add(
+                case,
+                label,
+                np.array(times),
+                iterations=float(np.median(its)),
+                success_rate=ok / count,
+            )
+
+    fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
+    r = solve(fresh, table3, solver="ipopt", tol=tol_m)
+    add("ipopt build (once)", "ipopt", np.array([r.info["build_time_s"]]))
+
+    _, bp, bn = random_targets(robot, batch_targets, seed + 1)
+    solve_batch(robot, bp[:10], bn[:10], tol=tol_m)
+    for case, constraints in (("batch, per target", True), ("batch, limits off", False)):
+        runs = [solve_batch(robot, bp, bn, tol=tol_m, constraints=constraints) for _ in range(3)]
+        batch_s = np.array([run.time_s for run in runs])
+        add(
+            case,
+            "fabrik",
+            batch_s / batch_targets,
+            throughput_per_s=batch_targets / float(np.median(batch_s)),
+            per_iteration_s=float(np.median(batch_s)) / int(runs[0].iterations.sum()),
+            success_rate=float(runs[0].converged.mean()),
+            iterations=float(np.median(runs[0].iterations)),
+        )
+
+    tp, tn = circle_path()
+    for label, name, options in RUNS:
+        if label == "fabrik-reference":
+            continue
+
+        def path(name=name, options=options):
+            q, total = robot.q_home(), 0
+            for p, n in zip(tp, tn, strict=True):
+                res = solve(robot, Target(p, n), solver=name, tol=tol_m, q0=q, **options)
+                q, total = res.q, total + res.iterations
+            return total
+
+        its = path()
+        add("trajectory 1 (60 points)", label, _times(path, 3), iterations=its)
+        if name == "fabrik":
+            b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
+            kernel_times = [
+                solve_batch(robot, tp, tn, tol=tol_m, chain=True).time_s for _ in range(50)
+            ]
+            add(
+                "trajectory 1 (60 points), kernel only",
+                "fabrik",
+                np.array(kernel_times),
+                iterations=int(b.iterations.sum()),
+                success_rate=float(b.converged.mean()),
+            )
+    df = pd.DataFrame(rows)
+    base = df[df["solver"] == "fabrik"].set_index("case")["median_s"]
+    df["ratio_to_fabrik"] = [
+        r.median_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
+    ]
+    return df
+
+
+# The goals set for this report: (case, solver) -> (median at most [s], as stated).
+TARGETS = {
+    ("table3 solver call", "fabrik"): (20e-6, "<= 20 us per call"),
+    ("batch, per target", "fabrik"): (5e-6, ">= 200,000 targets/s"),
+    ("trajectory 1 (60 points), kernel only", "fabrik"): (2e-3, "<= 2 ms per path"),
+    ("random targets solve(), warm start", "ipopt"): (5e-3, "<= 5 ms per solve"),
+    ("random targets solve(), warm start", "dls"): (1e-3, "<= 1 ms per solve"),
+    ("random targets solve()", "dls"): (1e-3, "<= 1 ms per solve"),
+}
+
+
+def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
+    lines = [markdown_header("Performance", info)]
+    lines += [
+        "Wall times from Python on the machine above, warm-up excluded; tolerance 0.1 mm. "
+        "`solver call` is the solver function alone; `solve()` adds the framework's "
+        "validation and judging (Pinocchio FK and `Robot.check`). `fabrik` is the compiled "
+        "kernel, `fabrik-reference` the plain implementation it is tested against. Random "
+        "targets start straight, or with `warm start` from a seeded start near the answer "
+        "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. The "
+        "paper's Table III time at 0.1 mm is 0.145 s and its trajectory 1 87.0 s (MATLAB, "
+        "i7-7700). Regenerate with `hretr-bench perf`.",
+        "",
+        "| case | solver | median | p95 | ratio to fabrik | iterations | success | note |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in df.itertuples():
+        note = ""
+        if (r.case, r.solver) in TARGETS:
+            goal, text = TARGETS[(r.case, r.solver)]
+            note = f"goal {text}: {'met' if r.median_s <= goal else 'not met'}"
+        if isinstance(getattr(r, "throughput_per_s", None), float) and not np.isnan(
+            r.throughput_per_s
+        ):
+            per_it = getattr(r, "per_iteration_s", np.nan)
+            note = (
+                f"{r.throughput_per_s:,.0f} targets/s, {per_it * 1e6:.2f} us per iteration; " + note
+            ).rstrip("; ")
+        its = "" if pd.isna(getattr(r, "iterations", np.nan)) else f"{r.iterations:g}"
+        rate = getattr(r, "success_rate", np.nan)
+        rate = "" if pd.isna(rate) else f"{100 * rate:.1f} %"
+        lines.append(
+            f"| {r.case} | {r.solver} | {_fmt(r.median_s)} | {_fmt(r.p95_s)} "
+            f"| {r.ratio_to_fabrik:.2f} | {its} | {rate} | {note} |"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _fmt(seconds: float) -> str:
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.1f} us"
+    if seconds < 1:
+        return f"{seconds * 1e3:.2f} ms"
+    return f"{seconds:.2f} s"
+
+
+def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
+    info = provenance() if info is None else info  # before any file changes the tree
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "perf.csv", out_dir / "perf.md"]
+    df.to_csv(paths[0], index=False, float_format="%.6g")
+    paths[1].write_text(markdown(df, info))
+    return paths

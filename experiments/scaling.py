@@ -1,23 +1,154 @@
-"""Regenerate results/scaling.{csv,md,png}: solver cost against the number of modules.
+"""How cost grows with the trunk: every solver on uniform robots of 6 to 96 modules.
 
-Usage: python experiments/scaling.py [--out results] [--targets 12]
+The modules are the paper's middle modules (d = 0.2 m, sleeve and rod 0.142 m, equal
+platform radii 0.125 m). Targets are FK of admissible random configurations drawn module by
+module, with their end normal. One row per (modules, solver) in ``scaling.csv``; the
+log-log figure and the fitted exponents (time ~ n^k) are made from it.
 """
 
 from __future__ import annotations
 
-import argparse
+import time
+from pathlib import Path
 
-from hretr_bench import scaling
+import numpy as np
+import pandas as pd
+from hretr_bench.experiments.compare import TIMING_OPTIONS
+from hretr_bench.experiments.plotting import plt
+from hretr_bench.experiments.provenance import markdown_header, provenance
+
+from hretr_bench.api import solve
+from hretr_bench.robot import Robot
+from hretr_bench.target import Target
+from hretr_bench.targets import random_configurations_by_module
+
+MODULES = (6, 12, 24, 48, 96)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results")
-    parser.add_argument("--targets", type=int, default=12, help="targets per trunk size")
-    args = parser.parse_args()
-    for path in scaling.write(scaling.run(n_targets=args.targets), args.out):
-        print(f"wrote {path}")
+def run(
+    modules=MODULES,
+    solvers=("fabrik", "ipopt", "dls"),
+    n_targets: int = 12,
+    seed: int = 48,
+    tol_m: float = 1e-4,
+    max_iter: int = 1000,
+    progress=None,
+):
+    rows = []
+    for n in modules:
+        robot = Robot.uniform(n)
+        Q = random_configurations_by_module(robot, n_targets, seed + n)
+        targets = []
+        for q in Q:
+            points, normal = robot.forward(q)
+            targets.append(Target(points[-1], normal))
+        for solver in solvers:
+            options = TIMING_OPTIONS.get(solver, {})
+            start = time.perf_counter()
+            first = solve(
+                robot, targets[0], solver=solver, tol=tol_m, max_iter=max_iter, **options
+            )  # warm-up; IPOPT builds its NLP here
+            warm_up = time.perf_counter() - start
+            times, its, per_it, ok = [], [], [], 0
+            for t in targets:
+                res = solve(robot, t, solver=solver, tol=tol_m, max_iter=max_iter, **options)
+                times.append(res.time_s)
+                its.append(res.iterations)
+                if res.iterations > 0:
+                    per_it.append(res.time_s / res.iterations)
+                ok += res.converged
+            rows.append(
+                {
+                    "modules": n,
+                    "solver": solver,
+                    "targets": n_targets,
+                    "median_time_s": float(np.median(times)),
+                    "p95_time_s": float(np.percentile(times, 95)),
+                    "median_iterations": float(np.median(its)),
+                    "median_time_per_iteration_s": float(np.median(per_it)) if per_it else np.nan,
+                    "success_rate": ok / n_targets,
+                    "build_time_s": float(first.info.get("build_time_s", 0.0)),
+                    "warm_up_s": warm_up,
+                }
+            )
+            if progress is not None:
+                progress()
+    return pd.DataFrame(rows)
 
 
-if __name__ == "__main__":
-    main()
+def exponents(df: pd.DataFrame, column: str = "median_time_s") -> dict:
+    """Least-squares slope of log(column) against log(modules), per solver."""
+    out = {}
+    for solver, g in df.groupby("solver", sort=False):
+        x, y = np.log(g["modules"].to_numpy(float)), np.log(g[column].to_numpy())
+        out[solver] = float(np.polyfit(x, y, 1)[0]) if len(g) > 1 else float("nan")
+    return out
+
+
+def plot(df: pd.DataFrame, path: Path) -> Path:
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4))
+    timed = (  # (axis, column, scale to the axis unit): each with its fitted exponent
+        (axes[0], "median_time_s", 1e3),
+        (axes[1], "median_time_per_iteration_s", 1e6),
+    )
+    k = {column: exponents(df, column) for _, column, _ in timed}
+    for i, (solver, g) in enumerate(df.groupby("solver", sort=False)):
+        for ax, column, scale in timed:
+            label = f"{solver} (~n^{k[column][solver]:.2f})"
+            ax.loglog(g["modules"], scale * g[column], "o-", color=f"C{i}", label=label)
+        axes[2].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
+        axes[3].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
+    axes[0].set_ylabel("median time per solve [ms]")
+    axes[1].set_ylabel("median time per iteration [us]")
+    axes[2].set_ylabel("median iterations")
+    axes[3].set_ylabel("success rate [%]")
+    axes[3].set_ylim(0, 105)
+    for ax in axes:
+        ax.set_xlabel("modules")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
+    k = exponents(df)
+    k_it = exponents(df, "median_time_per_iteration_s")
+    lines = [markdown_header("Scaling with the number of modules", info)]
+    lines += [
+        "Uniform trunks of the paper's middle modules; "
+        f"{int(df['targets'].iloc[0])} seeded admissible targets per size, epsilon 0.1 mm, "
+        "straight start. Times are each result's `time_s`, the solver call without the "
+        "framework's judging; IPOPT's build is excluded and listed. Fitted exponents, median "
+        "time per solve ~ n^k: "
+        + ", ".join(f"{s} k = {v:.2f}" for s, v in k.items())
+        + "; median time per iteration ~ n^k: "
+        + ", ".join(f"{s} k = {v:.2f}" for s, v in k_it.items())
+        + ". Regenerate with `python experiments/scaling.py`.",
+        "",
+        "| modules | solver | median time | p95 time | median time per iteration "
+        "| median iterations | success | build |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in df.itertuples():
+        lines.append(
+            f"| {r.modules} | {r.solver} | {1e3 * r.median_time_s:.3f} ms "
+            f"| {1e3 * r.p95_time_s:.3f} ms | {1e6 * r.median_time_per_iteration_s:.2f} us "
+            f"| {r.median_iterations:g} | {100 * r.success_rate:.0f} % "
+            f"| {r.build_time_s:.3f} s |"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
+    info = provenance() if info is None else info  # before any file changes the tree
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "scaling.csv", out_dir / "scaling.md", out_dir / "scaling.png"]
+    df.to_csv(paths[0], index=False, float_format="%.6g")
+    paths[1].write_text(markdown(df, info))
+    plot(df, paths[2])
+    return paths

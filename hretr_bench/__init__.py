@@ -1,21 +1,50 @@
 """hretr-bench: inverse displacement of a hyper-redundant elephant's trunk robot.
 
-The model layer (:class:`Robot`, :class:`Target`, :class:`Result`) is imported first;
-solvers build on it.
+Layers, bottom up; each imports only those below it:
+
+1. the model -- :class:`Robot` and :class:`Module` (``robot``), ``geometry``,
+   ``constraints``, ``parameters``, ``urdf``, ``paper``, ``validation``, and the problem
+   generators of ``targets``;
+2. the records -- :class:`Target`, :class:`Problem`, :class:`BatchProblem` (``target``,
+   ``problem``) and :class:`Result`, :class:`BatchResult` with the judges (``result``);
+3. the solvers -- ``hretr_bench.solvers``, one module per solver behind one registry;
+4. the entry points -- :func:`solve` and :func:`solve_batch` (``api``);
+5. the experiments -- ``hretr_bench.experiments``, one module per experiment;
+6. the command line -- ``hretr_bench.cli``.
+
+Importing the model loads NumPy and Pinocchio only: the entry points below are loaded on
+first use, and each solver's own dependencies (numba, SciPy, CasADi) when it is first used.
 """
 
-# Entry points last: they import the solvers, which import the model above.
-from hretr_bench.api import solve  # noqa: E402, I001
-from hretr_bench.batch import BatchResult, solve_batch  # noqa: E402
+import importlib
+
 from hretr_bench.constraints import ConstraintReport, Violation
-from hretr_bench.problem import Problem
-from hretr_bench.result import Result, SolverOutput, Status
+from hretr_bench.problem import BatchProblem, Problem
+from hretr_bench.result import BatchResult, Result, SolverOutput, Status
 from hretr_bench.robot import Module, Robot
 from hretr_bench.target import Target
 
 __version__ = "0.1.0"
 
+# Loaded on first access (PEP 562), so that the model imports without the solvers.
+_ENTRY_POINTS = {"solve": "hretr_bench.api", "solve_batch": "hretr_bench.api"}
+
+
+def __getattr__(name: str):
+    if name in _ENTRY_POINTS:
+        value = getattr(importlib.import_module(_ENTRY_POINTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'hretr_bench' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_ENTRY_POINTS))
+
+
 __all__ = [
+    "BatchProblem",
+    "BatchResult",
     "ConstraintReport",
     "Module",
     "Problem",
@@ -25,8 +54,7 @@ __all__ = [
     "Status",
     "Target",
     "Violation",
+    "__version__",
     "solve",
     "solve_batch",
-    "BatchResult",
-    "__version__",
 ]

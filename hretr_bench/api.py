@@ -1,20 +1,25 @@
-"""The entry point every solver is reached through."""
+"""The entry points every solver is reached through: one target, or many.
+
+Both follow one pipeline: validate into a problem (:mod:`hretr_bench.problem`), call the
+registered solver through its interface (:mod:`hretr_bench.solvers`), and judge the answer
+with the shared model (:mod:`hretr_bench.result`).
+"""
 
 from __future__ import annotations
 
 import time
 
-import solvers
-from hretr_bench.problem import Problem
-from hretr_bench.result import Result, judge
+from hretr_bench import solvers
+from hretr_bench.problem import DEFAULT_MAX_ITER, DEFAULT_TOL_M, BatchProblem, Problem
+from hretr_bench.result import BatchResult, Result, judge, judge_batch
 
 
 def solve(
     robot,
     target,
     solver: str = "fabrik",
-    tol: float = 1e-6,
-    max_iter: int = 500,
+    tol: float = DEFAULT_TOL_M,
+    max_iter: int = DEFAULT_MAX_ITER,
     q0=None,
     constraints: bool = True,
     normal_tol: float | None = None,
@@ -26,7 +31,7 @@ def solve(
         robot: A :class:`~hretr_bench.robot.Robot`.
         target: A :class:`~hretr_bench.target.Target`, or a position (3,), or a
             ``(position, normal)`` pair.
-        solver: Registry name (``solvers.available()``).
+        solver: Registry name (``hretr_bench.solvers.available()``).
         tol: Position tolerance epsilon [m].
         max_iter: Iteration cap.
         q0: Start configuration [rad], (2n,); the straight configuration if None.
@@ -40,15 +45,48 @@ def solve(
     function = solvers.get(solver)
     problem = Problem.make(robot, target, tol, max_iter, q0, constraints, normal_tol)
     start = time.perf_counter()
-    out = function(problem, **options)
+    out = function.solve(problem, **options)
     elapsed = time.perf_counter() - start
-    return judge(
-        robot,
-        problem.target,
-        out,
-        solver=solver,
-        tol_m=problem.tol_m,
-        normal_tol_rad=problem.normal_tol_rad,
-        constraints=problem.constraints,
-        time_s=elapsed,
+    return judge(problem, out, solver=solver, time_s=elapsed)
+
+
+def solve_batch(
+    robot,
+    positions,
+    normals=None,
+    tol: float = DEFAULT_TOL_M,
+    max_iter: int = DEFAULT_MAX_ITER,
+    q0=None,
+    constraints: bool = True,
+    normal_tol: float | None = None,
+    chain: bool = False,
+    solver: str = "fabrik",
+    **options,
+) -> BatchResult:
+    """Solve N targets; judged like :func:`solve`, target by target, vectorised.
+
+    FABRIK runs them all in one call of its compiled kernel; a solver without a batch
+    function solves them one by one through the same interface.
+
+    Args:
+        robot: The robot.
+        positions: Target positions [m], (N, 3).
+        normals: Target normals, (N, 3) (normalised here), or None for position only.
+        tol: Position tolerance [m]. max_iter: Iteration cap per target.
+        q0: Start configuration(s): (2n,) for all, or (N, 2n); straight if None.
+        constraints: Enforce the mechanical limits.
+        normal_tol: Normal tolerance [rad]; ``tol / d_n`` if None.
+        chain: Solve the targets as a path: each after the first starts from the previous
+            answer (the first from ``q0``), as the paper's trajectories do.
+        solver: Registry name.
+        **options: The solver's settings (for FABRIK, :class:`~hretr_bench.solvers.fabrik.
+            FabrikSettings` fields; ``refine`` is not compiled and is refused here).
+    """
+    function = solvers.get(solver)
+    batch = BatchProblem.make(
+        robot, positions, normals, tol, max_iter, q0, constraints, normal_tol, chain
     )
+    start = time.perf_counter()
+    out = function.solve_batch(batch, **options)
+    elapsed = time.perf_counter() - start
+    return judge_batch(batch, out, solver=solver, time_s=elapsed)

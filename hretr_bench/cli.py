@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-import solvers
-from hretr_bench import perf, reproduce, table3
+from hretr_bench import solvers
 from hretr_bench.api import solve
+from hretr_bench.experiments import perf, reproduce, table3
 from hretr_bench.robot import Robot
 
 

@@ -14,8 +14,9 @@ import numpy as np
 
 from hretr_bench.geometry import leg_values_local
 
-KINDS = ("central_u", "leg_length", "leg_u", "spherical")
 LEG_KINDS = ("leg_length", "leg_u", "spherical")
+# Round-off allowance on every limit [rad or m]: Robot.check's default, and the batch judge's.
+FEASIBLE_TOL = 1e-12
 
 
 def module_leg_margins(module, lengths, leg_u, spherical) -> dict:
@@ -137,8 +138,8 @@ def evaluate(
     legs,
     leg_u,
     spherical,
-    angle_tol_rad: float = 1e-12,
-    length_tol_m: float = 1e-12,
+    angle_tol_rad: float = FEASIBLE_TOL,
+    length_tol_m: float = FEASIBLE_TOL,
 ) -> ConstraintReport:
     """Build the report from per-module values (see :meth:`Robot.check`)."""
     mods = robot.modules
@@ -230,11 +231,6 @@ def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
 def _worst_per_row(margins: dict) -> np.ndarray:
     """Smallest of every margin in each row (module) of a :func:`leg_margins` dict, (N,)."""
     return np.min([m.reshape(m.shape[0], -1).min(axis=1) for m in margins.values()], axis=0)
-
-
-def module_worst_margins(module, phi_y, phi_x) -> np.ndarray:
-    """:func:`worst_margins_local` of one module at many angle pairs, (N,)."""
-    return worst_margins_local(module, phi_y, phi_x)
 
 
 SAFE_BEND_STEP_RAD = np.radians(0.25)  # grid of bends for safe_bend_rad

@@ -42,9 +42,27 @@ def rot_z(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def ry_rx(phi_y, phi_x) -> np.ndarray:
+    """``Ry(phi_y) @ Rx(phi_x)``, broadcast over the angles' shape: (..., 3, 3).
+
+    The rotation of a moving platform relative to its (twisted) base frame: the central U
+    joint turns "Y then X" (Eq. 1 with the Z term fixed to the twist). The one NumPy copy of
+    it; the compiled kernel has its own, tested equal.
+    """
+    a, b = np.asarray(phi_y, dtype=float), np.asarray(phi_x, dtype=float)
+    if a.shape != b.shape:
+        a, b = np.broadcast_arrays(a, b)
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    R = np.empty((*a.shape, 3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = ca, sa * sb, sa * cb
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = 0.0, cb, -sb
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sa, ca * sb, ca * cb
+    return R
+
+
 def u_joint_rotation(phi_y: float, phi_x: float) -> np.ndarray:
     """Rotation of a moving platform relative to its (twisted) base frame: Ry(phi_y) Rx(phi_x)."""
-    return rot_y(phi_y) @ rot_x(phi_x)
+    return ry_rx(phi_y, phi_x)
 
 
 def yx_angles_of_direction(v_local: np.ndarray) -> tuple[float, float]:
@@ -80,6 +98,23 @@ def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarra
         R = R @ u_joint_rotation(q[2 * k], q[2 * k + 1])
         F[k] = R
     return B, F
+
+
+def tips_and_normals(
+    Q: np.ndarray, twists_rad: np.ndarray, link_lengths_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tip positions P_n (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n).
+
+    The chain of :func:`frames`, vectorised over configurations.
+    """
+    N = Q.shape[0]
+    R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
+    p = np.zeros((N, 3))
+    for k in range(len(twists_rad)):
+        R = R @ rot_z(twists_rad[k])
+        p += link_lengths_m[k] * R[:, :, 2]
+        R = R @ ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1])
+    return p, R[:, :, 2].copy()
 
 
 def points_from_frames(B: np.ndarray, link_lengths_m: np.ndarray) -> np.ndarray:
@@ -240,6 +275,19 @@ def cross3(a, b) -> np.ndarray:
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
+def angle_between(a, b):
+    """Angle between unit vectors along the last axis [rad]: a float for (3,), else (N,).
+
+    atan2 of |a x b| and a.b stays accurate for tiny angles, where acos does not.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim == 1 and b.ndim == 1:  # one pair: the same formula without array overhead
+        c = cross3(a, b)
+        return math.atan2(math.sqrt(float(c @ c)), float(a @ b))
+    cross = np.cross(a, b)
+    return np.arctan2(np.sqrt(np.sum(cross * cross, axis=-1)), np.sum(a * b, axis=-1))
+
+
 def tangent_basis(n: np.ndarray) -> np.ndarray:
     """Two orthonormal vectors spanning the plane normal to unit ``n``, (2, 3)."""
     helper = (1.0, 0.0, 0.0) if abs(n[0]) < 0.9 else (0.0, 1.0, 0.0)
@@ -265,11 +313,7 @@ def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi
             for x in (phi_y, phi_x, link_length_m, r_base_m, r_moving_m, gamma0_rad)
         )
     )
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    R = np.empty((a.size, 3, 3))  # Ry(a) Rx(b)
-    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = ca, sa * sb, sa * cb
-    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = 0.0, cb, -sb
-    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sa, ca * sb, ca * cb
+    R = ry_rx(a, b)
     beta = LEG_ANGLES_RAD
     u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=1)  # (3 legs, 3)
     leg = r_m[:, None, None] * np.einsum("nij,lj->nli", R, u) - r_b[:, None, None] * u[None]

@@ -1,21 +1,21 @@
 """What a solver hands back, and how the framework judges it.
 
-A solver returns a :class:`SolverOutput` (joint angles and its own account of the run);
-:func:`judge` turns it into the :class:`Result` users see, with the error and the
-constraint report computed by the shared Pinocchio model, never taken from the solver.
+A solver returns a :class:`SolverOutput` for one problem, or a :class:`BatchOutput` for a
+batch: joint angles and its own account of the run. :func:`judge` and :func:`judge_batch`
+turn them into the :class:`Result` and :class:`BatchResult` users see, with the errors and
+the limits computed by the shared model, never taken from the solver, and the status decided
+by one rule (:func:`decide_status`) for one target and for many.
 """
 
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hretr_bench.constraints import ConstraintReport
-from hretr_bench.geometry import cross3
-from hretr_bench.target import Target
+from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport
+from hretr_bench.geometry import angle_between
 
 
 class Status(enum.StrEnum):
@@ -31,7 +31,7 @@ class Status(enum.StrEnum):
 
 @dataclass(frozen=True)
 class SolverOutput:
-    """A solver's raw answer, before judging.
+    """A solver's raw answer to one problem, before judging.
 
     Attributes:
         q: Joint angles [rad], (2n,).
@@ -46,6 +46,43 @@ class SolverOutput:
     history: np.ndarray
     status: Status = Status.MAX_ITERATIONS
     info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class BatchOutput:
+    """A solver's raw answers to a :class:`~hretr_bench.problem.BatchProblem`.
+
+    Attributes:
+        q: Joint angles [rad], (N, 2n).
+        iterations: (N,) ints.
+        status: The solver's own reasons for stopping, as :class:`Status` values, (N,).
+    """
+
+    q: np.ndarray
+    iterations: np.ndarray
+    status: np.ndarray
+
+
+def decide_status(reached, feasible, constraints: bool, unreachable, own):
+    """The judged status of one answer (a :class:`Status`) or of many (arrays of its values).
+
+    ``converged`` needs the target reached and, when ``constraints`` is on, every limit
+    holding; a target reached with a broken limit is ``infeasible``. A missed target is
+    ``unreachable`` when it lies beyond the reach, otherwise the solver's own reason
+    (``max_iterations``, ``stalled``, ``failed``; a solver's claim of ``converged`` that the
+    model does not confirm counts as ``max_iterations``).
+    """
+    if np.ndim(reached) == 0 and np.ndim(own) == 0:  # one answer, without array overhead
+        if reached:
+            return Status.INFEASIBLE if constraints and not feasible else Status.CONVERGED
+        if unreachable:
+            return Status.UNREACHABLE
+        own = Status(own)
+        return Status.MAX_ITERATIONS if own is Status.CONVERGED else own
+    own = np.where(own == Status.CONVERGED.value, Status.MAX_ITERATIONS.value, own)
+    own = np.where(unreachable, Status.UNREACHABLE.value, own)
+    judged = np.where(constraints & ~np.asarray(feasible), Status.INFEASIBLE.value, "converged")
+    return np.where(reached, judged, own)
 
 
 @dataclass(frozen=True)
@@ -65,8 +102,6 @@ class Result:
         normal_error_rad: Angle between end normal and target normal [rad]; None if the
             target has no normal.
         constraints: The shared evaluator's report for ``q``.
-        constraints_checked: Whether the solve was asked to respect the constraints
-            (a violation then makes the status ``infeasible``).
         info: Solver-specific details.
     """
 
@@ -81,7 +116,6 @@ class Result:
     position_error_m: float
     normal_error_rad: float | None
     constraints: ConstraintReport
-    constraints_checked: bool
     info: dict = field(default_factory=dict)
 
     @property
@@ -113,44 +147,51 @@ class Result:
         }
 
 
-def normal_error_rad(normal: np.ndarray, target: Target) -> float | None:
-    """Angle between an end normal and the target's normal [rad], or None."""
-    if target.normal is None:
-        return None
-    c = float(np.clip(np.dot(normal, target.normal), -1.0, 1.0))
-    # atan2 of |cross| and dot stays accurate for tiny angles, where acos does not.
-    cross = cross3(normal, target.normal)
-    return float(np.arctan2(math.sqrt(float(cross @ cross)), c))
+@dataclass(frozen=True)
+class BatchResult:
+    """Judged answers for N targets, as arrays.
 
-
-def judge(
-    robot,
-    target: Target,
-    out: SolverOutput,
-    *,
-    solver: str,
-    tol_m: float,
-    normal_tol_rad: float,
-    constraints: bool,
-    time_s: float,
-) -> Result:
-    """Judge a solver's output with the shared FK and constraint evaluator.
-
-    ``converged`` needs the position within ``tol_m``, the normal (if any) within
-    ``normal_tol_rad`` and, when ``constraints`` is on, every limit of ``robot.check``.
-    A target reached with a broken limit is ``infeasible``; a missed target keeps the
-    solver's own reason (``max_iterations``, ``unreachable``, ``failed``).
+    Attributes:
+        q: Joint angles [rad], (N, 2n).
+        status: Status values (``converged``, ``infeasible``, ...), (N,).
+        iterations: (N,).
+        position_error_m: (N,). normal_error_rad: (N,), NaN without normals.
+        worst_margin: Smallest constraint margin of each answer, (N,).
+        time_s: Wall time of the solver over all targets [s].
+        solver: Registry name of the solver.
     """
+
+    q: np.ndarray
+    status: np.ndarray
+    iterations: np.ndarray
+    position_error_m: np.ndarray
+    normal_error_rad: np.ndarray
+    worst_margin: np.ndarray
+    time_s: float
+    solver: str = "fabrik"
+
+    @property
+    def converged(self) -> np.ndarray:
+        return self.status == Status.CONVERGED.value
+
+    def __len__(self) -> int:
+        return self.status.shape[0]
+
+
+def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
+    """Judge a solver's answer to ``problem`` with Pinocchio FK and ``Robot.check``.
+
+    The target counts as reached with the position within ``problem.tol_m`` and the normal
+    (if any) within ``problem.normal_tol_rad``; the status follows :func:`decide_status`.
+    """
+    robot, target = problem.robot, problem.target
     q = robot.validate_q(out.q)
     points, normal = robot.forward(q)
     pos_err = float(np.linalg.norm(points[-1] - target.position))
-    n_err = normal_error_rad(normal, target)
+    n_err = None if target.normal is None else float(angle_between(normal, target.normal))
     report = robot.check(q)
-    reached = pos_err <= tol_m and (n_err is None or n_err <= normal_tol_rad)
-    if reached:
-        status = Status.INFEASIBLE if constraints and not report.ok else Status.CONVERGED
-    else:
-        status = out.status if out.status is not Status.CONVERGED else Status.MAX_ITERATIONS
+    reached = pos_err <= problem.tol_m and (n_err is None or n_err <= problem.normal_tol_rad)
+    status = decide_status(reached, report.ok, problem.constraints, problem.unreachable, out.status)
     return Result(
         solver=solver,
         status=status,
@@ -163,6 +204,42 @@ def judge(
         position_error_m=pos_err,
         normal_error_rad=n_err,
         constraints=report,
-        constraints_checked=bool(constraints),
         info=dict(out.info),
+    )
+
+
+def judge_batch(batch, out: BatchOutput, *, solver: str, time_s: float) -> BatchResult:
+    """:func:`judge` for a :class:`~hretr_bench.problem.BatchProblem`, vectorised.
+
+    The tip and normal come from the robot's vectorised FK (:meth:`Robot.forward_many`,
+    tested equal to Pinocchio's) and the limits from its vectorised margins
+    (:meth:`Robot.worst_margins`, tested equal to ``Robot.check``).
+    """
+    robot = batch.robot
+    Q = np.asarray(out.q, dtype=float)
+    tips, ends = robot.forward_many(Q)
+    pos_err = np.linalg.norm(tips - batch.positions, axis=1)
+    if batch.normals is None:
+        n_err = np.full(len(batch), np.nan)
+        normal_ok = True
+    else:
+        n_err = angle_between(ends, batch.normals)
+        normal_ok = n_err <= batch.normal_tol_rad
+    margins = robot.worst_margins(Q)
+    status = decide_status(
+        (pos_err <= batch.tol_m) & normal_ok,
+        margins >= -FEASIBLE_TOL,
+        batch.constraints,
+        batch.unreachable,
+        np.asarray(out.status),
+    )
+    return BatchResult(
+        q=Q,
+        status=status,
+        iterations=np.asarray(out.iterations),
+        position_error_m=pos_err,
+        normal_error_rad=n_err,
+        worst_margin=margins,
+        time_s=float(time_s),
+        solver=solver,
     )

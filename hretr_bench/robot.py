@@ -1,19 +1,33 @@
-"""The one model of the trunk: modules, the Pinocchio chain, conversions and constraints."""
+"""The one model of the trunk: modules, the Pinocchio chain, conversions and constraints.
+
+The chain is described once, as URDF text (:mod:`hretr_bench.urdf`); the Pinocchio model is
+built from it. What is derived from a robot -- the Pinocchio model and data, the parameter
+arrays of the compiled solvers, the modules' safe bends, and whatever a solver builds for it
+(:meth:`Robot.memo`) -- is owned by the robot and made once.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import ConstraintReport, evaluate, module_worst_margins
+from hretr_bench import parameters
+from hretr_bench.constraints import (
+    FEASIBLE_TOL,
+    ConstraintReport,
+    evaluate,
+    safe_bend_rad,
+    worst_margins_local,
+)
 from hretr_bench.urdf import urdf_string
-from hretr_bench.validation import as_vector
+from hretr_bench.validation import as_finite, as_in_range, as_positive, as_vector
 
 # Defaults for limits the paper does not print (SPEC §1). Table III needs theta_max = 40 deg;
 # the leg U-joint and spherical limits below leave the Table III configuration feasible with
@@ -54,15 +68,15 @@ class Module:
 
     def __post_init__(self) -> None:
         for name in ("link_length_m", "r_base_m", "r_moving_m", "sleeve_m", "rod_m"):
-            _positive(name, getattr(self, name))
-        _in_range("theta_max_rad", self.theta_max_rad, 0.0, math.pi / 2)
-        _in_range("leg_u_max_rad", self.leg_u_max_rad, 0.0, math.pi / 2)
-        _in_range("spherical_max_rad", self.spherical_max_rad, 0.0, math.pi)
-        _finite("twist_rad", self.twist_rad)
+            as_positive(name, getattr(self, name))
+        as_in_range("theta_max_rad", self.theta_max_rad, 0.0, math.pi / 2)
+        as_in_range("leg_u_max_rad", self.leg_u_max_rad, 0.0, math.pi / 2)
+        as_in_range("spherical_max_rad", self.spherical_max_rad, 0.0, math.pi)
+        as_finite("twist_rad", self.twist_rad)
         if self.gamma0_rad is None:
             # Default: the socket axis lies along the leg in the straight configuration.
             object.__setattr__(self, "gamma0_rad", self.home_leg_tilt_rad)
-        _in_range("gamma0_rad", self.gamma0_rad, -math.pi / 2, math.pi / 2)
+        as_in_range("gamma0_rad", self.gamma0_rad, -math.pi / 2, math.pi / 2)
         home = self.home_leg_length_m
         if self.sleeve_m > home:
             raise ValueError(
@@ -135,9 +149,9 @@ class Robot:
         self._r_base = np.array([m.r_base_m for m in modules])
         self._r_moving = np.array([m.r_moving_m for m in modules])
         self._gamma0 = np.array([m.gamma0_rad for m in modules])
-        self.model = _build_pinocchio_model(modules)
-        self.data = self.model.createData()
+        self.model = pin.buildModelFromXML(urdf_string(modules))
         self.end_frame_id = self.model.getFrameId("end")
+        self._memo: dict = {}
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -220,11 +234,73 @@ class Robot:
     def __repr__(self) -> str:
         return f"Robot(n_modules={self.n_modules}, reach_m={self.reach_m:.4g})"
 
+    # ------------------------------------------------------------------ derived, made once
+    @cached_property
+    def data(self) -> pin.Data:
+        """The Pinocchio data of :attr:`model` that FK, Jacobians and the solvers share.
+
+        Made on first use: ``createData`` takes 0.05 ms for 6 modules but about 0.7 s for 96.
+        """
+        return self.model.createData()
+
+    @cached_property
+    def safe_bends_rad(self) -> np.ndarray:
+        """Each module's safe bend (:func:`hretr_bench.constraints.safe_bend_rad`), (n,)."""
+        return _read_only(np.array([safe_bend_rad(m) for m in self.modules]))
+
+    @cached_property
+    def params(self) -> np.ndarray:
+        """The modules' geometry and limits as the compiled solvers take them, (n, N_PARAMS).
+
+        Columns as named in :mod:`hretr_bench.parameters`; read-only.
+        """
+        bends = self.safe_bends_rad
+        rows = [parameters.module_row(m, s) for m, s in zip(self.modules, bends, strict=True)]
+        return _read_only(np.array(rows))
+
+    @cached_property
+    def twist_rotations(self) -> np.ndarray:
+        """Rz(twist) of every module's base frame, (n, 3, 3), read-only."""
+        return _read_only(parameters.twist_rotations(self.twists_rad))
+
+    def memo(self, key, build):
+        """What a solver derives from this robot (a built NLP, ...), made once by ``build()``.
+
+        Kept on the robot, for its lifetime, under ``key`` (hashable; by convention a tuple
+        starting with the solver's name).
+        """
+        try:
+            return self._memo[key]
+        except KeyError:
+            value = self._memo[key] = build()
+            return value
+
     # ------------------------------------------------------------------ basics
     @property
     def reach_m(self) -> float:
         """Largest distance from P1 the tip can have: links 2..n end to end (Eq. 6)."""
         return float(self.link_lengths_m[1:].sum())
+
+    @property
+    def reach_allowance_m(self) -> float:
+        """Round-off allowance on the reach [m]: 16 ulp of the reach per module.
+
+        The FK of a configuration at full reach lands a few ulp beyond ``reach_m``; such a
+        target is reachable.
+        """
+        return 16.0 * self.n_modules * float(np.spacing(self.reach_m))
+
+    def beyond_reach(self, positions) -> np.ndarray | bool:
+        """Whether target positions lie beyond the reach (Eq. 6-7): ||P_t - P1|| > reach.
+
+        Decided here once for every solver, with :attr:`reach_allowance_m`. ``positions`` is
+        (3,) (returns a bool) or (N, 3) (returns (N,) bools).
+        """
+        limit = self.reach_m + self.reach_allowance_m
+        offset = np.asarray(positions, dtype=float) - self.p1_m
+        if offset.ndim == 1:
+            return math.sqrt(float(offset @ offset)) > limit
+        return np.sqrt(np.sum(offset * offset, axis=-1)) > limit
 
     @property
     def p1_m(self) -> np.ndarray:
@@ -257,6 +333,15 @@ class Robot:
             points[k + 1] = self.data.oMi[2 * k + 1].translation
         normal = self.data.oMf[self.end_frame_id].rotation[:, 2].copy()
         return points, normal
+
+    def forward_many(self, Q) -> tuple[np.ndarray, np.ndarray]:
+        """Tip positions (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n).
+
+        The point chain vectorised (:func:`geometry.tips_and_normals`), equal to Pinocchio's
+        FK to round-off (tests/test_robot.py); the batch judge uses it.
+        """
+        Q = np.asarray(Q, dtype=float)
+        return geo.tips_and_normals(Q, self.twists_rad, self.link_lengths_m)
 
     def points(self, q) -> np.ndarray:
         """Platform centres P0..Pn [m], (n+1, 3), from Pinocchio."""
@@ -382,7 +467,7 @@ class Robot:
         return geo.bend_angles(self.validate_q(q))
 
     def check(
-        self, q, angle_tol_rad: float = 1e-12, length_tol_m: float = 1e-12
+        self, q, angle_tol_rad: float = FEASIBLE_TOL, length_tol_m: float = FEASIBLE_TOL
     ) -> ConstraintReport:
         """Every mechanical constraint of Section 3.2.2 for configuration ``q``.
 
@@ -411,7 +496,19 @@ class Robot:
         A module's legs are fixed in its base frame, so its four constraints depend on its
         two joint angles only: this is ``check`` restricted to one module [rad or m].
         """
-        return float(module_worst_margins(self.modules[k], phi_y, phi_x)[0])
+        return float(worst_margins_local(self.modules[k], phi_y, phi_x)[0])
+
+    def worst_margins(self, Q) -> np.ndarray:
+        """Smallest margin of every constraint of each of N configurations Q (N, 2n), (N,).
+
+        ``check(q).worst_margin`` for every row at once (the same evaluator, vectorised).
+        """
+        Q = np.asarray(Q, dtype=float)
+        N, n = Q.shape[0], self.n_modules
+        per_module = worst_margins_local(
+            list(self.modules) * N, Q[:, 0::2].ravel(), Q[:, 1::2].ravel()
+        )
+        return per_module.reshape(N, n).min(axis=1)
 
     # ------------------------------------------------------------------ export
     def to_urdf(self, path) -> Path:
@@ -421,39 +518,10 @@ class Robot:
         the last link ``end`` sits at P_n with the end normal as its z axis.
         """
         path = Path(path)
-        path.write_text(urdf_string(self))
+        path.write_text(urdf_string(self.modules))
         return path
 
 
-def _build_pinocchio_model(modules: Sequence[Module]) -> pin.Model:
-    model = pin.Model()
-    model.name = "hretr"
-    parent = 0
-    for k, m in enumerate(modules):
-        placement = pin.SE3(geo.rot_z(m.twist_rad), np.array([0.0, 0.0, m.link_length_m]))
-        jy = model.addJoint(parent, pin.JointModelRY(), placement, f"module{k + 1}_y")
-        parent = model.addJoint(jy, pin.JointModelRX(), pin.SE3.Identity(), f"module{k + 1}_x")
-    model.addFrame(pin.Frame("end", parent, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    limits = np.repeat([m.theta_max_rad for m in modules], 2)
-    model.lowerPositionLimit = -limits
-    model.upperPositionLimit = limits
-    return model
-
-
-def _finite(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-
-
-def _positive(name: str, value) -> None:
-    _finite(name, value)
-    if value <= 0:
-        raise ValueError(f"{name} must be positive, got {value}")
-
-
-def _in_range(name: str, value, low: float, high: float) -> None:
-    _finite(name, value)
-    if not low < value <= high:
-        raise ValueError(f"{name} = {value} is outside ({low:.6g}, {high:.6g}]")
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from hretr_bench.constraints import module_worst_margins
+from hretr_bench.constraints import worst_margins_local
 from hretr_bench.robot import Robot
 
 
@@ -91,7 +91,7 @@ def random_configurations_by_module(
         filled = 0
         while filled < count:
             cand = rng.uniform(-bound, bound, (2 * (count - filled) + 8, 2))
-            ok = cand[module_worst_margins(module, cand[:, 0], cand[:, 1]) >= 0.0]
+            ok = cand[worst_margins_local(module, cand[:, 0], cand[:, 1]) >= 0.0]
             take = ok[: count - filled]
             out[filled : filled + len(take), 2 * k : 2 * k + 2] = take
             filled += len(take)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 
-def urdf_string(robot) -> str:
-    """The robot's chain as URDF text.
+def urdf_string(modules) -> str:
+    """The chain of ``modules`` (base to tip) as URDF text: the one description of the chain,
+    from which :class:`~hretr_bench.robot.Robot` builds its Pinocchio model.
 
     Module k contributes the links ``module<k>_cross`` (the U joint's cross) and
     ``module<k>`` (its moving platform), the revolute joints ``module<k>_y`` (axis y, at
@@ -14,7 +15,7 @@ def urdf_string(robot) -> str:
     """
     lines = ['<?xml version="1.0"?>', '<robot name="hretr">', '  <link name="base"/>']
     parent = "base"
-    for k, m in enumerate(robot.modules, start=1):
+    for k, m in enumerate(modules, start=1):
         lo, hi = -m.theta_max_rad, m.theta_max_rad
         for suffix, axis, child, xyz, yaw in (
             ("y", "0 1 0", f"module{k}_cross", f"0 0 {m.link_length_m!r}", m.twist_rad),

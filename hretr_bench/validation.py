@@ -1,4 +1,7 @@
-"""Input checks shared by the model, the records and the entry points."""
+"""Input checks shared by the model, the records, the entry points and the command line.
+
+Each returns the value in its canonical form or raises ``ValueError`` naming the argument.
+"""
 
 from __future__ import annotations
 
@@ -24,13 +27,58 @@ def as_vector(name: str, value, size: int) -> np.ndarray:
     return arr
 
 
-def as_positive(name: str, value) -> float:
-    """``value`` as a finite positive float, or ``ValueError`` naming ``name``."""
+def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarray:
+    """``value`` as a finite, C-contiguous float array of shape (N, width).
+
+    ``count`` fixes N; ``ValueError`` naming ``name`` for another shape or a non-finite entry.
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be an array of shape (N, {width}), got a string")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of shape (N, {width}), got {value!r}") from None
+    if arr.ndim != 2 or arr.shape[1] != width or (count is not None and arr.shape[0] != count):
+        want = f"({'N' if count is None else count}, {width})"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        rows = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[:5].tolist()
+        raise ValueError(f"{name} contains NaN or inf (rows {rows})")
+    return np.ascontiguousarray(arr)
+
+
+def unit_rows(name: str, rows: np.ndarray) -> np.ndarray:
+    """``rows`` (N, 3) scaled to unit length; ``ValueError`` naming ``name`` for a zero row."""
+    norms = np.linalg.norm(rows, axis=1)
+    zero = norms < 1e-12
+    if np.any(zero):
+        raise ValueError(f"{name} must be non-zero (rows {np.flatnonzero(zero)[:5].tolist()})")
+    return rows / norms[:, None]
+
+
+def as_finite(name: str, value) -> float:
+    """``value`` as a finite float, or ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ValueError(f"{name} must be a number, got {value!r}")
     value = float(value)
-    if not math.isfinite(value) or value <= 0:
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
+def as_positive(name: str, value) -> float:
+    """``value`` as a finite positive float, or ``ValueError`` naming ``name``."""
+    value = as_finite(name, value)
+    if value <= 0:
         raise ValueError(f"{name} must be a finite positive number, got {value}")
+    return value
+
+
+def as_in_range(name: str, value, low: float, high: float) -> float:
+    """``value`` as a finite float in (low, high], or ``ValueError`` naming ``name``."""
+    value = as_finite(name, value)
+    if not low < value <= high:
+        raise ValueError(f"{name} = {value} is outside ({low:.6g}, {high:.6g}]")
     return value
 
 
@@ -41,3 +89,10 @@ def as_count(name: str, value) -> int:
     if value < 1:
         raise ValueError(f"{name} must be at least 1, got {value}")
     return int(value)
+
+
+def as_flag(name: str, value) -> bool:
+    """``value`` as a bool (``True``/``False`` or NumPy's), or ``ValueError`` naming ``name``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

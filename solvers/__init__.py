@@ -1,61 +1,171 @@
-"""The solver registry: one module per solver, one signature, explicit registration.
+"""The solver registry: one module per solver, one interface, explicit registration.
 
-Every solver is a function ``<name>_solve_problem(problem, **options) -> SolverOutput``
-taking a validated :class:`hretr_bench.problem.Problem`; unknown options raise
+A solver module defines ``<name>_solve_problem(problem, **options) -> SolverOutput`` for one
+validated :class:`~hretr_bench.problem.Problem`, and may define
+``<name>_solve_batch(batch, **options) -> BatchOutput`` for a
+:class:`~hretr_bench.problem.BatchProblem`; without one, a batch is solved target by target
+through the one-target function (:meth:`Solver.solve_batch`). Unknown options raise
 ``ValueError``. The framework, not the solver, judges the answer.
+
+Solver modules are imported on first use, so that importing the package does not load
+numba or CasADi. A solver whose dependency is missing is listed by :func:`unavailable` with
+the reason and the install line, and asking for it raises :class:`UnknownSolverError`
+saying so.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 from collections.abc import Callable
+from dataclasses import dataclass
 
-from hretr_bench.problem import Problem
-from hretr_bench.result import SolverOutput
+import numpy as np
+
+from hretr_bench.problem import BatchProblem, Problem
+from hretr_bench.result import BatchOutput, SolverOutput, Status
 
 SolveFunction = Callable[..., SolverOutput]
-
-_REGISTRY: dict[str, SolveFunction] = {}
-_MISSING: dict[str, str] = {}  # solver name -> why it is not available
+BatchFunction = Callable[..., BatchOutput]
 
 
 class UnknownSolverError(ValueError):
-    """Raised for a solver name that is not registered; the message lists the known ones."""
+    """Raised for a solver name that is not registered or not available; the message lists
+    the available ones, or says what to install."""
 
 
-def register(name: str, function: SolveFunction) -> None:
-    """Add a solver under ``name`` (used by this package's own modules)."""
-    _REGISTRY[name] = function
+@dataclass(frozen=True)
+class Solver:
+    """A registered solver: its name and its one-target (and optional batch) function."""
+
+    name: str
+    solve: SolveFunction
+    batch: BatchFunction | None = None
+
+    def __call__(self, problem: Problem, **options) -> SolverOutput:
+        return self.solve(problem, **options)
+
+    def solve_batch(self, batch: BatchProblem, **options) -> BatchOutput:
+        """Solve every target of ``batch``: the solver's batch function if it has one,
+        otherwise one target at a time (a path starting each from the previous answer)."""
+        if self.batch is not None:
+            return self.batch(batch, **options)
+        N = len(batch)
+        Q = np.empty((N, batch.robot.nq))
+        iterations = np.empty(N, dtype=np.int64)
+        status = np.empty(N, dtype=object)
+        for i in range(N):
+            start = Q[i - 1] if batch.chain and i > 0 else None
+            out = self.solve(batch.problem(i, start), **options)
+            Q[i], iterations[i], status[i] = out.q, out.iterations, Status(out.status).value
+        return BatchOutput(Q, iterations, status.astype(str))
+
+
+@dataclass(frozen=True)
+class _Lazy:
+    """A solver of this package, imported on first use."""
+
+    module: str  # relative to this package
+    solve: str  # name of its one-target function
+    batch: str | None  # name of its batch function
+    requires: tuple[str, ...]  # top-level imports it needs
+    install: str  # how to install them
+
+
+_BUILTIN = {
+    "fabrik": _Lazy(".fabrik", "fabrik_solve_problem", "fabrik_solve_batch", ("numba",), "numba"),
+    "dls": _Lazy(".dls", "dls_solve_problem", None, ("numba",), "numba"),
+    "ipopt": _Lazy(".ipopt", "ipopt_solve_problem", None, ("casadi",), "casadi"),
+}
+_REGISTRY: dict[str, Solver] = {}
+_MISSING: dict[str, str] = {}  # solver name -> why it is not available
+
+
+def register(name: str, solve: SolveFunction, batch: BatchFunction | None = None) -> None:
+    """Add a solver under ``name``: ``solve(problem, **options) -> SolverOutput`` and,
+    optionally, ``batch(batch_problem, **options) -> BatchOutput``."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"a solver name must be a non-empty string, got {name!r}")
+    _REGISTRY[name] = Solver(name, solve, batch)
+    _MISSING.pop(name, None)
+
+
+def _missing_requirement(spec: _Lazy) -> str | None:
+    for module in spec.requires:
+        if importlib.util.find_spec(module) is None:
+            return (
+                f"it needs {module}, which is not installed; install it with: "
+                f"pip install {spec.install}"
+            )
+    return None
+
+
+def _load(name: str) -> Solver | None:
+    """Import a built-in solver's module and register it; None (and the reason kept) if its
+    dependencies are missing or fail to import."""
+    spec = _BUILTIN[name]
+    reason = _missing_requirement(spec)
+    if reason is None:
+        try:
+            module = importlib.import_module(spec.module, __name__)
+        except ImportError as exc:  # installed but broken
+            reason = f"importing it failed ({exc}); reinstall with: pip install {spec.install}"
+        else:
+            check = getattr(module, "check_available", None)
+            try:
+                if check is not None:
+                    check()
+            except RuntimeError as exc:
+                reason = str(exc)
+            else:
+                batch = getattr(module, spec.batch) if spec.batch else None
+                register(name, getattr(module, spec.solve), batch)
+                return _REGISTRY[name]
+    _MISSING[name] = reason
+    return None
 
 
 def available() -> list[str]:
-    """Names of the registered solvers, sorted."""
-    return sorted(_REGISTRY)
+    """Names of the solvers that can run here, sorted (built-in ones checked without
+    importing their dependencies)."""
+    names = set(_REGISTRY)
+    for name, spec in _BUILTIN.items():
+        if name not in _MISSING and _missing_requirement(spec) is None:
+            names.add(name)
+    return sorted(names)
 
 
-def get(name: str) -> SolveFunction:
-    """The solve function registered as ``name``; ``UnknownSolverError`` if there is none."""
-    try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):
-        if isinstance(name, str) and name in _MISSING:
-            raise UnknownSolverError(
-                f"solver {name!r} is not available: {_MISSING[name]}"
-            ) from None
-        raise UnknownSolverError(
-            f"unknown solver {name!r}; available: {', '.join(available()) or '(none)'}"
-        ) from None
+def unavailable() -> dict[str, str]:
+    """Built-in solvers that cannot run here, each with the reason and the install line."""
+    for name, spec in _BUILTIN.items():
+        if name not in _REGISTRY and name not in _MISSING:
+            reason = _missing_requirement(spec)
+            if reason is not None:
+                _MISSING[name] = reason
+    return dict(sorted(_MISSING.items()))
 
 
-from solvers import dls, fabrik  # noqa: E402  (they import the model only)
+def get(name: str) -> Solver:
+    """The solver registered as ``name`` (imported on first use); ``UnknownSolverError`` if
+    there is none or it cannot run here. The :class:`Solver` is callable as its one-target
+    function."""
+    if isinstance(name, str):
+        if name in _REGISTRY:
+            return _REGISTRY[name]
+        if name in _BUILTIN and name not in _MISSING and _load(name) is not None:
+            return _REGISTRY[name]
+        if name in _MISSING:
+            raise UnknownSolverError(f"solver {name!r} is not available: {_MISSING[name]}")
+    raise UnknownSolverError(
+        f"unknown solver {name!r}; available: {', '.join(available()) or '(none)'}"
+    )
 
-register("fabrik", fabrik.fabrik_solve_problem)
-register("dls", dls.dls_solve_problem)
 
-try:
-    from solvers import ipopt  # noqa: E402
-except ImportError as exc:  # CasADi missing or broken
-    _MISSING["ipopt"] = f"it needs CasADi ({exc}); install it with: pip install casadi"
-else:
-    register("ipopt", ipopt.ipopt_solve_problem)
-
-__all__ = ["Problem", "SolverOutput", "UnknownSolverError", "available", "get", "register"]
+__all__ = [
+    "Solver",
+    "UnknownSolverError",
+    "available",
+    "get",
+    "register",
+    "unavailable",
+]

@@ -24,8 +24,12 @@ bullets took the Table III call from 79 to about 20 us; splitting the cone test 
 (inlining the whole of ``_limit`` into the loop had made every link pay for its rare slow
 path).
 
-Status codes: 0 converged, 1 max_iterations, 2 stalled (the caller turns any of them into
-``unreachable`` when the target is beyond the reach).
+Inputs: the robot as ``arrays = (twist_R, params)`` (``Robot.twist_rotations``,
+``Robot.params``) and the run's settings as one tuple ``config`` (:data:`CONFIG_FIELDS`),
+both built in one place, :func:`solvers.fabrik.kernel_inputs`.
+
+Status codes: 0 converged, 1 max_iterations, 2 stalled. Reachability is not decided here:
+the framework judges it (``Robot.beyond_reach``).
 """
 
 from __future__ import annotations
@@ -33,20 +37,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from hretr_bench.solvers.limits import legs_fit
 from numba import njit
 
-from solvers._limits import (
-    COS_FAST,
-    COS_THETA_MAX,
-    SAFE,
-    SIN_THETA_MAX,
-    THETA_MAX,
-    D,
-    legs_fit,
-)
+from hretr_bench.parameters import COS_FAST, COS_THETA_MAX, SAFE, SIN_THETA_MAX, THETA_MAX, D
 
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
+# The order of the settings tuple the kernels take.
+CONFIG_FIELDS = (
+    "has_normal",  # bool: the targets have normals
+    "tol",  # position tolerance [m]
+    "normal_tol",  # normal tolerance [rad]
+    "max_iter",  # iteration cap
+    "constrained",  # the cone rule (and the leg rules if legs_on)
+    "legs_on",  # the leg rules in the backward pass
+    "legs_forward",  # the leg rules in the forward pass too
+    "rules",  # (3,) bool: leg_length, leg_u, spherical
+    "delta",  # the Delta-theta step [rad]
+    "stall_iterations",  # iterations without progress before "stalled"
+)
 
 
 @njit(cache=True, inline="always")
@@ -248,54 +258,33 @@ def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, 
 
 
 @njit(cache=True)
-def twist_rotations(twists):
-    """Rz(twist) of each module's base frame, (n, 3, 3)."""
-    n = twists.shape[0]
-    twist_R = np.zeros((n, 3, 3))
-    for k in range(n):
-        c, s = math.cos(twists[k]), math.sin(twists[k])
-        twist_R[k, 0, 0], twist_R[k, 0, 1] = c, -s
-        twist_R[k, 1, 0], twist_R[k, 1, 1] = s, c
-        twist_R[k, 2, 2] = 1.0
-    return twist_R
-
-
-@njit(cache=True)
 def _workspace(n):
     """Work arrays of one run: frames (n, 3, 3), bends (n, 3), points and old points."""
     return np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
 
 
 @njit(cache=True)
-def fabrik_kernel(
-    q0,
-    twist_R,
-    params,
-    target,
-    normal,
-    has_normal,
-    tol,
-    normal_tol,
-    max_iter,
-    constrained,
-    legs_on,
-    legs_forward,
-    rules,
-    delta,
-    stall_iterations,
-    reach,
-    p1,
-    q_out,
-    history,
-    workspace=None,
-):
-    """Run the iteration from q0; returns (iterations, status code, unreachable, ||P_t - P_1||).
+def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=None):
+    """Run the iteration from q0 towards one target; returns (iterations, status code).
 
-    ``twist_R`` (n, 3, 3) are the modules' twists (:func:`twist_rotations`), ``params``
-    (n, N_PARAMS) each module's geometry and limits (:func:`solvers._limits.robot_params`).
+    ``arrays = (twist_R, params)``: the modules' twists (n, 3, 3) and geometry and limits
+    (n, N_PARAMS); ``config``: the settings, in the order of :data:`CONFIG_FIELDS`.
     ``q_out`` (2n,) receives the joint angles, ``history`` (max_iter,) the tip errors.
     ``workspace`` (:func:`_workspace`) is made here if not given (a batch reuses one).
     """
+    twist_R, params = arrays
+    (
+        has_normal,
+        tol,
+        normal_tol,
+        max_iter,
+        constrained,
+        legs_on,
+        legs_forward,
+        rules,
+        delta,
+        stall_iterations,
+    ) = config
     n = twist_R.shape[0]
     if workspace is None:
         Bs, L, P, old = _workspace(n)
@@ -323,15 +312,12 @@ def fabrik_kernel(
 
     q_out[:] = q0
     start_chain(q0)
-    dt0 = target[0] - p1[0]
-    dt1 = target[1] - p1[1]
-    dt2 = target[2] - p1[2]
-    distance = math.sqrt(dt0 * dt0 + dt1 * dt1 + dt2 * dt2)  # ||P_t - P_1||, Eq. (6)-(7)
-    unreachable = distance > reach
     e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]
     err = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-    if err <= tol and not unreachable:
-        return 0, CONVERGED, unreachable, distance
+    if err <= tol:
+        return 0, CONVERGED
+    # the target relative to P1 = d_1 e_z
+    dt0, dt1, dt2 = target[0], target[1], target[2] - params[0, D]
     # a straight chain aimed along its own axis: start slightly bent (fabrik._collinear)
     straight = True
     a0, a1, a2 = Bs[0, 0, 2], Bs[0, 1, 2], Bs[0, 2, 2]
@@ -445,62 +431,21 @@ def fabrik_kernel(
     if iterations > 0:  # the joint angles of the last backward pass
         for k in range(n):
             q_out[2 * k], q_out[2 * k + 1] = _yx_angles(L[k, 0], L[k, 1], L[k, 2])
-    return iterations, status, unreachable, distance
+    return iterations, status
 
 
 @njit(cache=True)
-def fabrik_batch(
-    q0s,
-    twist_R,
-    params,
-    positions,
-    normals,
-    has_normal,
-    tol,
-    normal_tol,
-    max_iter,
-    constrained,
-    legs_on,
-    legs_forward,
-    rules,
-    delta,
-    stall_iterations,
-    reach,
-    p1,
-    chain,
-    q_out,
-    iterations,
-    codes,
-    unreachable,
-):
+def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iterations, codes):
     """:func:`fabrik_kernel` over N targets in order; with ``chain`` each target after the
-    first starts from the previous answer (a path), otherwise from its row of ``q0s``."""
-    history = np.empty(max_iter)
-    workspace = _workspace(twist_R.shape[0])
+    first starts from the previous answer (a path), otherwise from its row of ``q0s``.
+    ``normals`` is (N, 3) (ignored without normals); ``q_out`` (N, 2n), ``iterations`` and
+    ``codes`` (N,) receive the answers."""
+    history = np.empty(config[3])
+    workspace = _workspace(arrays[0].shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
-        it, code, unr, _ = fabrik_kernel(
-            start,
-            twist_R,
-            params,
-            positions[i],
-            normals[i],
-            has_normal,
-            tol,
-            normal_tol,
-            max_iter,
-            constrained,
-            legs_on,
-            legs_forward,
-            rules,
-            delta,
-            stall_iterations,
-            reach,
-            p1,
-            q_out[i],
-            history,
-            workspace,
+        it, code = fabrik_kernel(
+            start, positions[i], normals[i], arrays, config, q_out[i], history, workspace
         )
         iterations[i] = it
         codes[i] = code
-        unreachable[i] = unr

@@ -21,16 +21,15 @@ The box |q_j| <= theta_max follows from the cone (|phi_x|, |phi_y| <= theta).
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from hretr_bench.solvers.limits import project_modules
 
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
-from solvers import _limits
 
 
 @dataclass(frozen=True)
@@ -70,24 +69,12 @@ class DlsSettings:
         return settings_from_options(cls, "dls", options)
 
 
-_DATA: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _data(robot) -> pin.Data:
-    """A Pinocchio data of the robot's model for this solver, made once (createData takes
-    0.04 ms for 6 modules but 190 ms for 96)."""
-    data = _DATA.get(robot)
-    if data is None:
-        data = _DATA[robot] = robot.model.createData()
-    return data
-
-
 class _Task:
     """Task error and Jacobian at q, from Pinocchio."""
 
     def __init__(self, problem: Problem, settings: DlsSettings) -> None:
         self.robot = problem.robot
-        self.model, self.data = self.robot.model, _data(self.robot)
+        self.model, self.data = self.robot.model, self.robot.data
         self.frame = self.robot.end_frame_id
         self.p_t = problem.target.position
         self.n_t = problem.target.normal
@@ -127,10 +114,10 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     The segment from the admissible anchor to the new angles is sampled at 33 points; the
     last admissible sample before the first inadmissible one brackets the limit, and
     ``rounds`` such refinements narrow it by 32 each (compiled:
-    :func:`solvers._limits.project_modules`).
+    :func:`hretr_bench.solvers.limits.project_modules`).
     """
     q = np.empty_like(q_new)
-    _limits.project_modules(q_new, q_old, _limits.robot_params(robot), rounds, q)
+    project_modules(q_new, q_old, robot.params, rounds, q)
     return q
 
 
@@ -139,7 +126,6 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     settings = DlsSettings.from_options(**options)
     robot = problem.robot
     task = _Task(problem, settings)
-    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
     q = problem.q0.copy()
     if problem.constraints:  # a start past a limit: move its modules back to admissible
         q = _project(robot, q, np.zeros_like(q), settings.projection_rounds)
@@ -179,12 +165,9 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
             if since_best >= settings.stall_iterations:
                 status = Status.STALLED
                 break
-    if d_t > robot.reach_m:
-        status = Status.UNREACHABLE
     return SolverOutput(
         q=q,
         iterations=len(history),
         history=np.array(history),
         status=status,
-        info={"target_distance_from_p1_m": d_t},
     )

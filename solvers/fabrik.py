@@ -25,19 +25,17 @@ pass applies which rule; :data:`VARIANTS` names the readings this module impleme
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from hretr_bench.solvers import _fabrik_kernel as _kernel
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
-from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, Status
-from solvers import _fabrik_kernel as _kernel
-from solvers._limits import robot_params
+from hretr_bench.problem import BatchProblem, Problem, settings_from_options
+from hretr_bench.result import BatchOutput, SolverOutput, Status
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -67,7 +65,7 @@ class FabrikSettings:
             ``("leg_length", "leg_u", "spherical")``).
         stall_iterations: Stop with status ``stalled`` when the error has not fallen for
             this many iterations in a row.
-        backend: ``compiled`` (the numba kernel of :mod:`solvers._fabrik_kernel`) or
+        backend: ``compiled`` (the numba kernel of ``_fabrik_kernel``) or
             ``reference`` (this module's plain implementation, which the kernel is tested
             against). ``refine=True`` always runs the reference.
     """
@@ -298,22 +296,20 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
 
     Returns:
         Joint angles of the last backward pass, the error after each iteration and the
-        reason for stopping (``converged``, ``unreachable``, ``stalled``, ``max_iterations``).
+        reason for stopping (``converged``, ``stalled``, ``max_iterations``; whether the
+        target is beyond the reach, Eq. 6-7, the framework judges).
     """
     settings = FabrikSettings.from_options(**options)
     if settings.backend == "compiled" and not settings.refine:
         return _solve_compiled(problem, settings)
     robot = problem.robot
     chain = _Chain(problem, settings, problem.q0)
-    # Eq. (6)-(7): reachable only if the target is within the last n-1 links of P1.
-    d_t = float(np.linalg.norm(problem.target.position - robot.p1_m))
-    unreachable = d_t > robot.reach_m
-
+    # Eq. (6)-(7), whether the target is within reach, is judged by the framework.
     history: list[float] = []
     err = chain.error()
-    if err <= problem.tol_m and not unreachable:  # Fig. 8: d_f <= epsilon before iterating
+    if err <= problem.tol_m:  # Fig. 8: d_f <= epsilon before iterating
         chain.q[:] = problem.q0
-        return _output(chain, history, Status.CONVERGED, d_t)
+        return _output(chain, history, Status.CONVERGED)
     if _collinear(robot, problem.q0, problem.target.position):
         # A straight chain aimed along its own axis cannot leave that line by Eq. (8)-(13)
         # alone (every point stays on it); start from a slightly bent copy instead.
@@ -337,45 +333,28 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
             if since_best >= settings.stall_iterations:
                 status = Status.STALLED
                 break
-    if unreachable:
-        status = Status.UNREACHABLE
-    return _output(chain, history, status, d_t)
+    return _output(chain, history, status)
 
 
-def _output(chain: _Chain, history: list[float], status: Status, d_t: float) -> SolverOutput:
+def _output(chain: _Chain, history: list[float], status: Status) -> SolverOutput:
     return SolverOutput(
         q=chain.q.copy(),
         iterations=len(history),
         history=np.array(history),
         status=status,
-        info={"variant": chain.settings.variant, "target_distance_from_p1_m": d_t},
+        info={"variant": chain.settings.variant},
     )
 
 
-KERNEL_STATUS = {  # the compiled kernel's status codes
-    _kernel.CONVERGED: Status.CONVERGED,
-    _kernel.MAX_ITERATIONS: Status.MAX_ITERATIONS,
-    _kernel.STALLED: Status.STALLED,
-}
-_ROBOT_ARRAYS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def kernel_arrays(robot) -> dict:
-    """The robot's parameters as the flat arrays the compiled kernel takes (cached)."""
-    arrays = _ROBOT_ARRAYS.get(robot)
-    if arrays is None:
-        arrays = {
-            "twist_R": _kernel.twist_rotations(robot.twists_rad),
-            "params": robot_params(robot),
-            "reach": robot.reach_m,
-            "p1": robot.p1_m,
-        }
-        _ROBOT_ARRAYS[robot] = arrays
-    return arrays
+# The compiled kernel's status codes, as statuses (index = code).
+_KERNEL_STATUS = np.empty(3, dtype="<U14")
+_KERNEL_STATUS[_kernel.CONVERGED] = Status.CONVERGED.value
+_KERNEL_STATUS[_kernel.MAX_ITERATIONS] = Status.MAX_ITERATIONS.value
+_KERNEL_STATUS[_kernel.STALLED] = Status.STALLED.value
 
 
 @lru_cache(maxsize=64)
-def kernel_flags(constraints: bool, settings: FabrikSettings) -> tuple:
+def _rules(constraints: bool, settings: FabrikSettings) -> tuple:
     """(legs_on, legs_forward, rules) of the compiled kernel, as ``_Chain`` derives them."""
     legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
     rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
@@ -383,20 +362,17 @@ def kernel_flags(constraints: bool, settings: FabrikSettings) -> tuple:
     return legs_on, legs_on and settings.variant == "both", rules
 
 
-def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
+def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> tuple:
+    """``(arrays, config)`` of the compiled kernel for a problem or a batch: the one place
+    its inputs are built (order: ``_fabrik_kernel.CONFIG_FIELDS``)."""
     robot = problem.robot
-    a = kernel_arrays(robot)
-    legs_on, legs_forward, rules = kernel_flags(problem.constraints, settings)
-    has_normal = problem.target.normal is not None
-    normal = problem.target.normal if has_normal else np.zeros(3)
-    q = np.empty(robot.nq)
-    history = np.empty(problem.max_iter)
-    iterations, code, unreachable, d_t = _kernel.fabrik_kernel(
-        problem.q0,
-        a["twist_R"],
-        a["params"],
-        problem.target.position,
-        normal,
+    has_normal = (
+        problem.target.normal is not None
+        if isinstance(problem, Problem)
+        else problem.normals is not None
+    )
+    legs_on, legs_forward, rules = _rules(problem.constraints, settings)
+    config = (
         has_normal,
         problem.tol_m,
         problem.normal_tol_rad,
@@ -407,16 +383,56 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
         rules,
         settings.delta_theta_rad,
         settings.stall_iterations,
-        a["reach"],
-        a["p1"],
+    )
+    return (robot.twist_rotations, robot.params), config
+
+
+def _compiled_settings(options: dict, where: str) -> FabrikSettings:
+    settings = FabrikSettings.from_options(**options)
+    if settings.refine:
+        raise ValueError(f"{where}: refine=True is not compiled; use solve() per target")
+    return settings
+
+
+def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
+    arrays, config = kernel_inputs(problem, settings)
+    normal = problem.target.normal
+    q = np.empty(problem.robot.nq)
+    history = np.empty(problem.max_iter)
+    iterations, code = _kernel.fabrik_kernel(
+        problem.q0,
+        problem.target.position,
+        np.zeros(3) if normal is None else normal,
+        arrays,
+        config,
         q,
         history,
     )
-    status = Status.UNREACHABLE if unreachable else KERNEL_STATUS[code]
     return SolverOutput(
         q=q,
         iterations=int(iterations),
         history=history[:iterations].copy(),
-        status=status,
-        info={"variant": settings.variant, "target_distance_from_p1_m": d_t},
+        status=Status(_KERNEL_STATUS[code]),
+        info={"variant": settings.variant},
     )
+
+
+def fabrik_solve_batch(batch: BatchProblem, **options) -> BatchOutput:
+    """Solve every target of ``batch`` with the compiled kernel (a path if ``batch.chain``).
+
+    Args:
+        batch: The validated batch.
+        **options: Fields of :class:`FabrikSettings` (``refine`` is not compiled and is
+            refused; ``backend`` is ignored: a batch always runs the kernel).
+    """
+    settings = _compiled_settings(options, "solve_batch")
+    arrays, config = kernel_inputs(batch, settings)
+    N = len(batch)
+    normals = np.zeros((N, 3)) if batch.normals is None else batch.normals
+    Q = np.empty((N, batch.robot.nq))
+    iterations = np.empty(N, dtype=np.int64)
+    codes = np.empty(N, dtype=np.int64)
+    _kernel.fabrik_batch(
+        batch.q0, batch.positions, normals, arrays, config, batch.chain, Q, iterations, codes
+    )
+    return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 import time
-import weakref
 from dataclasses import dataclass
 
 import casadi as ca
@@ -235,9 +234,6 @@ class _History(ca.Callback):
         return [0]
 
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def _build(
     robot,
     settings: IpoptSettings,
@@ -246,10 +242,7 @@ def _build(
     with_normal: bool,
     constraints: bool,
 ) -> _Built:
-    key = (settings, tol_m, max_iter, with_normal, constraints)
-    per_robot = _CACHE.setdefault(robot, {})
-    if key in per_robot:
-        return per_robot[key]
+    """The NLP solver for these settings, built in CasADi SX (kept by the caller)."""
     check_available()
     start = time.perf_counter()
     nq = robot.nq
@@ -303,7 +296,7 @@ def _build(
         callback = _History(nq, len(lbg), params.numel())
         opts["iteration_callback"] = callback
     solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
-    built = _Built(
+    return _Built(
         solver=solver,
         lbg=np.array(lbg),
         ubg=np.array(ubg),
@@ -313,8 +306,6 @@ def _build(
         build_time_s=time.perf_counter() - start,
         callback=callback,
     )
-    per_robot[key] = built
-    return built
 
 
 def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
@@ -330,8 +321,13 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     target = problem.target
     with_normal = target.normal is not None
     key = (settings, problem.tol_m, problem.max_iter, with_normal, problem.constraints)
-    cached = key in _CACHE.get(robot, {})
-    built = _build(robot, settings, *key[1:])
+    built_now = []  # filled when this call builds the NLP (once per robot and key)
+
+    def build():
+        built_now.append(True)
+        return _build(robot, *key)
+
+    built = robot.memo(("ipopt", *key), build)
     n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
     t1, t2 = geo.tangent_basis(n_t)
     params = np.concatenate([target.position, n_t, t1, t2, problem.q0])
@@ -345,9 +341,6 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     q = np.array(sol["x"]).ravel()
     return_status = stats.get("return_status", "unknown")
     status = _STATUS.get(return_status, Status.FAILED)
-    d_t = float(np.linalg.norm(target.position - robot.p1_m))
-    if d_t > robot.reach_m:
-        status = Status.UNREACHABLE
     history = np.array([])
     if built.callback is not None:
         history = np.array(
@@ -367,7 +360,6 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
             "nlp_eval_time_s": float(
                 sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
             ),
-            "build_time_s": 0.0 if cached else built.build_time_s,
-            "target_distance_from_p1_m": d_t,
+            "build_time_s": built.build_time_s if built_now else 0.0,
         },
     )

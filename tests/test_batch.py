@@ -2,14 +2,13 @@ import numpy as np
 import pytest
 
 from hretr_bench import Target, solve, solve_batch
-from hretr_bench.batch import chain_fk, worst_margins
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 
 def test_chain_fk_and_margins_equal_the_shared_model(robot, rng):
     Q = rng.uniform(-1.0, 1.0, (30, robot.nq))
-    tips, ends = chain_fk(robot, Q)
-    margins = worst_margins(robot, Q)
+    tips, ends = robot.forward_many(Q)
+    margins = robot.worst_margins(Q)
     for i, q in enumerate(Q):
         points, normal = robot.forward(q)
         np.testing.assert_allclose(tips[i], points[-1], atol=1e-12)

@@ -8,8 +8,8 @@ from hretr_bench.constraints import (
     SAFE_BEND_BACKOFF_RAD,
     SAFE_BEND_STEP_RAD,
     module_leg_margins,
-    module_worst_margins,
     safe_bend_rad,
+    worst_margins_local,
 )
 from hretr_bench.geometry import leg_values_local
 
@@ -89,7 +89,7 @@ def test_vectorised_module_margins_equal_check(robot, rng):
                     for kind in ("leg_length", "leg_u", "spherical")
                 ),
             )
-            got = module_worst_margins(m, [q[2 * k]], [q[2 * k + 1]])[0]
+            got = worst_margins_local(m, [q[2 * k]], [q[2 * k + 1]])[0]
             assert got == pytest.approx(expected, abs=1e-12)
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot, Status, Target, paper, solve
-from tests.conftest import random_feasible_q
+from tests.helpers import random_feasible_q
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 

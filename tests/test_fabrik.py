@@ -2,10 +2,10 @@ import math
 
 import numpy as np
 import pytest
+from hretr_bench.solvers.fabrik import VARIANTS, FabrikSettings
 
 from hretr_bench import Robot, Status, Target, paper, solve
-from solvers.fabrik import VARIANTS, FabrikSettings
-from tests.conftest import random_feasible_q
+from tests.helpers import random_feasible_q
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hretr_bench.solvers._fabrik_kernel import _local_aligned
+from hretr_bench.solvers.fabrik import fabrik_solve_problem
 
 from hretr_bench import Problem, Robot, Status, Target, paper
 from hretr_bench import geometry as geo
@@ -11,8 +13,6 @@ from hretr_bench.targets import (
     random_configurations_by_module,
     random_targets,
 )
-from solvers._fabrik_kernel import _local_aligned
-from solvers.fabrik import fabrik_solve_problem
 
 
 def both(problem, **options):
@@ -59,7 +59,8 @@ def test_statuses_agree_on_hard_and_degenerate_targets(robot):
             fast, slow = both(problem)
             assert_same(fast, slow)
             seen.add(fast.status)
-    assert {Status.CONVERGED, Status.STALLED, Status.UNREACHABLE} <= seen
+    # reachability is the framework's verdict, not the kernel's (tests/test_records.py)
+    assert {Status.CONVERGED, Status.STALLED} <= seen <= set(Status) - {Status.UNREACHABLE}
 
 
 @pytest.mark.parametrize("n", [1, 3, 12])

@@ -1,11 +1,10 @@
 import casadi as ca
 import numpy as np
 import pytest
+from hretr_bench.solvers import ipopt
 
-import solvers
-from hretr_bench import Robot, Status, Target, paper, solve
-from solvers import ipopt
-from tests.conftest import random_feasible_q
+from hretr_bench import Robot, Status, Target, paper, solve, solvers
+from tests.helpers import random_feasible_q
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 

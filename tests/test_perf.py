@@ -2,8 +2,7 @@
 
 import numpy as np
 import pandas as pd
-
-from hretr_bench import perf
+from hretr_bench.experiments import perf
 
 INFO = {"date": "d", "commit": "c", "cpu": "cpu", "cores": 2, "platform": "p", "python": "3"}
 INFO["packages"] = {}

@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
-from hretr_bench.reproduce import reproduce
+from hretr_bench.experiments.reproduce import reproduce
 
 COMMITTED = Path(__file__).resolve().parent.parent / "results" / "quick"
 TIMING = {"time_s", "build_time_s", "paper_time_s"}

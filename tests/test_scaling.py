@@ -1,8 +1,7 @@
 import numpy as np
 import pandas as pd
 import pytest
-
-from hretr_bench import scaling
+from hretr_bench.experiments import scaling
 
 
 def test_exponents_recover_a_power_law():

@@ -1,6 +1,7 @@
 import numpy as np
+from hretr_bench.experiments import table3
 
-from hretr_bench import paper, table3
+from hretr_bench import paper
 
 
 def test_table3_rows_and_report(tmp_path):

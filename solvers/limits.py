@@ -4,69 +4,35 @@ A module's limits -- the central U-joint cone (Eq. 15), leg strokes (Eq. 14), le
 (Eq. 20-23) and spherical joints (Eq. 24-25) -- depend on its own two angles only. These
 functions decide whether they hold, for the FABRIK kernel's Delta-theta rule and the DLS
 projection; answers are still judged by :meth:`hretr_bench.robot.Robot.check`. The
-module's numbers travel as one row of a float array, :func:`module_params`.
+module's numbers travel as one row of the robot's parameter array (``Robot.params``, columns
+in :mod:`hretr_bench.parameters`).
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 
 import numpy as np
 from numba import njit
 
-from hretr_bench.constraints import safe_bend_rad
+from hretr_bench.geometry import LEG_ANGLES_RAD
+from hretr_bench.parameters import (
+    COS_GAMMA0,
+    COS_S_MAX,
+    COS_THETA_MAX,
+    COS_U_MAX,
+    LEG_MAX,
+    LEG_MIN,
+    R_BASE,
+    R_MOVING,
+    SIN_GAMMA0,
+    SIN_U_MAX,
+    D,
+)
 
-_BETA = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
-_COS_BETA = np.cos(_BETA)
-_SIN_BETA = np.sin(_BETA)
-
-# Columns of the per-module parameter array (robot_params builds it).
-D, R_BASE, R_MOVING, LEG_MIN, LEG_MAX, U_MAX, S_MAX, GAMMA0 = range(8)
-THETA_MAX, COS_THETA_MAX, SIN_THETA_MAX, SAFE, COS_FAST = range(8, 13)
-COS_GAMMA0, SIN_GAMMA0, SIN_U_MAX, COS_U_MAX, COS_S_MAX = range(13, 18)
-N_PARAMS = 18
+_COS_BETA = np.cos(LEG_ANGLES_RAD)
+_SIN_BETA = np.sin(LEG_ANGLES_RAD)
 _ALL_RULES = np.array([True, True, True])  # leg_length, leg_u, spherical
-
-
-def module_params(module, safe_bend_rad: float) -> list[float]:
-    """One row of the parameter array (columns as named above)."""
-    theta_max = module.theta_max_rad
-    return [
-        module.link_length_m,
-        module.r_base_m,
-        module.r_moving_m,
-        module.leg_min_m,
-        module.leg_max_m,
-        module.leg_u_max_rad,
-        module.spherical_max_rad,
-        module.gamma0_rad,
-        theta_max,
-        math.cos(theta_max),
-        math.sin(theta_max),
-        safe_bend_rad,
-        math.cos(min(safe_bend_rad, theta_max)),
-        math.cos(module.gamma0_rad),
-        math.sin(module.gamma0_rad),
-        math.sin(module.leg_u_max_rad),
-        math.cos(module.leg_u_max_rad),
-        math.cos(module.spherical_max_rad),
-    ]
-
-
-_PARAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def robot_params(robot) -> np.ndarray:
-    """The (n, N_PARAMS) parameter array of a robot's modules, with their safe bends.
-
-    Made once per robot and shared by its callers, which must not change it.
-    """
-    params = _PARAMS.get(robot)
-    if params is None:
-        params = np.array([module_params(m, safe_bend_rad(m)) for m in robot.modules])
-        _PARAMS[robot] = params
-    return params
 
 
 @njit(cache=True, inline="always")

@@ -1,0 +1,1 @@
+"""The experiments: one module per experiment (run, table, report, figures)."""
