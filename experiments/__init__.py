@@ -1,1 +1,192 @@
-"""The experiments: one module per experiment (run, table, report, figures)."""
+"""The experiments: one module per experiment, one registry, one runner.
+
+Each experiment module defines
+
+* ``TITLE``: what its report is called (``REPORT_NAME``, if set, names its file);
+* ``steps(**size) -> int``: how many progress steps :func:`run` will report;
+* ``run(*, progress=None, **size) -> dict[str, DataFrame]``: the tidy tables, by file name;
+* ``report(tables, info) -> str``: the Markdown report, made from the tables only;
+* ``figures(tables, out_dir) -> list[Path]`` (optional): the PNG figures, from the tables.
+
+:data:`EXPERIMENTS` lists them with a full and a quick size; :func:`run` runs one (``hretr-bench
+run NAME``) and :func:`reproduce` all of them (``hretr-bench reproduce``), each through
+:func:`hretr_bench.experiments.reporting.write_tables`, which records provenance and holds
+every table to the one column vocabulary. Modules are imported when their experiment runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hretr_bench import paper
+from hretr_bench.experiments.reporting import provenance, write_tables
+
+_FULL_EPS = paper.TABLE3_EPS_MM
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One registered experiment.
+
+    Attributes:
+        name: Its name (``hretr-bench run NAME``) and the module's.
+        summary: One line for ``--help``.
+        full: Keyword sizes of the full run.
+        quick: Keyword sizes of the quick run (seconds; no figures).
+        timing: Its numbers are timings: ``reproduce --quick`` leaves it out (its quick
+            version still runs with ``run NAME --quick``), and the golden test ignores it.
+    """
+
+    name: str
+    summary: str
+    full: dict = field(default_factory=dict)
+    quick: dict = field(default_factory=dict)
+    timing: bool = False
+
+    def load(self):
+        """The experiment's module."""
+        return importlib.import_module(f"{__name__}.{self.name}")
+
+    def size(self, quick: bool) -> dict:
+        return dict(self.quick if quick else self.full)
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment(
+            "table3",
+            "the paper's Table III, ours beside the paper's, for every reading of FABRIK",
+            full={"readings": "all", "repeats": 5},
+            quick={"readings": "quick", "repeats": 0},
+        ),
+        Experiment(
+            "trajectories",
+            "the paper's two circles and Table IV, every solver",
+            full={"n_points": 60, "eps_mm": _FULL_EPS},
+            quick={"n_points": 12, "eps_mm": (1e-1,)},
+        ),
+        Experiment(
+            "convergence",
+            "tip error per iteration and iterations per epsilon, every solver",
+            full={"n_random": 3},
+            quick={"n_random": 1},
+        ),
+        Experiment(
+            "compare",
+            "every solver on seeded random reachable targets, from two starts",
+            full={"n_targets": 1000},
+            quick={"n_targets": 20},
+        ),
+        Experiment(
+            "perf",
+            "timings of every solver, warm-up excluded",
+            full={},
+            quick={
+                "n_targets": 10,
+                "repeats": 5,
+                "batch_targets": 200,
+                "trajectory_repeats": 1,
+                "trajectory_points": 12,
+            },
+            timing=True,
+        ),
+        Experiment(
+            "scaling",
+            "cost against trunk length, 6 to 96 modules",
+            full={},
+            quick={"modules": (6, 12), "n_targets": 3},
+            timing=True,
+        ),
+    )
+}
+
+
+def get(name: str) -> Experiment:
+    """The experiment called ``name``; ``ValueError`` listing the known ones otherwise."""
+    try:
+        return EXPERIMENTS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
+
+
+class Progress:
+    """A one-line text progress bar on a stream (stderr by default)."""
+
+    def __init__(self, total: int, stream=None, width: int = 30) -> None:
+        self.total, self.done, self.width = total, 0, width
+        self.stream = sys.stderr if stream is None else stream
+        self.start = time.perf_counter()
+        self.label = ""
+
+    def step(self, label: str | None = None) -> None:
+        self.done += 1
+        if label is not None:
+            self.label = label
+        self._draw()
+
+    def set(self, label: str) -> None:
+        self.label = label
+        self._draw()
+
+    def _draw(self) -> None:
+        filled = int(self.width * min(self.done, self.total) / max(self.total, 1))
+        bar = "#" * filled + "." * (self.width - filled)
+        elapsed = time.perf_counter() - self.start
+        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:6.1f} s  {self.label:<32}")
+        if self.done >= self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _out_dir(out_dir, quick: bool) -> Path:
+    return Path(out_dir) / "quick" if quick else Path(out_dir)
+
+
+def _run_one(
+    experiment: Experiment, out: Path, quick: bool, info: dict, bar: Progress, size: dict
+) -> list[Path]:
+    module = experiment.load()
+    bar.set(experiment.name)
+    tables = module.run(progress=bar.step, **size)
+    paths = write_tables(
+        tables,
+        module.report(tables, info),
+        getattr(module, "REPORT_NAME", experiment.name),
+        out,
+        float_format=getattr(module, "FLOAT_FORMAT", "%.12g"),
+    )
+    if not quick and hasattr(module, "figures"):  # figures in full runs only
+        paths += module.figures(tables, out)
+    return paths
+
+
+def run(name: str, out_dir="results", quick: bool = False, stream=None, **overrides) -> list[Path]:
+    """Run one experiment at its full or quick size; returns the files written.
+
+    The quick size writes into ``OUT/quick/``, as :func:`reproduce` does. ``overrides``
+    replace entries of the size (e.g. ``repeats=0`` for table3).
+    """
+    experiment = get(name)
+    info = provenance()  # before any file changes the tree
+    size = experiment.size(quick) | overrides
+    bar = Progress(experiment.load().steps(**size), stream)
+    return _run_one(experiment, _out_dir(out_dir, quick), quick, info, bar, size)
+
+
+def reproduce(out_dir="results", quick: bool = False, stream=None) -> list[Path]:
+    """Run every experiment (``quick``: the quick sizes of the non-timing ones) into
+    ``out_dir`` (``out_dir/quick`` when quick); returns the files written."""
+    chosen = [e for e in EXPERIMENTS.values() if not (quick and e.timing)]
+    info = provenance()
+    total = sum(e.load().steps(**e.size(quick)) for e in chosen)
+    bar = Progress(total, stream)
+    out = _out_dir(out_dir, quick)
+    paths: list[Path] = []
+    for experiment in chosen:
+        paths += _run_one(experiment, out, quick, info, bar, experiment.size(quick))
+    return paths

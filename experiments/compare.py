@@ -1,7 +1,7 @@
 """Cross-method benchmark: every solver on seeded random reachable targets, two starts.
 
-One tidy row per (target, solver, start) in ``compare.csv``; the report and the plots are
-made from that table only.
+One tidy row per (target, solver, start) in ``compare.csv``; the summary
+(``compare_summary.csv``), the report and the plots are made from that table only.
 """
 
 from __future__ import annotations
@@ -10,27 +10,34 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hretr_bench.experiments.plotting import plt
-from hretr_bench.experiments.provenance import markdown_header, provenance
 
 from hretr_bench.api import solve
+from hretr_bench.experiments.plotting import plt
+from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import nearby_starts, random_targets
 
+TITLE = "Cross-method benchmark on random reachable targets"
+SOLVERS = ("fabrik", "ipopt", "dls")
+TOL_M = 1e-6
 # Solver options for timing runs: IPOPT without the per-iteration history callback.
 TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
+def steps(n_targets: int = 1000) -> int:
+    return n_targets
+
+
 def run(
-    robot: Robot | None = None,
     n_targets: int = 1000,
     seed: int = 2022,
-    solvers: tuple[str, ...] = ("fabrik", "ipopt", "dls"),
-    tol_m: float = 1e-6,
+    solvers: tuple[str, ...] = SOLVERS,
+    tol_m: float = TOL_M,
     max_iter: int = 500,
+    robot: Robot | None = None,
     progress=None,
-) -> pd.DataFrame:
+) -> dict:
     """Solve ``n_targets`` seeded targets with every solver from two starts.
 
     Starts: ``straight`` (the home configuration) and ``near`` (the true configuration
@@ -58,20 +65,21 @@ def run(
                         "target_id": i,
                         "solver": solver,
                         "start": start,
-                        "found": res.converged,
+                        "converged": res.converged,
                         "status": str(res.status),
                         "iterations": res.iterations,
                         "time_s": res.time_s,
                         "build_time_s": float(res.info.get("build_time_s", 0.0)),
                         "position_error_m": res.position_error_m,
                         "normal_error_rad": res.normal_error_rad,
-                        "min_constraint_margin": res.constraints.worst_margin,
+                        "worst_margin": res.constraints.worst_margin,
                         "constraints_ok": res.constraints_ok,
                     }
                 )
         if progress is not None:
             progress()
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    return {"compare": df, "compare_summary": summary(df)}
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
@@ -83,8 +91,8 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
 
     out = pd.DataFrame(
         {
-            "targets": g.size(),
-            "success_rate": g["found"].mean(),
+            "n_targets": g.size(),
+            "success_rate": g["converged"].mean(),
             "median_time_s": q("time_s", 0.5),
             "p95_time_s": q("time_s", 0.95),
             "median_iterations": q("iterations", 0.5),
@@ -92,16 +100,16 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
             "median_position_error_m": q("position_error_m", 0.5),
             "p95_position_error_m": q("position_error_m", 0.95),
             "max_position_error_m": g["position_error_m"].max(),
-            "constraint_violations": g["constraints_ok"].apply(lambda s: int((~s).sum())),
+            "n_violating": g["constraints_ok"].apply(lambda s: int((~s).sum())),
         }
     )
     return out.reset_index()
 
 
-def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
-    s = summary(df)
+def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
+    df, s = tables["compare"], tables["compare_summary"]
     n = df["target_id"].nunique()
-    lines = [markdown_header("Cross-method benchmark on random reachable targets", info)]
+    lines = [markdown_header(TITLE, info)]
     lines += [
         f"{n} seeded targets, each the FK of random joint angles (uniform in +-0.8 theta_max) "
         "that pass every constraint, with their end normal. Every solver from the straight "
@@ -110,7 +118,7 @@ def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
         f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
         "wall time of the solver call inside `solve`, without the framework's validation and "
         "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
-        "`python experiments/compare.py`.",
+        "`hretr-bench run compare`.",
         "",
         "| solver | start | success | median time [ms] | p95 time [ms] | median iterations "
         "| p95 iterations | median tip error [m] | p95 tip error [m] | max tip error [m] "
@@ -123,7 +131,7 @@ def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
             f"| {1e3 * r.median_time_s:.2f} | {1e3 * r.p95_time_s:.2f} "
             f"| {r.median_iterations:g} | {r.p95_iterations:g} "
             f"| {r.median_position_error_m:.2e} | {r.p95_position_error_m:.2e} "
-            f"| {r.max_position_error_m:.2e} | {r.constraint_violations} |"
+            f"| {r.max_position_error_m:.2e} | {r.n_violating} |"
         )
     builds = df.loc[df["build_time_s"] > 0].groupby("solver")["build_time_s"].max()
     if len(builds):
@@ -142,8 +150,9 @@ def markdown(df: pd.DataFrame, tol_m: float, info: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def plot(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+def figures(tables: dict, out_dir: Path) -> list[Path]:
     """Box plots of time and tip error, and a success-rate bar chart, as PNG."""
+    df = tables["compare"]
     groups = list(df.groupby(["solver", "start"], sort=False))
     labels = [f"{a}\n{b}" for (a, b), _ in groups]
     paths = []
@@ -166,7 +175,7 @@ def plot(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
-    rates = [100 * g["found"].mean() for _, g in groups]
+    rates = [100 * g["converged"].mean() for _, g in groups]
     colors = [f"C{sorted(set(df['solver'])).index(a)}" for (a, _), _ in groups]
     bars = ax.bar(range(len(labels)), rates, color=colors)
     for b, r in zip(bars, rates, strict=True):
@@ -179,23 +188,4 @@ def plot(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     paths.append(out_dir / "compare_success.png")
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
-    return paths
-
-
-def write(
-    df: pd.DataFrame,
-    out_dir: Path | str = "results",
-    tol_m: float = 1e-6,
-    info: dict | None = None,
-    plots: bool = True,
-) -> list[Path]:
-    """Write ``compare.csv``, ``compare.md`` and (optionally) the PNG plots."""
-    info = provenance() if info is None else info  # before any file changes the tree
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "compare.csv", out_dir / "compare.md"]
-    df.to_csv(paths[0], index=False, float_format="%.12g")
-    paths[1].write_text(markdown(df, tol_m, info))
-    if plots:
-        paths += plot(df, out_dir)
     return paths

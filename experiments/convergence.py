@@ -2,7 +2,8 @@
 
 Cases: the Table III target and a few seeded random reachable targets, from the straight
 configuration. One tidy row per (case, solver, iteration) in ``convergence.csv`` and per
-(case, solver, epsilon) in ``convergence_eps.csv``; the figure is made from those tables.
+(case, solver, epsilon) in ``convergence_eps.csv``; the report and the figure are made from
+those tables.
 """
 
 from __future__ import annotations
@@ -11,15 +12,18 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hretr_bench.experiments.plotting import plt
 
 from hretr_bench import paper
 from hretr_bench.api import solve
+from hretr_bench.experiments.plotting import plt
+from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
 
+TITLE = "Convergence of every solver"
 FINEST_TOL_M = 1e-13  # the paper's 1e-10 mm
+SOLVERS = ("fabrik", "ipopt", "dls")
 
 
 def cases(robot: Robot, n_random: int = 3, seed: int = 7) -> dict[str, Target]:
@@ -31,14 +35,19 @@ def cases(robot: Robot, n_random: int = 3, seed: int = 7) -> dict[str, Target]:
     return out
 
 
+def steps(n_random: int = 3, solvers: tuple[str, ...] = SOLVERS) -> int:
+    return (1 + n_random) * len(solvers)
+
+
 def run(
-    robot: Robot | None = None,
-    solvers: tuple[str, ...] = ("fabrik", "ipopt", "dls"),
     n_random: int = 3,
+    solvers: tuple[str, ...] = SOLVERS,
     seed: int = 7,
     eps_mm: tuple[float, ...] = paper.TABLE3_EPS_MM,
     max_iter: int = 1000,
-) -> tuple[pd.DataFrame, pd.DataFrame]:
+    robot: Robot | None = None,
+    progress=None,
+) -> dict:
     """Error histories at the finest tolerance, and iterations for each epsilon."""
     robot = Robot.paper() if robot is None else robot
     history_rows, eps_rows = [], []
@@ -56,12 +65,45 @@ def run(
                         "case": name,
                         "solver": solver,
                         "eps_mm": eps,
+                        "converged": r.converged,
                         "status": str(r.status),
                         "iterations": r.iterations,
                         "position_error_m": r.position_error_m,
                     }
                 )
-    return pd.DataFrame(history_rows), pd.DataFrame(eps_rows)
+            if progress is not None:
+                progress()
+    return {"convergence": pd.DataFrame(history_rows), "convergence_eps": pd.DataFrame(eps_rows)}
+
+
+def report(tables: dict, info: dict) -> str:
+    """Iterations per epsilon for every case and solver, and each history's last error."""
+    by_eps, history = tables["convergence_eps"], tables["convergence"]
+    eps = list(dict.fromkeys(by_eps["eps_mm"]))
+    lines = [markdown_header(TITLE, info)]
+    lines += [
+        "From the straight configuration, every limit enforced. Iterations to reach each "
+        "epsilon (a run that stops short shows its status), and the tip error after the last "
+        f"iteration of the run at {FINEST_TOL_M:g} m (the figure plots the whole history). "
+        "Regenerate with `hretr-bench run convergence`.",
+        "",
+        "| case | solver | " + " | ".join(f"{e:g} mm" for e in eps) + " | last error [m] |",
+        "|---|---|" + "---|" * len(eps) + "---|",
+    ]
+    for (case, solver), g in by_eps.groupby(["case", "solver"], sort=False):
+        cells = [
+            str(r.iterations) if r.converged else f"{r.iterations} ({r.status})"
+            for r in g.itertuples()
+        ]
+        h = history[(history["case"] == case) & (history["solver"] == solver)]
+        last = f"{h['position_error_m'].iloc[-1]:.2e}" if len(h) else ""
+        lines.append(f"| {case} | {solver} | " + " | ".join(cells) + f" | {last} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def figures(tables: dict, out_dir: Path) -> list[Path]:
+    return [plot(tables["convergence"], tables["convergence_eps"], out_dir / "convergence.png")]
 
 
 def plot(history: pd.DataFrame, by_eps: pd.DataFrame, path: Path) -> Path:
@@ -101,16 +143,3 @@ def plot(history: pd.DataFrame, by_eps: pd.DataFrame, path: Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
-
-
-def write(
-    history: pd.DataFrame, by_eps: pd.DataFrame, out_dir: Path | str = "results", plots: bool = True
-) -> list[Path]:
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "convergence.csv", out_dir / "convergence_eps.csv"]
-    history.to_csv(paths[0], index=False, float_format="%.12g")
-    by_eps.to_csv(paths[1], index=False, float_format="%.12g")
-    if plots:
-        paths.append(plot(history, by_eps, out_dir / "convergence.png"))
-    return paths

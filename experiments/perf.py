@@ -10,20 +10,21 @@ FABRIK, and trajectory 1 as a whole (the paper's Table IV). Written to ``perf.cs
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hretr_bench.experiments.compare import TIMING_OPTIONS
-from hretr_bench.experiments.provenance import markdown_header, provenance
 
 from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
+from hretr_bench.experiments.compare import TIMING_OPTIONS
+from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
+TITLE = "Performance"
+FLOAT_FORMAT = "%.6g"
 RUNS = (
     ("fabrik", "fabrik", {}),
     ("fabrik-reference", "fabrik", {"backend": "reference"}),
@@ -42,26 +43,35 @@ def _times(fn, repeats: int) -> np.ndarray:
     return out
 
 
+def steps(**_) -> int:
+    return 1
+
+
 def run(
-    robot: Robot | None = None,
     n_targets: int = 200,
     seed: int = 6,
     repeats: int = 50,
     batch_targets: int = 20000,
+    trajectory_repeats: int = 3,
+    trajectory_points: int = 60,
     tol_m: float = 1e-4,
-) -> pd.DataFrame:
-    """Time every solver; one row per (case, solver) with median and p95 [s]."""
+    robot: Robot | None = None,
+    progress=None,
+) -> dict:
+    """Time every solver; one row per (case, run) with median and p95 [s]."""
     robot = Robot.paper() if robot is None else robot
     rows = []
+    solver_of = {label: name for label, name, _ in RUNS}
 
     def add(case, label, times, **extra):
         rows.append(
             {
                 "case": case,
-                "solver": label,
-                "median_s": float(np.median(times)),
-                "p95_s": float(np.percentile(times, 95)),
-                "samples": len(times),
+                "run": label,
+                "solver": solver_of[label],
+                "median_time_s": float(np.median(times)),
+                "p95_time_s": float(np.percentile(times, 95)),
+                "n_samples": len(times),
                 **extra,
             }
         )
@@ -70,20 +80,20 @@ def run(
     for label, name, options in RUNS:
         reps = max(5, repeats // 10) if label == "fabrik-reference" else repeats
         problem = Problem.make(robot, table3, tol_m)
-        fn = solvers.get(name)
+        fn = solvers.get(name).solve
         res = solve(robot, table3, solver=name, tol=tol_m, **options)
         add(
             "table3 solver call",
             label,
             _times(lambda fn=fn, p=problem, o=options: fn(p, **o), reps),
-            iterations=res.iterations,
+            median_iterations=res.iterations,
             status=str(res.status),
         )
         add(
             "table3 solve()",
             label,
             _times(lambda n=name, o=options: solve(robot, table3, solver=n, tol=tol_m, **o), reps),
-            iterations=res.iterations,
+            median_iterations=res.iterations,
             status=str(res.status),
         )
 
@@ -108,7 +118,7 @@ def run(
                 case,
                 label,
                 np.array(times),
-                iterations=float(np.median(its)),
+                median_iterations=float(np.median(its)),
                 success_rate=ok / count,
             )
 
@@ -126,12 +136,13 @@ def run(
             "fabrik",
             batch_s / batch_targets,
             throughput_per_s=batch_targets / float(np.median(batch_s)),
-            per_iteration_s=float(np.median(batch_s)) / int(runs[0].iterations.sum()),
+            time_per_iteration_s=float(np.median(batch_s)) / int(runs[0].iterations.sum()),
             success_rate=float(runs[0].converged.mean()),
-            iterations=float(np.median(runs[0].iterations)),
+            median_iterations=float(np.median(runs[0].iterations)),
         )
 
-    tp, tn = circle_path()
+    tp, tn = circle_path(trajectory_points)
+    path_case = f"trajectory 1 ({trajectory_points} points)"
     for label, name, options in RUNS:
         if label == "fabrik-reference":
             continue
@@ -144,28 +155,35 @@ def run(
             return total
 
         its = path()
-        add("trajectory 1 (60 points)", label, _times(path, 3), iterations=its)
+        add(
+            path_case,
+            label,
+            _times(path, trajectory_repeats),
+            total_iterations=its,
+        )
         if name == "fabrik":
             b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
             kernel_times = [
                 solve_batch(robot, tp, tn, tol=tol_m, chain=True).time_s for _ in range(50)
             ]
             add(
-                "trajectory 1 (60 points), kernel only",
+                f"{path_case}, kernel only",
                 "fabrik",
                 np.array(kernel_times),
-                iterations=int(b.iterations.sum()),
+                total_iterations=int(b.iterations.sum()),
                 success_rate=float(b.converged.mean()),
             )
     df = pd.DataFrame(rows)
-    base = df[df["solver"] == "fabrik"].set_index("case")["median_s"]
+    base = df[df["run"] == "fabrik"].set_index("case")["median_time_s"]
     df["ratio_to_fabrik"] = [
-        r.median_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
+        r.median_time_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
     ]
-    return df
+    if progress is not None:
+        progress()
+    return {"perf": df}
 
 
-# The goals set for this report: (case, solver) -> (median at most [s], as stated).
+# The goals set for this report: (case, run) -> (median at most [s], as stated).
 TARGETS = {
     ("table3 solver call", "fabrik"): (20e-6, "<= 20 us per call"),
     ("batch, per target", "fabrik"): (5e-6, ">= 200,000 targets/s"),
@@ -176,8 +194,9 @@ TARGETS = {
 }
 
 
-def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
-    lines = [markdown_header("Performance", info)]
+def report(tables: dict, info: dict) -> str:
+    df = tables["perf"]
+    lines = [markdown_header(TITLE, info)]
     lines += [
         "Wall times from Python on the machine above, warm-up excluded; tolerance 0.1 mm. "
         "`solver call` is the solver function alone; `solve()` adds the framework's "
@@ -186,29 +205,31 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
         "targets start straight, or with `warm start` from a seeded start near the answer "
         "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. The "
         "paper's Table III time at 0.1 mm is 0.145 s and its trajectory 1 87.0 s (MATLAB, "
-        "i7-7700). Regenerate with `hretr-bench perf`.",
+        "i7-7700). Regenerate with `hretr-bench run perf`.",
         "",
-        "| case | solver | median | p95 | ratio to fabrik | iterations | success | note |",
+        "| case | run | median | p95 | ratio to fabrik | iterations | success | note |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for r in df.itertuples():
+    for r in df.to_dict("records"):
         note = ""
-        if (r.case, r.solver) in TARGETS:
-            goal, text = TARGETS[(r.case, r.solver)]
-            note = f"goal {text}: {'met' if r.median_s <= goal else 'not met'}"
-        if isinstance(getattr(r, "throughput_per_s", None), float) and not np.isnan(
-            r.throughput_per_s
-        ):
-            per_it = getattr(r, "per_iteration_s", np.nan)
+        if (r["case"], r["run"]) in TARGETS:
+            goal, text = TARGETS[(r["case"], r["run"])]
+            note = f"goal {text}: {'met' if r['median_time_s'] <= goal else 'not met'}"
+        if not pd.isna(r.get("throughput_per_s", np.nan)):
+            per_it = r.get("time_per_iteration_s", np.nan)
             note = (
-                f"{r.throughput_per_s:,.0f} targets/s, {per_it * 1e6:.2f} us per iteration; " + note
+                f"{r['throughput_per_s']:,.0f} targets/s, {per_it * 1e6:.2f} us per iteration; "
+                + note
             ).rstrip("; ")
-        its = "" if pd.isna(getattr(r, "iterations", np.nan)) else f"{r.iterations:g}"
-        rate = getattr(r, "success_rate", np.nan)
+        its = r.get("median_iterations", np.nan)
+        if pd.isna(its):
+            its = r.get("total_iterations", np.nan)
+        its = "" if pd.isna(its) else f"{its:g}"
+        rate = r.get("success_rate", np.nan)
         rate = "" if pd.isna(rate) else f"{100 * rate:.1f} %"
         lines.append(
-            f"| {r.case} | {r.solver} | {_fmt(r.median_s)} | {_fmt(r.p95_s)} "
-            f"| {r.ratio_to_fabrik:.2f} | {its} | {rate} | {note} |"
+            f"| {r['case']} | {r['run']} | {_fmt(r['median_time_s'])} | {_fmt(r['p95_time_s'])} "
+            f"| {r['ratio_to_fabrik']:.2f} | {its} | {rate} | {note} |"
         )
     lines.append("")
     return "\n".join(lines)
@@ -220,13 +241,3 @@ def _fmt(seconds: float) -> str:
     if seconds < 1:
         return f"{seconds * 1e3:.2f} ms"
     return f"{seconds:.2f} s"
-
-
-def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
-    info = provenance() if info is None else info  # before any file changes the tree
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "perf.csv", out_dir / "perf.md"]
-    df.to_csv(paths[0], index=False, float_format="%.6g")
-    paths[1].write_text(markdown(df, info))
-    return paths

@@ -13,27 +13,36 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hretr_bench.experiments.compare import TIMING_OPTIONS
-from hretr_bench.experiments.plotting import plt
-from hretr_bench.experiments.provenance import markdown_header, provenance
 
 from hretr_bench.api import solve
+from hretr_bench.experiments.compare import TIMING_OPTIONS
+from hretr_bench.experiments.plotting import plt
+from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import random_configurations_by_module
 
+TITLE = "Scaling with the number of modules"
+FLOAT_FORMAT = "%.6g"
+SOLVERS = ("fabrik", "ipopt", "dls")
 MODULES = (6, 12, 24, 48, 96)
+
+
+def steps(modules=MODULES, solvers=SOLVERS, n_targets: int = 12) -> int:
+    return len(modules) * len(solvers)
 
 
 def run(
     modules=MODULES,
-    solvers=("fabrik", "ipopt", "dls"),
+    solvers=SOLVERS,
     n_targets: int = 12,
     seed: int = 48,
     tol_m: float = 1e-4,
     max_iter: int = 1000,
     progress=None,
-):
+) -> dict:
+    """Every solver on uniform trunks of each length in ``modules``; one row per
+    (modules, solver)."""
     rows = []
     for n in modules:
         robot = Robot.uniform(n)
@@ -59,9 +68,9 @@ def run(
                 ok += res.converged
             rows.append(
                 {
-                    "modules": n,
+                    "n_modules": n,
                     "solver": solver,
-                    "targets": n_targets,
+                    "n_targets": n_targets,
                     "median_time_s": float(np.median(times)),
                     "p95_time_s": float(np.percentile(times, 95)),
                     "median_iterations": float(np.median(its)),
@@ -73,19 +82,21 @@ def run(
             )
             if progress is not None:
                 progress()
-    return pd.DataFrame(rows)
+    return {"scaling": pd.DataFrame(rows)}
 
 
 def exponents(df: pd.DataFrame, column: str = "median_time_s") -> dict:
     """Least-squares slope of log(column) against log(modules), per solver."""
     out = {}
     for solver, g in df.groupby("solver", sort=False):
-        x, y = np.log(g["modules"].to_numpy(float)), np.log(g[column].to_numpy())
+        x, y = np.log(g["n_modules"].to_numpy(float)), np.log(g[column].to_numpy())
         out[solver] = float(np.polyfit(x, y, 1)[0]) if len(g) > 1 else float("nan")
     return out
 
 
-def plot(df: pd.DataFrame, path: Path) -> Path:
+def figures(tables: dict, out_dir: Path) -> list[Path]:
+    df = tables["scaling"]
+    path = out_dir / "scaling.png"
     fig, axes = plt.subplots(1, 4, figsize=(17, 4))
     timed = (  # (axis, column, scale to the axis unit): each with its fitted exponent
         (axes[0], "median_time_s", 1e3),
@@ -95,9 +106,9 @@ def plot(df: pd.DataFrame, path: Path) -> Path:
     for i, (solver, g) in enumerate(df.groupby("solver", sort=False)):
         for ax, column, scale in timed:
             label = f"{solver} (~n^{k[column][solver]:.2f})"
-            ax.loglog(g["modules"], scale * g[column], "o-", color=f"C{i}", label=label)
-        axes[2].loglog(g["modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
-        axes[3].semilogx(g["modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
+            ax.loglog(g["n_modules"], scale * g[column], "o-", color=f"C{i}", label=label)
+        axes[2].loglog(g["n_modules"], g["median_iterations"], "o-", color=f"C{i}", label=solver)
+        axes[3].semilogx(g["n_modules"], 100 * g["success_rate"], "o-", color=f"C{i}", label=solver)
     axes[0].set_ylabel("median time per solve [ms]")
     axes[1].set_ylabel("median time per iteration [us]")
     axes[2].set_ylabel("median iterations")
@@ -110,23 +121,24 @@ def plot(df: pd.DataFrame, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    return path
+    return [path]
 
 
-def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
+def report(tables: dict, info: dict) -> str:
+    df = tables["scaling"]
     k = exponents(df)
     k_it = exponents(df, "median_time_per_iteration_s")
-    lines = [markdown_header("Scaling with the number of modules", info)]
+    lines = [markdown_header(TITLE, info)]
     lines += [
         "Uniform trunks of the paper's middle modules; "
-        f"{int(df['targets'].iloc[0])} seeded admissible targets per size, epsilon 0.1 mm, "
+        f"{int(df['n_targets'].iloc[0])} seeded admissible targets per size, epsilon 0.1 mm, "
         "straight start. Times are each result's `time_s`, the solver call without the "
         "framework's judging; IPOPT's build is excluded and listed. Fitted exponents, median "
         "time per solve ~ n^k: "
         + ", ".join(f"{s} k = {v:.2f}" for s, v in k.items())
         + "; median time per iteration ~ n^k: "
         + ", ".join(f"{s} k = {v:.2f}" for s, v in k_it.items())
-        + ". Regenerate with `python experiments/scaling.py`.",
+        + ". Regenerate with `hretr-bench run scaling`.",
         "",
         "| modules | solver | median time | p95 time | median time per iteration "
         "| median iterations | success | build |",
@@ -134,21 +146,10 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
     ]
     for r in df.itertuples():
         lines.append(
-            f"| {r.modules} | {r.solver} | {1e3 * r.median_time_s:.3f} ms "
+            f"| {r.n_modules} | {r.solver} | {1e3 * r.median_time_s:.3f} ms "
             f"| {1e3 * r.p95_time_s:.3f} ms | {1e6 * r.median_time_per_iteration_s:.2f} us "
             f"| {r.median_iterations:g} | {100 * r.success_rate:.0f} % "
             f"| {r.build_time_s:.3f} s |"
         )
     lines.append("")
     return "\n".join(lines)
-
-
-def write(df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None):
-    info = provenance() if info is None else info  # before any file changes the tree
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "scaling.csv", out_dir / "scaling.md", out_dir / "scaling.png"]
-    df.to_csv(paths[0], index=False, float_format="%.6g")
-    paths[1].write_text(markdown(df, info))
-    plot(df, paths[2])
-    return paths

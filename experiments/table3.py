@@ -2,7 +2,7 @@
 
 :func:`run` solves the Table III problem for every epsilon and every reading of the
 iteration (:data:`READINGS`) into one tidy table, one row per (reading, epsilon, module);
-:func:`write` turns that table into ``results/table3.csv`` and ``results/table3.md``.
+:func:`report` and :func:`figures` (Figs. 9-11) are made from it.
 """
 
 from __future__ import annotations
@@ -14,12 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from hretr_bench.experiments.provenance import markdown_header, provenance
 
 from hretr_bench import paper
 from hretr_bench.api import solve
+from hretr_bench.experiments.plotting import draw_robot, plt, set_equal_3d
+from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
+
+TITLE = "Table III: inverse displacement of the paper's numerical example"
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,17 @@ READINGS = (
     Reading("backward-refine", "backward", 1.0, True),
     Reading("cone-only", "cone", 1.0, False),
 )
+# The readings of each size: all of them, or the default and the cone rule alone.
+READING_SETS = {"all": READINGS, "quick": (DEFAULT_READING, READINGS[-1])}
+FINEST_EPS_MM = min(paper.TABLE3_EPS_MM)
+
+
+def _readings(readings) -> tuple[Reading, ...]:
+    return READING_SETS[readings] if isinstance(readings, str) else tuple(readings)
+
+
+def steps(readings="all", repeats: int = 5) -> int:
+    return len(_readings(readings))
 
 
 def _time_solve(robot, target, tol, options, repeats: int) -> tuple[object, float]:
@@ -62,19 +76,21 @@ def _time_solve(robot, target, tol, options, repeats: int) -> tuple[object, floa
     return result, float(np.median(times)) if times else result.time_s
 
 
-def run(robot: Robot | None = None, readings=READINGS, repeats: int = 5) -> pd.DataFrame:
+def run(readings="all", repeats: int = 5, robot: Robot | None = None, progress=None) -> dict:
     """Solve Table III for each reading and epsilon; one row per module.
 
     Args:
-        robot: The robot (the paper's by default).
-        readings: The readings to run; the first is the one reported in full.
+        readings: A name of :data:`READING_SETS` or a sequence of :class:`Reading`; the
+            first is the one reported in full.
         repeats: Timed repetitions per solve (median reported), after one warm-up.
+        robot: The robot (the paper's by default).
+        progress: Called after each reading.
     """
     robot = Robot.paper() if robot is None else robot
     target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
     paper_angles = np.rad2deg(paper.TABLE3_MODULE_ANGLES_RAD)
     rows = []
-    for reading in readings:
+    for reading in _readings(readings):
         for e, eps_mm in enumerate(paper.TABLE3_EPS_MM):
             res, t = _time_solve(robot, target, eps_mm * 1e-3, reading.options(), repeats)
             angles = np.rad2deg(robot.module_angles(res.q))
@@ -85,11 +101,12 @@ def run(robot: Robot | None = None, readings=READINGS, repeats: int = 5) -> pd.D
                 paper_centre = paper.TABLE3_POINTS_M[k + 1]
                 rows.append(
                     {
-                        "reading": reading.name,
+                        "run": reading.name,
                         "variant": reading.variant,
                         "delta_theta_deg": reading.delta_theta_deg,
                         "refine": reading.refine,
                         "eps_mm": eps_mm,
+                        "converged": res.converged,
                         "status": str(res.status),
                         "iterations": res.iterations,
                         "time_s": t,
@@ -119,12 +136,14 @@ def run(robot: Robot | None = None, readings=READINGS, repeats: int = 5) -> pd.D
                         "paper_time_s": paper.TABLE3_TIME_S[e],
                     }
                 )
-    return pd.DataFrame(rows)
+        if progress is not None:
+            progress()
+    return {"table3": pd.DataFrame(rows)}
 
 
 def _per_solve(df: pd.DataFrame) -> pd.DataFrame:
     """One row per (reading, epsilon) from the per-module table."""
-    keys = ["reading", "eps_mm"]
+    keys = ["run", "eps_mm"]
     first = df.groupby(keys, sort=False).first().reset_index()
     first["largest_centre_distance_mm"] = (
         df.groupby(keys, sort=False)["centre_distance_mm"].max().to_numpy()
@@ -132,20 +151,68 @@ def _per_solve(df: pd.DataFrame) -> pd.DataFrame:
     return first
 
 
-def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
-    """The Markdown report of a :func:`run` table."""
+def _differences(df: pd.DataFrame, robot: Robot) -> list[str]:
+    """The findings of the default reading at the finest epsilon, computed from the table."""
+    default = df["run"].iloc[0]
+    rows = df[(df["run"] == default) & (df["eps_mm"] == FINEST_EPS_MM)]
+    close = rows[rows["centre_distance_mm"] <= 1.0]
+    far = rows[rows["centre_distance_mm"] > 1.0]
+    out = []
+
+    def names(part):
+        return ", ".join(f"P{m}" for m in part["module"]) or "none"
+
+    out.append(
+        f"- Centres within 1 mm of the paper's: {names(close)}; farther: {names(far)}"
+        + (f" (up to {far['centre_distance_mm'].max():.1f} mm)." if len(far) else ".")
+        + " The robot is redundant (12 joint DOF for a 5-D task), so the iteration's fixed "
+        "point depends on its route from the straight start, and the route on limits the "
+        "paper does not print and on when its Delta-theta rules act (results/README.md)."
+    )
+    step = math.radians(rows["delta_theta_deg"].iloc[0])
+    at_stroke = []
+    for r in rows.itertuples():
+        m = robot.modules[r.module - 1]
+        for i, length in enumerate((r.leg1_m, r.leg2_m, r.leg3_m), start=1):
+            # within what one Delta-theta step moves a leg end: r * step
+            slack = m.r_moving_m * step
+            if length - m.leg_min_m <= slack:
+                at_stroke.append(f"module {r.module} leg {i} at its sleeve ({length:.4f} m)")
+            elif m.leg_max_m - length <= slack:
+                at_stroke.append(f"module {r.module} leg {i} at full stroke ({length:.4f} m)")
+    theta_max = np.degrees(robot.theta_max_rad[0])
+    pinned = rows[rows["theta_deg"] >= theta_max - 1e-6]["module"].tolist()
+    out.append(
+        "- Legs at the end of their stroke (within one Delta-theta step) in our answer: "
+        + (", ".join(at_stroke) if at_stroke else "none")
+        + f"; modules at theta_max = {theta_max:g} deg: "
+        + (", ".join(str(m) for m in pinned) or "none")
+        + "."
+    )
+    for name, group in df[df["eps_mm"] == FINEST_EPS_MM].groupby("run", sort=False):
+        if group["status"].iloc[0] == "infeasible":
+            out.append(
+                f"- `{name}` reaches the target but breaks a limit (worst margin "
+                f"{group['worst_margin'].iloc[0]:.3g}): the framework reports it `infeasible`."
+            )
+    return out
+
+
+def report(tables: dict, info: dict, robot: Robot | None = None) -> str:
+    """The Markdown report of the :func:`run` table."""
+    robot = Robot.paper() if robot is None else robot
+    df = tables["table3"]
     solves = _per_solve(df)
-    default = df["reading"].iloc[0]
-    mine = solves[solves["reading"] == default]
-    title = "Table III: inverse displacement of the paper's numerical example"
-    lines = [markdown_header(title, info)]
+    default = df["run"].iloc[0]
+    mine = solves[solves["run"] == default]
+    lines = [markdown_header(TITLE, info)]
     lines += [
         "Target P_t = (0.4, 0.4, 0.9) m, end normal vertical (+z), straight start, "
         "theta_max = 40 deg, solver `fabrik` with its default settings "
         f"(reading `{default}`). The paper's values are those printed for epsilon = 1e-10 mm "
         "(Yuan et al. 2022, Table III); its times are MATLAB on an Intel i7-7700, ours the "
-        "median of repeated solves from Python on the machine above. Regenerate with "
-        "`hretr-bench table3` or `python experiments/table3.py`.",
+        "median of repeated `solve()` calls from Python on the machine above. Regenerate with "
+        "`hretr-bench run table3`.",
         "",
         "## Iterations and time per epsilon",
         "",
@@ -159,7 +226,7 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
             f"| {1e3 * r.time_s:.2f} / {1e3 * r.paper_time_s:.1f} | {r.position_error_m:.2e} "
             f"| {math.degrees(r.normal_error_rad):.2e} | {r.largest_centre_distance_mm:.2f} |"
         )
-    finest = df[(df["reading"] == default) & (df["eps_mm"] == min(paper.TABLE3_EPS_MM))]
+    finest = df[(df["run"] == default) & (df["eps_mm"] == FINEST_EPS_MM)]
     lines += [
         "",
         "## Configuration at epsilon = 1e-10 mm, module by module",
@@ -187,44 +254,26 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
         "The paper does not say in which pass each rule acts, nor its step delta_theta. "
         "`variant`: `both` = cone rule and leg rules (length, leg U joint, spherical) in both "
         "passes, `backward` = leg rules in the backward pass only, `cone` = cone rule only. "
-        "`refine` = after the delta_theta steps, bracket the constraint boundary exactly. "
-        "The default is `both`: `backward` lands as close here, but on longer trunks its "
-        "forward pass pins the tip with a last module whose legs cannot turn onto the "
-        "target normal, and it stalls (tests/test_fabrik.py::test_longer_trunks).",
+        "`refine` = after the delta_theta steps, bracket the constraint boundary exactly.",
         "",
         "| reading | variant | delta_theta [deg] | refine | status per epsilon "
         "| iterations per epsilon (paper 7 / 15 / 38 / 70) "
         "| largest centre distance at 1e-10 mm [mm] |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name, group in solves.groupby("reading", sort=False):
+    for name, group in solves.groupby("run", sort=False):
         g0 = group.iloc[0]
         statuses = " / ".join(group["status"])
         its = " / ".join(str(i) for i in group["iterations"])
-        finest_dist = group[group["eps_mm"] == min(paper.TABLE3_EPS_MM)]
+        finest_dist = group[group["eps_mm"] == FINEST_EPS_MM]
         lines.append(
             f"| `{name}` | {g0.variant} | {g0.delta_theta_deg:g} | {g0.refine} | {statuses} "
             f"| {its} | {finest_dist['largest_centre_distance_mm'].iloc[0]:.2f} |"
         )
+    lines += ["", "## Where we differ from the paper", "", *_differences(df, robot)]
     lines += [
-        "",
-        "## Where we differ from the paper, and why",
-        "",
-        "- P5 and P6 land where the paper has them; P2-P4 do not. The robot is redundant "
-        "(12 joint DOF for a 5-D task), so the iteration's fixed point depends on the path, "
-        "and the path depends on constraints the paper does not print (leg U-joint and "
-        "spherical limits, gamma0) and on when its Delta-theta rules act. In the paper's "
-        "configuration no leg is at its stroke and only modules 5 and 6 are at theta_max; "
-        "in ours the leg rule holds module 2's leg 1 at its sleeve (0.156 m, to within one "
-        "delta_theta step), which keeps module 2 straighter and P2-P4 elsewhere.",
-        "- The paper's (phi_x, phi_y) of modules 3-6 follow frame conventions that its text "
-        "does not give: from its printed angles our chain "
-        "(F_k = F_{k-1} Rz(pi/3) Ry(phi_y) Rx(phi_x)) does not reproduce its printed centres. "
-        "Compare centres, not angles, for those modules. For the same reason the paper's leg "
-        "lengths of modules 3-6 differ from ours at the same centres by up to ~2.5 cm; "
-        "modules 1 and 2 agree to 0.1 mm and 0.8 mm.",
-        "- The cone-only reading reaches the target but breaks module 2's leg stroke: the "
-        "framework reports it `infeasible`, as it must.",
+        "- Angles and legs of modules 3-6 follow the robot's leg-frame model; see "
+        "results/README.md for what that model is and how it differs from the paper's.",
         "- Times: the paper's are MATLAB; ours are `solve()` calls from Python (the compiled "
         "FABRIK kernel plus the framework's judging). Iteration counts are the comparable "
         "figure.",
@@ -233,14 +282,46 @@ def markdown(df: pd.DataFrame, info: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def write(
-    df: pd.DataFrame, out_dir: Path | str = "results", info: dict | None = None
-) -> list[Path]:
-    """Write ``table3.csv`` and ``table3.md`` into ``out_dir``; returns the paths."""
-    info = provenance() if info is None else info  # before any file changes the tree
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    csv_path, md_path = out_dir / "table3.csv", out_dir / "table3.md"
-    df.to_csv(csv_path, index=False, float_format="%.12g")
-    md_path.write_text(markdown(df, info))
-    return [csv_path, md_path]
+def figures(tables: dict, out_dir: Path, tol_m: float = 1e-6) -> list[Path]:
+    """Figs. 9-10 (central links without / with constraints) and Fig. 11 (whole robot)."""
+    robot = Robot.paper()
+    target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    free = solve(robot, target, tol=tol_m, constraints=False)
+    kept = solve(robot, target, tol=tol_m)
+    fig = plt.figure(figsize=(10, 5))
+    pts = np.vstack([free.points, kept.points, paper.TABLE3_POINTS_M])
+    for i, (res, title) in enumerate(
+        [(free, "without constraints (Fig. 9)"), (kept, "with constraints (Fig. 10)")]
+    ):
+        ax = fig.add_subplot(1, 2, i + 1, projection="3d")
+        draw_robot(ax, robot, res.q, legs=False, platforms=False)
+        P = paper.TABLE3_POINTS_M
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], "k--", lw=0.8, label="paper's centres")
+        ax.scatter(*target.position, color="k", marker="x", s=40)
+        theta = np.degrees(res.constraints.theta_rad)
+        ax.set_title(
+            f"{title}\nmax theta {theta.max():.1f} deg, "
+            f"{'all limits hold' if res.constraints_ok else 'limits broken'}",
+            fontsize=9,
+        )
+        set_equal_3d(ax, pts)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    paths = [out_dir / "fig09_10_table3_central_links.png"]
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig = plt.figure(figsize=(6, 6))
+    ax = fig.add_subplot(projection="3d")
+    draw_robot(ax, robot, kept.q)
+    set_equal_3d(ax, np.vstack([kept.points, kept.points + 0.2]))
+    ax.set_title(
+        "Table III target, with constraints (Fig. 11)\n"
+        "central links red, legs blue, platforms grey",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    paths.append(out_dir / "fig11_table3_robot.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hretr_bench import solvers
+from hretr_bench import experiments
 from hretr_bench.api import solve
-from hretr_bench.experiments import perf, reproduce, table3
 from hretr_bench.robot import Robot
+from hretr_bench.validation import as_count, as_positive
 
 
 class UsageError(Exception):
@@ -79,22 +79,14 @@ def _cmd_fk(args, robot: Robot) -> int:
 
 
 def _cmd_solve(args, robot: Robot) -> int:
-    if args.solver not in solvers.available():
-        raise UsageError(
-            f"unknown solver {args.solver!r}; available: {', '.join(solvers.available())}"
-        )
     position = _floats(args.target, "--target")
     normal = None if args.normal is None else _floats(args.normal, "--normal")
-    if args.tol_mm <= 0 or not math.isfinite(args.tol_mm):
-        raise UsageError(f"--tol-mm must be a positive number, got {args.tol_mm}")
-    if args.max_iter < 1:
-        raise UsageError(f"--max-iter must be at least 1, got {args.max_iter}")
-    result = solve(
+    result = solve(  # the library checks the solver name and every setting
         robot,
         (position, normal),
         solver=args.solver,
-        tol=args.tol_mm * 1e-3,
-        max_iter=args.max_iter,
+        tol=as_positive("--tol-mm", args.tol_mm) * 1e-3,
+        max_iter=as_count("--max-iter", args.max_iter),
         constraints=not args.no_constraints,
     )
     if args.json:
@@ -135,14 +127,24 @@ def _cmd_solve(args, robot: Robot) -> int:
     return 0 if result.converged else 1
 
 
-def _cmd_table3(args, robot: Robot) -> int:
-    if args.repeats < 0:
-        raise UsageError(f"--repeats must be 0 or more, got {args.repeats}")
-    out = _writable(args.out)
-    paths = table3.write(table3.run(robot, repeats=args.repeats), out)
+def _report(paths: list[Path]) -> int:
     for path in paths:
         print(f"wrote {path}")
     return 0
+
+
+def _cmd_run(args, robot: Robot) -> int:
+    experiments.get(args.name)  # an unknown name fails before the output folder is made
+    _writable(args.out)
+    return _report(experiments.run(args.name, args.out, quick=args.quick))
+
+
+def _cmd_table3(args, robot: Robot) -> int:
+    if args.repeats is not None and args.repeats < 0:
+        raise UsageError(f"--repeats must be 0 or more, got {args.repeats}")
+    sizes = {} if args.repeats is None else {"repeats": args.repeats}
+    _writable(args.out)
+    return _report(experiments.run("table3", args.out, quick=args.quick, **sizes))
 
 
 def _writable(path: str) -> Path:
@@ -157,16 +159,14 @@ def _writable(path: str) -> Path:
 
 
 def _cmd_reproduce(args, robot: Robot) -> int:
-    paths = reproduce.reproduce(_writable(args.out), quick=args.quick)
+    paths = experiments.reproduce(_writable(args.out), quick=args.quick)
     print(f"wrote {len(paths)} files under {Path(args.out) / ('quick' if args.quick else '')}")
     return 0
 
 
 def _cmd_perf(args, robot: Robot) -> int:
-    out = _writable(args.out)
-    for path in perf.write(perf.run(robot), out):
-        print(f"wrote {path}")
-    return 0
+    _writable(args.out)
+    return _report(experiments.run("perf", args.out, quick=args.quick))
 
 
 def _cmd_urdf(args, robot: Robot) -> int:
@@ -212,18 +212,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_solve)
 
+    def outputs(p):
+        p.add_argument("--out", default="results", help="output folder (default: results)")
+        p.add_argument("--quick", action="store_true", help="small version, into OUT/quick/")
+
+    listing = "; ".join(f"{e.name}: {e.summary}" for e in experiments.EXPERIMENTS.values())
+    p = _subparser(sub, "run", help="run one experiment and write its tables and figures")
+    p.add_argument("name", metavar="NAME", help=f"the experiment ({listing})")
+    outputs(p)
+    p.set_defaults(run=_cmd_run)
+
     p = _subparser(sub, "reproduce", help="run every experiment and write results/")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--quick", action="store_true", help="small versions, into OUT/quick/")
+    outputs(p)
     p.set_defaults(run=_cmd_reproduce)
 
-    p = _subparser(sub, "perf", help="time every solver into results/perf.{csv,md}")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p = _subparser(sub, "perf", help="the same as `run perf`: timings of every solver")
+    outputs(p)
     p.set_defaults(run=_cmd_perf)
 
-    p = _subparser(sub, "table3", help="regenerate the paper's Table III into results/")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--repeats", type=int, default=5, help="timed solves per case")
+    p = _subparser(sub, "table3", help="the same as `run table3`: the paper's Table III")
+    outputs(p)
+    p.add_argument("--repeats", type=int, help="timed solves per case (default: the size's)")
     p.set_defaults(run=_cmd_table3)
 
     p = _subparser(sub, "urdf", help="write the robot as a URDF file")

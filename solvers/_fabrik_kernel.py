@@ -37,10 +37,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hretr_bench.solvers.limits import legs_fit
 from numba import njit
 
 from hretr_bench.parameters import COS_FAST, COS_THETA_MAX, SAFE, SIN_THETA_MAX, THETA_MAX, D
+from hretr_bench.solvers.limits import legs_fit
 
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3

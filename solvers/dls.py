@@ -25,11 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from hretr_bench.solvers.limits import project_modules
 
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from hretr_bench.solvers.limits import project_modules
 
 
 @dataclass(frozen=True)

@@ -29,13 +29,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from hretr_bench.solvers import _fabrik_kernel as _kernel
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import BatchProblem, Problem, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
+from hretr_bench.solvers import _fabrik_kernel as _kernel
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does

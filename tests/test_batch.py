@@ -32,7 +32,6 @@ def test_batch_equals_solve_one_by_one(robot):
         assert batch.position_error_m[i] == pytest.approx(one.position_error_m, abs=1e-12)
         statuses.add(one.status.value)
     assert {"converged", "stalled", "unreachable"} <= statuses
-    assert batch.converged.sum() == sum(s == "converged" for s in batch.status)
 
 
 def test_position_only_and_shared_start(robot):

@@ -2,9 +2,13 @@ import json
 import math
 import subprocess
 import sys
+import sysconfig
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pinocchio as pin
+import pytest
 
 from hretr_bench.cli import main
 
@@ -73,13 +77,48 @@ def test_urdf_command(tmp_path, capsys):
 
 
 def test_console_script_entry_point():
+    # the script pip installs beside this interpreter (the README's set-up installs it)
+    script = Path(sysconfig.get_path("scripts")) / "hretr-bench"
+    assert script.exists(), f"{script} is missing: install the package (pip install -e .)"
     proc = subprocess.run(
-        [sys.executable, "-m", "hretr_bench.cli", "fk", "1", "2"],
+        [str(script), "fk", "1", "2"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 2 and "fk needs 12 joint angles, got 2" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_module_entry_point():
+    proc = subprocess.run(
+        [sys.executable, "-m", "hretr_bench.cli", "run", "no-such-experiment"],
         capture_output=True,
         text=True,
         check=False,
     )
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and "known: table3, trajectories" in proc.stderr
+
+
+@pytest.mark.parametrize("name", ["perf", "scaling"])
+def test_run_a_timing_experiment_quick(tmp_path, capsys, name):
+    # the other experiments' quick runs are the golden test (tests/test_reproduce.py)
+    code, out, err = run(capsys, "run", name, "--quick", "--out", str(tmp_path))
+    assert code == 0, err
+    csv, md = tmp_path / "quick" / f"{name}.csv", tmp_path / "quick" / f"{name}.md"
+    assert f"wrote {csv}" in out and f"wrote {md}" in out
+    df = pd.read_csv(csv)
+    assert set(df["solver"]) >= {"fabrik", "ipopt", "dls"} and (df["median_time_s"] > 0).all()
+    assert "machine:" in md.read_text()  # provenance
+
+
+def test_run_bad_input(capsys, tmp_path):
+    code, out, err = run(capsys, "run", "nope", "--out", str(tmp_path / "x"))
+    assert code == 2 and "unknown experiment 'nope'" in err and out == ""
+    assert not (tmp_path / "x").exists()  # nothing made before the name is checked
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, out, err = run(capsys, "run", "table3", "--out", str(blocker / "sub"))
+    assert code == 2 and "cannot write" in err
+    code, _, err = run(capsys, "table3", "--repeats", "-1", "--out", str(tmp_path))
+    assert code == 2 and "--repeats" in err
 
 
 def test_solve_json_has_the_documented_keys(capsys):

@@ -2,9 +2,9 @@ import math
 
 import numpy as np
 import pytest
-from hretr_bench.solvers.fabrik import VARIANTS, FabrikSettings
 
 from hretr_bench import Robot, Status, Target, paper, solve
+from hretr_bench.solvers.fabrik import VARIANTS, FabrikSettings
 from tests.helpers import random_feasible_q
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -100,8 +100,11 @@ def test_target_on_the_axis_from_the_straight_start(robot):
     assert free.converged
     kept = solve(robot, Target([0, 0, 0.9], [0, 0, 1]), tol=1e-6)
     assert np.all(np.isfinite(kept.q))
-    assert kept.converged or not kept.converged and kept.constraints_ok
-    assert kept.status is not Status.UNREACHABLE
+    # converged or not, the configuration handed back keeps every limit, and the status
+    # says why it stopped (reachable, so never `unreachable`)
+    assert kept.constraints_ok
+    assert kept.status in (Status.CONVERGED, Status.STALLED, Status.MAX_ITERATIONS)
+    assert kept.converged == (kept.position_error_m <= 1e-6)
 
 
 @pytest.mark.parametrize(
@@ -160,6 +163,10 @@ def test_bad_options_raise(robot, options, match):
         solve(robot, TABLE3, **options)
 
 
-def test_settings_defaults_are_valid():
+def test_defaults_are_the_documented_reading():
+    # the reading Table III and Table IV are reported with (README, results/table3.md)
     s = FabrikSettings()
-    assert s.variant in VARIANTS and s.delta_theta_rad > 0
+    assert (s.variant, s.refine, s.backend) == ("both", False, "compiled")
+    assert s.delta_theta_rad == pytest.approx(math.radians(1.0))
+    assert s.leg_rules == ("leg_length", "leg_u", "spherical") and s.stall_iterations == 25
+    assert FabrikSettings.from_options() == s

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from hretr_bench.solvers._fabrik_kernel import _local_aligned
-from hretr_bench.solvers.fabrik import fabrik_solve_problem
 
 from hretr_bench import Problem, Robot, Status, Target, paper
 from hretr_bench import geometry as geo
+from hretr_bench.solvers._fabrik_kernel import _local_aligned
+from hretr_bench.solvers.fabrik import fabrik_solve_problem
 from hretr_bench.targets import (
     circle_path,
     nearby_starts,

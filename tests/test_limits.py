@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from hretr_bench.solvers.limits import module_admissible, project_modules
 
 from hretr_bench import Robot
 from hretr_bench.constraints import worst_margins_local
+from hretr_bench.solvers.limits import module_admissible, project_modules
 from hretr_bench.targets import random_configurations
 
 

@@ -2,14 +2,20 @@
 
 import numpy as np
 import pandas as pd
+
 from hretr_bench.experiments import perf
-
-INFO = {"date": "d", "commit": "c", "cpu": "cpu", "cores": 2, "platform": "p", "python": "3"}
-INFO["packages"] = {}
+from tests.helpers import INFO
 
 
-def _row(case, solver, median_s, **extra):
-    return {"case": case, "solver": solver, "median_s": median_s, "p95_s": median_s, **extra}
+def _row(case, run, median_s, **extra):
+    return {
+        "case": case,
+        "run": run,
+        "solver": run,
+        "median_time_s": median_s,
+        "p95_time_s": median_s,
+        **extra,
+    }
 
 
 def test_goals_are_marked_met_or_not_per_case_and_solver():
@@ -19,12 +25,24 @@ def test_goals_are_marked_met_or_not_per_case_and_solver():
             _row("table3 solver call", "ipopt", 30e-3),  # no goal for ipopt here
             _row("random targets solve(), warm start", "ipopt", 6e-3),
             _row("random targets solve(), warm start", "dls", 0.4e-3),
-            _row("batch, per target", "fabrik", 8e-6, throughput_per_s=125e3, per_iteration_s=4e-7),
-            _row("batch, limits off", "fabrik", 6e-6, throughput_per_s=16e4, per_iteration_s=3e-7),
+            _row(
+                "batch, per target",
+                "fabrik",
+                8e-6,
+                throughput_per_s=125e3,
+                time_per_iteration_s=4e-7,
+            ),
+            _row(
+                "batch, limits off",
+                "fabrik",
+                6e-6,
+                throughput_per_s=16e4,
+                time_per_iteration_s=3e-7,
+            ),
         ]
     )
     df["ratio_to_fabrik"] = np.nan
-    table = perf.markdown(df, INFO).splitlines()
+    table = perf.report({"perf": df}, INFO).splitlines()
     lines = {
         (cells[1].strip(), cells[2].strip()): cells[-2].strip()
         for cells in (line.split("|") for line in table)

@@ -13,10 +13,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from hretr_bench.experiments.reproduce import reproduce
+
+from hretr_bench.experiments import reproduce
 
 COMMITTED = Path(__file__).resolve().parent.parent / "results" / "quick"
-TIMING = {"time_s", "build_time_s", "paper_time_s"}
+TIMING = {"time_s", "build_time_s", "paper_time_s", "total_time_s", "paper_total_time_s"}
+TIMING |= {"median_time_s", "p95_time_s"}
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +37,7 @@ def fresh(tmp_path_factory):
         "convergence.csv",
         "convergence_eps.csv",
         "compare.csv",
+        "compare_summary.csv",
     ],
 )
 def test_quick_results_match_the_committed_ones(fresh, name):

@@ -1,0 +1,204 @@
+"""What every experiment's output shares: the column vocabulary, provenance, one writer.
+
+Every table in ``results/`` uses the columns of :data:`COLUMNS` (listed again, for readers,
+in ``results/README.md``), plus two patterns: ``paper_<column>`` is the paper's printed value
+of ``<column>``, and ``q<j>`` is joint angle j [rad] in the robot's order. :func:`write_tables`
+refuses a column outside the vocabulary, so a table cannot invent one.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import re
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+PACKAGES = ("hretr-bench", "pin", "casadi", "numpy", "scipy", "pandas", "matplotlib", "numba")
+
+# The one column vocabulary: name -> meaning (SI units unless the name says otherwise).
+COLUMNS = {
+    # what was solved
+    "case": "name of a target or timing case",
+    "target_id": "index of a target in its seeded set",
+    "trajectory": "trajectory number (1: vertical normal, 2: normal tilted outward)",
+    "point": "index of a point along a trajectory",
+    "start": "start configuration: `straight` or `near` (the true angles plus noise)",
+    "tilt_deg": "end-normal tilt of a trajectory from the axis [deg]",
+    "eps_mm": "position tolerance epsilon [mm], as the paper prints it",
+    "n_modules": "modules in the trunk",
+    "module": "module number, 1 at the base",
+    "iteration": "iteration number, from 1",
+    # who solved it
+    "solver": "registry name of the solver (`hretr_bench.solvers.available()`)",
+    "run": "label of a solver with its settings (e.g. `fabrik-cone`: FABRIK, cone rule only)",
+    "variant": "FABRIK's reading of where the leg rules act: `both`, `backward`, `cone`",
+    "delta_theta_deg": "FABRIK's Delta-theta step [deg]",
+    "refine": "FABRIK brackets the limit exactly after its Delta-theta steps",
+    # the judged outcome of one solve
+    "converged": "the shared model confirms tip, normal and (if enforced) every limit",
+    "status": "judged status: converged, infeasible, max_iterations, stalled, unreachable, failed",
+    "iterations": "iterations the solver ran",
+    "time_s": "wall time of the solver call, without the framework's judging [s]",
+    "build_time_s": "one-off build time included in nothing else (IPOPT's NLP) [s]",
+    "position_error_m": "tip position error ||P_n - P_t|| from Pinocchio FK [m]",
+    "normal_error_rad": "angle between end normal and target normal [rad]",
+    "worst_margin": "smallest margin of every limit (rad for angles, m for lengths); < 0 broken",
+    "constraints_ok": "every limit holds (margin >= -1e-12)",
+    "joint_step_rad": "largest change of one joint from the previous point's answer [rad]",
+    # a configuration, module by module
+    "phi_x_deg": "module's angle about x [deg]",
+    "phi_y_deg": "module's angle about y [deg]",
+    "theta_deg": "module's central U-joint bend [deg]",
+    "x_m": "moving-platform centre P_k, x [m]",
+    "y_m": "moving-platform centre P_k, y [m]",
+    "z_m": "moving-platform centre P_k, z [m]",
+    "leg1_m": "length of leg 1 [m]",
+    "leg2_m": "length of leg 2 [m]",
+    "leg3_m": "length of leg 3 [m]",
+    "centre_distance_mm": "distance of P_k from the paper's printed centre [mm]",
+    # aggregates over solves
+    "n_targets": "targets (or points) aggregated",
+    "n_converged": "of those, converged",
+    "n_samples": "timed repetitions",
+    "success_rate": "fraction converged",
+    "total_iterations": "iterations summed over the targets",
+    "total_time_s": "time_s summed over the targets [s]",
+    "median_time_s": "median time_s [s]",
+    "p95_time_s": "95th percentile of time_s [s]",
+    "median_iterations": "median iterations",
+    "p95_iterations": "95th percentile of iterations",
+    "median_position_error_m": "median position_error_m [m]",
+    "p95_position_error_m": "95th percentile of position_error_m [m]",
+    "max_position_error_m": "largest position_error_m [m]",
+    "min_worst_margin": "smallest worst_margin",
+    "max_joint_step_rad": "largest joint_step_rad [rad]",
+    "n_violating": "answers that break a limit",
+    "median_time_per_iteration_s": "median of time_s / iterations [s]",
+    "time_per_iteration_s": "time per iteration [s]",
+    "throughput_per_s": "targets solved per second",
+    "ratio_to_fabrik": "median time over FABRIK's in the same case",
+    "warm_up_s": "first call, compilation or build included [s]",
+}
+_PATTERNS = (re.compile(r"^q\d+$"), re.compile(r"^paper_(?P<column>\w+)$"))
+
+
+def unknown_columns(columns) -> list[str]:
+    """The names in ``columns`` that are neither in :data:`COLUMNS` nor of its patterns."""
+    out = []
+    for name in columns:
+        if name in COLUMNS or _PATTERNS[0].match(name):
+            continue
+        paper = _PATTERNS[1].match(name)
+        if paper and paper["column"] in COLUMNS:
+            continue
+        out.append(name)
+    return out
+
+
+# ---------------------------------------------------------------------- provenance
+def cpu_name() -> str:
+    """The CPU model as the OS reports it (falls back to ``platform.processor()``)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _git(*args: str) -> str:
+    root = Path(__file__).resolve().parent.parent
+    return subprocess.run(
+        ["git", *args], cwd=root, capture_output=True, text=True, check=True, timeout=10
+    ).stdout.strip()
+
+
+def git_commit() -> str:
+    """The checkout's commit (with ``-dirty`` if it has changes), or ``unknown``."""
+    try:
+        rev = _git("rev-parse", "--short", "HEAD")
+        dirty = _git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return rev + ("-dirty" if dirty else "")
+
+
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def provenance() -> dict:
+    """Versions, interpreter, machine and date for a results header."""
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return {
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": git_commit(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cpu": cpu_name(),
+        "cores": _cores(),
+        "packages": versions,
+    }
+
+
+def markdown_header(title: str, info: dict) -> str:
+    """A Markdown heading followed by the provenance as a short list."""
+    pkgs = ", ".join(f"{k} {v}" for k, v in info["packages"].items())
+    return (
+        f"# {title}\n\n"
+        f"- generated: {info['date']}, commit {info['commit']}\n"
+        f"- machine: {info['cpu']} ({info['cores']} cores available), {info['platform']}\n"
+        f"- Python {info['python']}; {pkgs}\n"
+    )
+
+
+# ---------------------------------------------------------------------- the writer
+def write_tables(
+    tables: dict[str, pd.DataFrame],
+    report: str | None,
+    name: str,
+    out_dir: Path,
+    float_format: str = "%.12g",
+) -> list[Path]:
+    """Write each table as ``<key>.csv`` and the report as ``<name>.md`` into ``out_dir``.
+
+    Every column must belong to the vocabulary (``ValueError`` naming the strays).
+    """
+    for key, df in tables.items():
+        stray = unknown_columns(df.columns)
+        if stray:
+            raise ValueError(f"table {key}: columns outside the vocabulary: {stray}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for key, df in tables.items():
+        paths.append(out_dir / f"{key}.csv")
+        df.to_csv(paths[-1], index=False, float_format=float_format)
+    if report is not None:
+        paths.append(out_dir / f"{name}.md")
+        paths[-1].write_text(report)
+    return paths
+
+
+def vocabulary_markdown() -> str:
+    """The vocabulary as a Markdown table (for ``results/README.md``)."""
+    lines = ["| column | meaning |", "|---|---|"]
+    lines += [f"| `{k}` | {v} |" for k, v in COLUMNS.items()]
+    lines += [
+        "| `paper_<column>` | the paper's printed value of `<column>` |",
+        "| `q<j>` | joint angle j [rad], in the robot's order |",
+    ]
+    return "\n".join(lines)

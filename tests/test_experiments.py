@@ -1,0 +1,165 @@
+"""The registry, the column vocabulary and the package's layering hold."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from hretr_bench import experiments
+from hretr_bench.experiments.reporting import COLUMNS, unknown_columns, write_tables
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+
+
+@pytest.mark.parametrize("name", list(experiments.EXPERIMENTS))
+def test_every_experiment_has_the_interface(name):
+    experiment = experiments.get(name)
+    module = experiment.load()
+    for attribute in ("TITLE", "steps", "run", "report"):
+        assert hasattr(module, attribute), f"{name} lacks {attribute}"
+    for quick in (True, False):
+        assert module.steps(**experiment.size(quick)) >= 1
+
+
+def test_unknown_experiment_lists_the_known_ones():
+    with pytest.raises(ValueError, match="known: table3, trajectories, convergence"):
+        experiments.get("table-3")
+
+
+@pytest.mark.parametrize("path", sorted(RESULTS.rglob("*.csv")), ids=lambda p: p.name)
+def test_committed_tables_use_the_one_vocabulary(path):
+    assert unknown_columns(pd.read_csv(path, nrows=1).columns) == []
+
+
+def test_results_readme_lists_the_vocabulary():
+    text = (RESULTS / "README.md").read_text()
+    missing = [c for c in COLUMNS if f"`{c}`" not in text]
+    assert missing == []
+
+
+def test_the_writer_refuses_a_column_outside_the_vocabulary(tmp_path):
+    good = pd.DataFrame({"solver": ["fabrik"], "paper_iterations": [7], "q3": [0.1]})
+    assert [p.name for p in write_tables({"t": good}, "# r", "r", tmp_path)] == ["t.csv", "r.md"]
+    with pytest.raises(ValueError, match=r"outside the vocabulary: \['found', 'paper_nope'\]"):
+        write_tables({"t": good.assign(found=True, paper_nope=1)}, None, "r", tmp_path / "x")
+    assert not (tmp_path / "x").exists()  # refused before anything is written
+
+
+# ---------------------------------------------------------------------- layering
+# Each layer imports only from itself and the layers below it.
+LAYERS = {
+    "model": 0,  # robot, geometry, constraints, parameters, urdf, paper, validation, targets
+    "records": 1,  # target, problem, result, and the package's face (hretr_bench/__init__)
+    "solvers": 2,
+    "entry points": 3,
+    "experiments": 4,
+    "cli": 5,
+}
+RECORDS = {"target", "problem", "result", "__init__"}
+
+
+def _module_of(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = list(rel.parts)
+    if parts[0] in ("solvers", "experiments"):
+        parts = ["hretr_bench", *parts]
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return LAYERS["records"]  # the package's face
+    if parts[1] == "solvers":
+        return LAYERS["solvers"]
+    if parts[1] == "experiments":
+        return LAYERS["experiments"]
+    if parts[1] == "api":
+        return LAYERS["entry points"]
+    if parts[1] == "cli":
+        return LAYERS["cli"]
+    return LAYERS["records"] if parts[1] in RECORDS else LAYERS["model"]
+
+
+def _imports(path: Path, module: str) -> set[str]:
+    """The hretr_bench modules a source file imports (at any depth of its code)."""
+    package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("hretr_bench")}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            if not base.startswith("hretr_bench"):
+                continue
+            for alias in node.names:  # `from hretr_bench import solvers` imports a module
+                sub = f"{base}.{alias.name}"
+                out.add(sub if _is_module(sub) else base)
+    return out
+
+
+def _is_module(name: str) -> bool:
+    parts = name.split(".")[1:]
+    if parts and parts[0] in ("solvers", "experiments"):
+        folder = ROOT.joinpath(*parts)
+    else:
+        folder = ROOT.joinpath("hretr_bench", *parts)
+    return folder.with_suffix(".py").exists() or (folder / "__init__.py").exists()
+
+
+SOURCES = sorted(
+    p for d in ("hretr_bench", "solvers", "experiments") for p in (ROOT / d).glob("*.py")
+)
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_imports_point_down_only(path):
+    module = _module_of(path)
+    upward = [m for m in _imports(path, module) if _layer(m) > _layer(module)]
+    assert upward == [], f"{module} (layer {_layer(module)}) imports {upward}"
+
+
+def test_the_layering_check_sees_an_upward_import(tmp_path):
+    bad = tmp_path / "robot.py"
+    bad.write_text("from hretr_bench.solvers import fabrik\nfrom hretr_bench import api\n")
+    assert _imports(bad, "hretr_bench.robot") == {"hretr_bench.solvers.fabrik", "hretr_bench.api"}
+    assert all(_layer(m) > _layer("hretr_bench.robot") for m in _imports(bad, "hretr_bench.robot"))
+
+
+def _run(code: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, check=False
+    )
+
+
+def test_the_model_imports_without_the_solvers_dependencies(tmp_path):
+    proc = _run(
+        "import sys, numpy as np\n"
+        "from hretr_bench import Robot\n"
+        "r = Robot.paper(); r.forward(np.zeros(12)); r.check(np.zeros(12))\n"
+        "print(sorted(m for m in ('numba', 'casadi', 'scipy', 'pandas', 'matplotlib',"
+        " 'hretr_bench.solvers', 'hretr_bench.api') if m in sys.modules))\n",
+        tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+
+
+def test_no_generic_top_level_name_is_installed(tmp_path):
+    proc = _run(
+        "import importlib.util as u\n"
+        "print([u.find_spec(n) is None for n in ('solvers', 'experiments')])\n"
+        "import hretr_bench.solvers, hretr_bench.experiments\n",
+        tmp_path,  # outside the checkout, so only what is installed is found
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[True, True]"
