@@ -178,14 +178,21 @@ def _cmd_urdf(args, robot: Robot) -> int:
     return 0
 
 
-# argparse reads "-1e-3" as an option unless its negative-number pattern admits exponents.
+# Before Python 3.14, argparse reads "-1e-3" as an option: its negative-number pattern admits
+# no exponent, and it offers no public way to widen it. There, and only there, the parsers
+# get a pattern that does (3.14's own accepts these forms).
 _NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+_WIDEN_NEGATIVE_NUMBERS = sys.version_info < (3, 14)
+
+
+def _negative_numbers(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    if _WIDEN_NEGATIVE_NUMBERS:
+        parser._negative_number_matcher = _NEGATIVE_NUMBER
+    return parser
 
 
 def _subparser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
-    p = sub.add_parser(name, **kwargs)
-    p._negative_number_matcher = _NEGATIVE_NUMBER
-    return p
+    return _negative_numbers(sub.add_parser(name, **kwargs))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -194,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Inverse displacement of the hyper-redundant elephant's trunk robot.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    parser._negative_number_matcher = _NEGATIVE_NUMBER
+    _negative_numbers(parser)
 
     p = _subparser(sub, "fk", help="forward kinematics, legs and constraints of a configuration")
     p.add_argument("q", nargs="+", help="joint angles, (phi_y, phi_x) per module, base first")
