@@ -19,7 +19,7 @@ import numpy as np
 from hretr_bench import experiments
 from hretr_bench.api import solve
 from hretr_bench.robot import Robot
-from hretr_bench.validation import as_count, as_positive
+from hretr_bench.validation import MAX_ITER_CAP, as_count, as_positive
 
 
 class UsageError(Exception):
@@ -86,7 +86,7 @@ def _cmd_solve(args, robot: Robot) -> int:
         (position, normal),
         solver=args.solver,
         tol=as_positive("--tol-mm", args.tol_mm) * 1e-3,
-        max_iter=as_count("--max-iter", args.max_iter),
+        max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
         constraints=not args.no_constraints,
     )
     if args.json:
@@ -258,6 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ValueError) as exc:
         print(f"hretr-bench {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`| head`): stop quietly
+        # Python's documented way: point stdout at devnull so the exit's flush cannot fail
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -331,3 +331,38 @@ def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi
     s = np.einsum("nij,nlj->nli", R, s_local)
     spherical = np.arccos(np.clip(np.sum(s * w, axis=2), -1.0, 1.0))
     return lengths, leg_u, spherical
+
+
+# Targets farther than this from P1 [m] are aimed at from this distance along the same ray:
+# their squared coordinates would overflow, and the iterations use only the direction to
+# such a target. Far beyond any reach, so that the answers are those of the real target.
+FAR_M = 1e100
+
+
+def norm3(v) -> np.ndarray | float:
+    """Euclidean norm along the last axis of (..., 3), without overflow or underflow."""
+    v = np.asarray(v, dtype=float)
+    out = np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
+    return float(out) if out.ndim == 0 else out
+
+
+def iteration_target(position: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """The point a solver aims at: ``position`` itself unless it lies farther than
+    :data:`FAR_M` from ``p1``, then the point at FAR_M along the same ray. (3,) or (N, 3)."""
+    offset = position - p1
+    distance = np.asarray(norm3(offset))
+    far = distance > FAR_M
+    if not np.any(far):
+        return position
+    if offset.ndim == 1:
+        return p1 + offset * (FAR_M / float(distance))
+    out = np.array(position, dtype=float)  # the other rows untouched, to the last bit
+    out[far] = p1 + offset[far] * (FAR_M / distance[far])[:, None]
+    return out
+
+
+def far_target_shift(position: np.ndarray, p1: np.ndarray) -> float:
+    """What to add to a distance measured from :func:`iteration_target` to get the distance
+    from the target itself: the difference of the two (exact to round-off that far away)."""
+    distance = norm3(position - p1)
+    return distance - FAR_M if distance > FAR_M else 0.0

@@ -11,8 +11,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.validation import (
+    MAX_ITER_CAP,
     as_count,
     as_flag,
     as_positive,
@@ -30,8 +32,10 @@ def _settings(robot, tol, max_iter, constraints, normal_tol) -> tuple[float, int
     ``normal_tol`` defaults to ``tol / d_n``: the normal error that would move a point one
     last-link length away by ``tol``.
     """
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot must be a hretr_bench.Robot, got {type(robot).__name__}")
     tol = as_positive("tol", tol)
-    max_iter = as_count("max_iter", max_iter)
+    max_iter = as_count("max_iter", max_iter, MAX_ITER_CAP)
     constraints = as_flag("constraints", constraints)
     if normal_tol is None:
         normal_tol = tol / float(robot.link_lengths_m[-1])

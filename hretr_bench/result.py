@@ -10,6 +10,7 @@ by one rule (:func:`decide_status`) for one target and for many.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -187,7 +188,7 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     robot, target = problem.robot, problem.target
     q = robot.validate_q(out.q)
     points, normal = robot.forward(q)
-    pos_err = float(np.linalg.norm(points[-1] - target.position))
+    pos_err = math.hypot(*(points[-1] - target.position))  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
     report = robot.check(q)
     reached = pos_err <= problem.tol_m and (n_err is None or n_err <= problem.normal_tol_rad)
@@ -218,7 +219,8 @@ def judge_batch(batch, out: BatchOutput, *, solver: str, time_s: float) -> Batch
     robot = batch.robot
     Q = np.asarray(out.q, dtype=float)
     tips, ends = robot.forward_many(Q)
-    pos_err = np.linalg.norm(tips - batch.positions, axis=1)
+    e = tips - batch.positions
+    pos_err = np.hypot(np.hypot(e[:, 0], e[:, 1]), e[:, 2])  # no overflow for far targets
     if batch.normals is None:
         n_err = np.full(len(batch), np.nan)
         normal_ok = True

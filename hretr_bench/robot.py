@@ -8,6 +8,7 @@ arrays of the compiled solvers, the modules' safe bends, and whatever a solver b
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,7 +28,14 @@ from hretr_bench.constraints import (
     worst_margins_local,
 )
 from hretr_bench.urdf import urdf_string
-from hretr_bench.validation import as_finite, as_in_range, as_positive, as_vector
+from hretr_bench.validation import (
+    as_count,
+    as_finite,
+    as_in_range,
+    as_non_negative,
+    as_positive,
+    as_vector,
+)
 
 # Defaults for limits the paper does not print (SPEC §1). Table III needs theta_max = 40 deg;
 # the leg U-joint and spherical limits below leave the Table III configuration feasible with
@@ -161,6 +169,7 @@ class Robot:
         leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
         spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
         gamma0_rad: float | None = None,
+        **unknown,
     ) -> Robot:
         """The paper's six-module robot (Tables I-II, d = 0.2 m, pi/3 twist).
 
@@ -170,7 +179,11 @@ class Robot:
             spherical_max_rad: Spherical-joint limit [rad] (not printed in the paper).
             gamma0_rad: Spherical mounting angle [rad] (not printed); ``None`` aligns each
                 socket with its leg in the straight configuration (7.1 deg for every module).
+
+        Raises:
+            ValueError: For an out-of-range limit, or an option it does not know.
         """
+        _refuse_unknown("Robot.paper", unknown, cls.paper)
         radii = (0.200, 0.175, 0.150, 0.125, 0.100, 0.075, 0.050)
         sleeve = (0.156, 0.156, 0.142, 0.142, 0.142, 0.140)
         rod = (0.162, 0.162, 0.142, 0.142, 0.142, 0.152)
@@ -204,16 +217,15 @@ class Robot:
         leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
         spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
         twist_rad: float = PAPER_TWIST_RAD,
+        **unknown,
     ) -> Robot:
         """A trunk of ``n_modules`` identical modules, for scaling studies.
 
         The defaults are the paper's middle modules (sleeve and rod 0.142 m) with equal
         platform radii on both sides, so that a module can be repeated any number of times.
         """
-        if isinstance(n_modules, bool) or not isinstance(n_modules, (int, np.integer)):
-            raise ValueError(f"n_modules must be an integer, got {n_modules!r}")
-        if n_modules < 1:
-            raise ValueError(f"n_modules must be at least 1, got {n_modules}")
+        _refuse_unknown("Robot.uniform", unknown, cls.uniform)
+        n_modules = as_count("n_modules", n_modules)
         return cls(
             [
                 Module(
@@ -299,8 +311,8 @@ class Robot:
         limit = self.reach_m + self.reach_allowance_m
         offset = np.asarray(positions, dtype=float) - self.p1_m
         if offset.ndim == 1:
-            return math.sqrt(float(offset @ offset)) > limit
-        return np.sqrt(np.sum(offset * offset, axis=-1)) > limit
+            return math.hypot(offset[0], offset[1], offset[2]) > limit
+        return geo.norm3(offset) > limit
 
     @property
     def p1_m(self) -> np.ndarray:
@@ -473,10 +485,13 @@ class Robot:
 
         Args:
             q: Joint angles [rad], (2n,).
-            angle_tol_rad: Allowance on every angle limit [rad] (round-off; 1e-12 default).
-            length_tol_m: Allowance on every leg-length limit [m].
+            angle_tol_rad: Allowance on every angle limit [rad] (round-off; 1e-12 default),
+                finite and >= 0.
+            length_tol_m: Allowance on every leg-length limit [m], finite and >= 0.
         """
         q = self.validate_q(q)
+        angle_tol_rad = as_non_negative("angle_tol_rad", angle_tol_rad)
+        length_tol_m = as_non_negative("length_tol_m", length_tol_m)
         legs, leg_u, spherical = geo.leg_values_local(
             self.link_lengths_m, self._r_base, self._r_moving, self._gamma0, q[0::2], q[1::2]
         )
@@ -520,6 +535,12 @@ class Robot:
         path = Path(path)
         path.write_text(urdf_string(self.modules))
         return path
+
+
+def _refuse_unknown(where: str, unknown: dict, factory) -> None:
+    if unknown:
+        known = [p for p in inspect.signature(factory).parameters if p != "unknown"]
+        raise ValueError(f"{where}: unknown option(s) {sorted(unknown)}; known: {known}")
 
 
 def _read_only(arr: np.ndarray) -> np.ndarray:

@@ -10,11 +10,20 @@ from numbers import Real
 
 import numpy as np
 
+# The largest iteration cap any solver takes: IPOPT counts iterations in a C int.
+MAX_ITER_CAP = 2**31 - 1
+
+
+def _not_complex(name: str, value) -> None:
+    if np.iscomplexobj(value):
+        raise ValueError(f"{name} must be real numbers, got complex values")
+
 
 def as_vector(name: str, value, size: int) -> np.ndarray:
     """``value`` as a finite float array of shape (size,), or ``ValueError`` naming ``name``."""
     if isinstance(value, (str, bytes)):
         raise ValueError(f"{name} must be {size} numbers, got a string")
+    _not_complex(name, value)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -34,6 +43,7 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
     """
     if isinstance(value, (str, bytes)):
         raise ValueError(f"{name} must be an array of shape (N, {width}), got a string")
+    _not_complex(name, value)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -41,6 +51,8 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
     if arr.ndim != 2 or arr.shape[1] != width or (count is not None and arr.shape[0] != count):
         want = f"({'N' if count is None else count}, {width})"
         raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} is empty: give at least one row of {width} numbers")
     if not np.all(np.isfinite(arr)):
         rows = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[:5].tolist()
         raise ValueError(f"{name} contains NaN or inf (rows {rows})")
@@ -66,6 +78,14 @@ def as_finite(name: str, value) -> float:
     return value
 
 
+def as_non_negative(name: str, value) -> float:
+    """``value`` as a finite float >= 0, or ``ValueError`` naming ``name``."""
+    value = as_finite(name, value)
+    if value < 0:
+        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+    return value
+
+
 def as_positive(name: str, value) -> float:
     """``value`` as a finite positive float, or ``ValueError`` naming ``name``."""
     value = as_finite(name, value)
@@ -82,13 +102,22 @@ def as_in_range(name: str, value, low: float, high: float) -> float:
     return value
 
 
-def as_count(name: str, value) -> int:
-    """``value`` as a positive integer, or ``ValueError`` naming ``name``."""
+def as_count(name: str, value, maximum: int | None = None) -> int:
+    """``value`` as an integer in [1, maximum], or ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ValueError(f"{name} must be an integer, got {value!r}")
     if value < 1:
         raise ValueError(f"{name} must be at least 1, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be at most {maximum:,}, got {value:,}")
     return int(value)
+
+
+def as_choice(name: str, value, choices) -> str:
+    """``value`` if it is one of ``choices`` (strings), or ``ValueError`` listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+    return value
 
 
 def as_flag(name: str, value) -> bool:

@@ -44,6 +44,7 @@ from hretr_bench.solvers.limits import legs_fit
 
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
+HISTORY_START = 64  # first length of the error-history buffer; it doubles as needed
 # The order of the settings tuple the kernels take.
 CONFIG_FIELDS = (
     "has_normal",  # bool: the targets have normals
@@ -265,12 +266,18 @@ def _workspace(n):
 
 @njit(cache=True)
 def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=None):
-    """Run the iteration from q0 towards one target; returns (iterations, status code).
+    """Run the iteration from q0 towards one target.
 
     ``arrays = (twist_R, params)``: the modules' twists (n, 3, 3) and geometry and limits
     (n, N_PARAMS); ``config``: the settings, in the order of :data:`CONFIG_FIELDS`.
-    ``q_out`` (2n,) receives the joint angles, ``history`` (max_iter,) the tip errors.
-    ``workspace`` (:func:`_workspace`) is made here if not given (a batch reuses one).
+    ``q_out`` (2n,) receives the joint angles. ``history`` (any length >= 1) receives the
+    tip errors; when the iterations outrun it, a buffer twice as long replaces it, so that
+    memory grows with the iterations made, not with the cap. ``workspace``
+    (:func:`_workspace`) is made here if not given (a batch reuses one).
+
+    Returns:
+        ``(iterations, status code, history)``: the history buffer holding the errors in
+        its first ``iterations`` entries (``history`` itself unless it had to grow).
     """
     twist_R, params = arrays
     (
@@ -314,8 +321,12 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     start_chain(q0)
     e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]
     err = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    # Fig. 8 before iterating: the start already meets the target (its normal included;
+    # after the loop above, R is the last moving frame, whose z axis is the end normal)
     if err <= tol:
-        return 0, CONVERGED
+        end[0], end[1], end[2] = R[0, 2], R[1, 2], R[2, 2]
+        if not has_normal or _angle(end, normal) <= normal_tol:
+            return 0, CONVERGED, history
     # the target relative to P1 = d_1 e_z
     dt0, dt1, dt2 = target[0], target[1], target[2] - params[0, D]
     # a straight chain aimed along its own axis: start slightly bent (fabrik._collinear)
@@ -416,6 +427,10 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
         # ---- stop test (Fig. 8)
         e0, e1, e2 = P[n, 0] - target[0], P[n, 1] - target[1], P[n, 2] - target[2]
         err = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        if iterations == history.shape[0]:
+            grown = np.empty(2 * history.shape[0])
+            grown[:iterations] = history
+            history = grown
         history[iterations] = err
         iterations += 1
         if err <= tol and (not has_normal or _angle(end, normal) <= normal_tol):
@@ -431,7 +446,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     if iterations > 0:  # the joint angles of the last backward pass
         for k in range(n):
             q_out[2 * k], q_out[2 * k + 1] = _yx_angles(L[k, 0], L[k, 1], L[k, 2])
-    return iterations, status
+    return iterations, status, history
 
 
 @njit(cache=True)
@@ -440,11 +455,11 @@ def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iteratio
     first starts from the previous answer (a path), otherwise from its row of ``q0s``.
     ``normals`` is (N, 3) (ignored without normals); ``q_out`` (N, 2n), ``iterations`` and
     ``codes`` (N,) receive the answers."""
-    history = np.empty(config[3])
+    history = np.empty(min(config[3], HISTORY_START))
     workspace = _workspace(arrays[0].shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
-        it, code = fabrik_kernel(
+        it, code, history = fabrik_kernel(
             start, positions[i], normals[i], arrays, config, q_out[i], history, workspace
         )
         iterations[i] = it

@@ -30,6 +30,7 @@ from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers.limits import project_modules
+from hretr_bench.validation import as_count, as_positive
 
 
 @dataclass(frozen=True)
@@ -56,13 +57,12 @@ class DlsSettings:
 
     def __post_init__(self) -> None:
         for name in ("damping", "damping_bias", "max_step_rad"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be positive, got {value}")
-        if self.normal_weight_m is not None and not self.normal_weight_m > 0:
-            raise ValueError(f"normal_weight_m must be positive, got {self.normal_weight_m}")
-        if self.stall_iterations < 1 or self.projection_rounds < 1:
-            raise ValueError("stall_iterations and projection_rounds must be at least 1")
+            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
+        if self.normal_weight_m is not None:
+            weight = as_positive("normal_weight_m", self.normal_weight_m)
+            object.__setattr__(self, "normal_weight_m", weight)
+        for name in ("stall_iterations", "projection_rounds"):
+            object.__setattr__(self, name, as_count(name, getattr(self, name)))
 
     @classmethod
     def from_options(cls, **options) -> DlsSettings:
@@ -76,7 +76,9 @@ class _Task:
         self.robot = problem.robot
         self.model, self.data = self.robot.model, self.robot.data
         self.frame = self.robot.end_frame_id
-        self.p_t = problem.target.position
+        # a target too far for squares aims at a point on its ray (geometry.iteration_target)
+        self.p_t = geo.iteration_target(problem.target.position, self.robot.p1_m)
+        self.shift = geo.far_target_shift(problem.target.position, self.robot.p1_m)
         self.n_t = problem.target.normal
         self.w = settings.normal_weight_m or float(self.robot.link_lengths_m[-1])
 
@@ -168,6 +170,6 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     return SolverOutput(
         q=q,
         iterations=len(history),
-        history=np.array(history),
+        history=np.array(history) + task.shift,
         status=status,
     )

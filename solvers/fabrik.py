@@ -36,6 +36,7 @@ from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import BatchProblem, Problem, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
+from hretr_bench.validation import as_choice, as_count, as_flag, as_positive
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -78,20 +79,22 @@ class FabrikSettings:
     backend: str = "compiled"
 
     def __post_init__(self) -> None:
-        if isinstance(self.leg_rules, str):
-            raise ValueError(f"leg_rules must be a sequence of names, got {self.leg_rules!r}")
-        object.__setattr__(self, "leg_rules", tuple(self.leg_rules))  # hashable: cached on
-        if self.backend not in ("compiled", "reference"):
-            raise ValueError(f"backend must be compiled or reference, got {self.backend!r}")
-        if self.variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
-        if not (math.isfinite(self.delta_theta_rad) and self.delta_theta_rad > 0):
-            raise ValueError(f"delta_theta_rad must be positive, got {self.delta_theta_rad}")
-        unknown = set(self.leg_rules) - set(LEG_KINDS)
+        rules = self.leg_rules
+        if isinstance(rules, str) or not isinstance(rules, (tuple, list)):
+            raise ValueError(f"leg_rules must be a sequence of names, got {rules!r}")
+        unknown = [r for r in rules if not isinstance(r, str) or r not in LEG_KINDS]
         if unknown:
-            raise ValueError(f"leg_rules: unknown {sorted(unknown)}; known: {LEG_KINDS}")
-        if self.stall_iterations < 1:
-            raise ValueError(f"stall_iterations must be at least 1, got {self.stall_iterations}")
+            raise ValueError(f"leg_rules: unknown {unknown}; known: {LEG_KINDS}")
+        object.__setattr__(self, "leg_rules", tuple(rules))  # hashable: cached on
+        as_choice("backend", self.backend, ("compiled", "reference"))
+        as_choice("variant", self.variant, VARIANTS)
+        object.__setattr__(
+            self, "delta_theta_rad", as_positive("delta_theta_rad", self.delta_theta_rad)
+        )
+        object.__setattr__(self, "refine", as_flag("refine", self.refine))
+        object.__setattr__(
+            self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
+        )
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:
@@ -156,13 +159,13 @@ class _Chain:
         self.constrained = problem.constraints
         self.legs_on = bool(self.constrained and settings.variant != "cone" and settings.leg_rules)
         self.legs_forward = self.legs_on and settings.variant == "both"
-        self.target = problem.target.position
+        self.target = geo.iteration_target(problem.target.position, robot.p1_m)
         self.normal = problem.target.normal
-        B, _ = geo.frames(q_start, robot.twists_rad)
+        B, F = geo.frames(q_start, robot.twists_rad)
         self.B = B.copy()  # base frames of the last backward pass (n, 3, 3)
         self.P = geo.points_from_frames(B, self.d)  # P0..Pn (n+1, 3)
         self.q = np.empty(robot.nq)
-        self.end_normal = np.array([0.0, 0.0, 1.0])
+        self.end_normal = F[-1][:, 2].copy()  # the start's, until a backward pass places it
 
     # -- the leg rules ---------------------------------------------------------------
     def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
@@ -307,10 +310,11 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
     # Eq. (6)-(7), whether the target is within reach, is judged by the framework.
     history: list[float] = []
     err = chain.error()
-    if err <= problem.tol_m:  # Fig. 8: d_f <= epsilon before iterating
+    # Fig. 8 before iterating: the start already meets the target, its normal included
+    if err <= problem.tol_m and chain.normal_error() <= problem.normal_tol_rad:
         chain.q[:] = problem.q0
-        return _output(chain, history, Status.CONVERGED)
-    if _collinear(robot, problem.q0, problem.target.position):
+        return _output(chain, history, Status.CONVERGED, problem.target.position)
+    if _collinear(robot, problem.q0, chain.target):
         # A straight chain aimed along its own axis cannot leave that line by Eq. (8)-(13)
         # alone (every point stays on it); start from a slightly bent copy instead.
         chain = _Chain(problem, settings, problem.q0 + SYMMETRY_BREAK_RAD)
@@ -333,14 +337,14 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
             if since_best >= settings.stall_iterations:
                 status = Status.STALLED
                 break
-    return _output(chain, history, status)
+    return _output(chain, history, status, problem.target.position)
 
 
-def _output(chain: _Chain, history: list[float], status: Status) -> SolverOutput:
+def _output(chain: _Chain, history: list[float], status: Status, target) -> SolverOutput:
     return SolverOutput(
         q=chain.q.copy(),
         iterations=len(history),
-        history=np.array(history),
+        history=np.array(history) + geo.far_target_shift(target, chain.robot.p1_m),
         status=status,
         info={"variant": chain.settings.variant},
     )
@@ -397,11 +401,12 @@ def _compiled_settings(options: dict, where: str) -> FabrikSettings:
 def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     arrays, config = kernel_inputs(problem, settings)
     normal = problem.target.normal
+    position = problem.target.position
     q = np.empty(problem.robot.nq)
-    history = np.empty(problem.max_iter)
-    iterations, code = _kernel.fabrik_kernel(
+    history = np.empty(min(problem.max_iter, _kernel.HISTORY_START))
+    iterations, code, history = _kernel.fabrik_kernel(
         problem.q0,
-        problem.target.position,
+        geo.iteration_target(position, problem.robot.p1_m),
         np.zeros(3) if normal is None else normal,
         arrays,
         config,
@@ -411,7 +416,7 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     return SolverOutput(
         q=q,
         iterations=int(iterations),
-        history=history[:iterations].copy(),
+        history=history[:iterations] + geo.far_target_shift(position, problem.robot.p1_m),
         status=Status(_KERNEL_STATUS[code]),
         info={"variant": settings.variant},
     )
@@ -432,7 +437,8 @@ def fabrik_solve_batch(batch: BatchProblem, **options) -> BatchOutput:
     Q = np.empty((N, batch.robot.nq))
     iterations = np.empty(N, dtype=np.int64)
     codes = np.empty(N, dtype=np.int64)
+    positions = np.ascontiguousarray(geo.iteration_target(batch.positions, batch.robot.p1_m))
     _kernel.fabrik_batch(
-        batch.q0, batch.positions, normals, arrays, config, batch.chain, Q, iterations, codes
+        batch.q0, positions, normals, arrays, config, batch.chain, Q, iterations, codes
     )
     return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])

@@ -40,6 +40,11 @@ import numpy as np
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from hretr_bench.validation import as_choice, as_flag, as_non_negative, as_positive
+
+# IPOPT's linear solvers (its `linear_solver` option); only MUMPS ships with CasADi's wheel,
+# the others need their libraries installed where IPOPT finds them.
+LINEAR_SOLVERS = ("mumps", "ma27", "ma57", "ma77", "ma86", "ma97", "pardiso", "pardisomkl", "spral")
 
 # IPOPT return statuses and what they mean here (the framework still judges the answer).
 _STATUS = {
@@ -87,17 +92,14 @@ class IpoptSettings:
     record_history: bool = True
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.optimality_tol) and self.optimality_tol > 0):
-            raise ValueError(f"optimality_tol must be positive, got {self.optimality_tol}")
-        if not (math.isfinite(self.backoff) and self.backoff >= 0):
-            raise ValueError(f"backoff must be non-negative, got {self.backoff}")
-        if self.mu_strategy not in ("adaptive", "monotone"):
-            raise ValueError(f"mu_strategy must be adaptive or monotone, got {self.mu_strategy!r}")
-        if self.hessian_approximation not in ("exact", "limited-memory"):
-            raise ValueError(
-                "hessian_approximation must be exact or limited-memory, "
-                f"got {self.hessian_approximation!r}"
-            )
+        object.__setattr__(
+            self, "optimality_tol", as_positive("optimality_tol", self.optimality_tol)
+        )
+        object.__setattr__(self, "backoff", as_non_negative("backoff", self.backoff))
+        as_choice("linear_solver", self.linear_solver, LINEAR_SOLVERS)
+        as_choice("mu_strategy", self.mu_strategy, ("adaptive", "monotone"))
+        as_choice("hessian_approximation", self.hessian_approximation, ("exact", "limited-memory"))
+        object.__setattr__(self, "record_history", as_flag("record_history", self.record_history))
 
     @classmethod
     def from_options(cls, **options) -> IpoptSettings:
@@ -254,9 +256,13 @@ def _build(
     q0 = ca.SX.sym("q0", nq)
     R_end, p_end = casadi_fk(robot.model, robot.end_frame_id, q)
     normal = R_end[:, 2]
-    g = [p_end - p_t]
-    lbg = [0.0] * 3
-    ubg = [0.0] * 3
+    # The tip's position equalities, unless the tip does not move at all (one module: the
+    # tip is P1, fixed). Constant rows would leave IPOPT more equalities than variables; the
+    # framework judges the position either way (Eq. 6-7).
+    tip_moves = bool(ca.depends_on(p_end, q))
+    g = [p_end - p_t] if tip_moves else []
+    lbg = [0.0] * 3 if tip_moves else []
+    ubg = [0.0] * 3 if tip_moves else []
     if with_normal:
         g += [ca.dot(t1, normal), ca.dot(t2, normal)]
         lbg += [0.0, 0.0]
@@ -345,7 +351,7 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     if built.callback is not None:
         history = np.array(
             [
-                np.linalg.norm(robot.end_position(x) - target.position)
+                geo.norm3(robot.end_position(x) - target.position)
                 for x in built.callback.iterates[1:]
             ]
         )

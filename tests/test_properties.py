@@ -1,0 +1,164 @@
+"""Property-based tests over the public API (hypothesis), seeded and bounded.
+
+``derandomize`` makes every run draw the same examples, so CI is deterministic; the example
+counts keep the file to a few seconds.
+"""
+
+import io
+import math
+from contextlib import redirect_stderr, redirect_stdout
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hretr_bench import Robot, Status, Target, solve, solve_batch
+from hretr_bench.cli import main
+
+ROBOT = Robot.paper()
+BOUNDED = settings(
+    derandomize=True,
+    database=None,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+coordinate = st.one_of(
+    st.floats(-1.5, 1.5, allow_nan=False),  # around the workspace, beyond the reach too
+    st.sampled_from([0.0, 0.2, 1.2, 1e6, -1e200, 1e300]),  # on the axis, at P1, far away
+)
+position = st.lists(coordinate, min_size=3, max_size=3)
+normal = st.one_of(
+    st.none(),
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3).filter(
+        lambda n: math.hypot(*n) > 1e-3
+    ),
+)
+tolerance = st.floats(1e-9, 1e-2)
+iteration_cap = st.integers(1, 60)
+
+
+@settings(BOUNDED, max_examples=60)
+@given(
+    p=position,
+    n=normal,
+    tol=tolerance,
+    max_iter=iteration_cap,
+    constraints=st.booleans(),
+    solver=st.sampled_from(["fabrik", "dls"]),
+)
+def test_every_status_agrees_with_the_shared_model(p, n, tol, max_iter, constraints, solver):
+    res = solve(
+        ROBOT, Target(p, n), solver=solver, tol=tol, max_iter=max_iter, constraints=constraints
+    )
+    points, end = ROBOT.forward(res.q)
+    error = math.hypot(*(points[-1] - np.asarray(p, dtype=float)))
+    assert res.position_error_m == pytest.approx(error, rel=1e-9, abs=1e-15)
+    reached = error <= tol and (n is None or res.normal_error_rad <= tol / 0.2)
+    feasible = ROBOT.check(res.q).ok
+    if res.status is Status.CONVERGED:  # never unless the model confirms it
+        assert reached and (feasible or not constraints)
+    elif res.status is Status.INFEASIBLE:
+        assert reached and constraints and not feasible
+    else:
+        assert not reached
+        assert (res.status is Status.UNREACHABLE) == ROBOT.beyond_reach(np.asarray(p, float))
+    assert len(res.history) == res.iterations <= max_iter
+
+
+@settings(BOUNDED, max_examples=25)
+@given(
+    targets=st.lists(
+        st.tuples(position, normal.filter(lambda n: n is not None)), min_size=1, max_size=6
+    ),
+    tol=tolerance,
+    chain=st.booleans(),
+    constraints=st.booleans(),
+)
+def test_solve_batch_agrees_with_solve_target_by_target(targets, tol, chain, constraints):
+    positions = np.array([t[0] for t in targets], dtype=float)
+    normals = np.array([t[1] for t in targets], dtype=float)
+    batch = solve_batch(
+        ROBOT, positions, normals, tol=tol, max_iter=60, chain=chain, constraints=constraints
+    )
+    q = ROBOT.q_home()
+    for i in range(len(targets)):
+        one = solve(
+            ROBOT,
+            Target(positions[i], normals[i]),
+            tol=tol,
+            max_iter=60,
+            q0=q if chain else None,
+            constraints=constraints,
+        )
+        assert batch.status[i] == one.status.value
+        assert batch.iterations[i] == one.iterations
+        np.testing.assert_allclose(batch.q[i], one.q, atol=1e-12)
+        q = one.q
+
+
+@settings(BOUNDED, max_examples=80)
+@given(
+    q=st.lists(st.floats(-1.2, 1.2, allow_nan=False), min_size=12, max_size=12),
+    tols=st.lists(st.floats(0.0, 0.1, allow_nan=False), min_size=4, max_size=4),
+)
+def test_check_is_monotone_in_its_tolerances(q, tols):
+    a_lo, a_hi = sorted(tols[:2])
+    l_lo, l_hi = sorted(tols[2:])
+    strict = ROBOT.check(q, angle_tol_rad=a_lo, length_tol_m=l_lo)
+    loose = ROBOT.check(q, angle_tol_rad=a_hi, length_tol_m=l_hi)
+
+    def broken(report):
+        return {(v.kind, v.module, v.leg) for v in report.violations}
+
+    assert broken(loose) <= broken(strict)  # a looser allowance never adds a violation
+    assert strict.ok <= loose.ok
+    assert strict.worst_margin == loose.worst_margin  # the margins do not depend on it
+
+
+TOKENS = st.sampled_from(
+    [
+        "fk",
+        "solve",
+        "run",
+        "--target",
+        "--normal",
+        "--solver",
+        "--tol-mm",
+        "--max-iter",
+        "--json",
+        "--deg",
+        "--no-constraints",
+        "--quick",
+        "0",
+        "0.4",
+        "-1e-3",
+        "1e300",
+        "nan",
+        "inf",
+        "abc",
+        "fabrik",
+        "dls",
+        "nope",
+        "-5",
+        "2147483648",
+        "table3-x",
+        "",
+    ]
+)
+
+
+@settings(BOUNDED, max_examples=150)
+@given(argv=st.lists(TOKENS, min_size=1, max_size=9))
+def test_the_cli_never_prints_a_traceback(argv):
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse's own usage errors exit 2
+            code = exc.code
+    assert code in (0, 1, 2), (argv, code)
+    assert "Traceback" not in err.getvalue(), argv
+    if code == 2:
+        assert err.getvalue().strip(), argv  # something says what was wrong
