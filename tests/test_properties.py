@@ -162,3 +162,45 @@ def test_the_cli_never_prints_a_traceback(argv):
     assert "Traceback" not in err.getvalue(), argv
     if code == 2:
         assert err.getvalue().strip(), argv  # something says what was wrong
+
+
+JUNK = [None, "x", "", b"1", 1j, math.nan, math.inf, -1, 0, 2.5, 10**40, [], [1, 2], [[1]], {}]
+any_value = st.one_of(st.sampled_from(JUNK), st.floats(), st.integers(-5, 10**20), st.booleans())
+
+
+@settings(BOUNDED, max_examples=200)
+@given(
+    target=st.one_of(position, any_value, st.tuples(position, any_value)),
+    solver=st.one_of(st.sampled_from(["fabrik", "dls"]), any_value),
+    tol=st.one_of(tolerance, any_value),
+    max_iter=st.one_of(iteration_cap, any_value),
+    q0=st.one_of(st.none(), any_value, st.lists(st.floats(), min_size=12, max_size=12)),
+    constraints=st.one_of(st.booleans(), any_value),
+    options=st.dictionaries(
+        st.sampled_from(["delta_theta_rad", "stall_iterations", "variant", "refine", "nope"]),
+        any_value,
+        max_size=2,
+    ),
+)
+def test_bad_input_raises_value_error_and_nothing_else(
+    target, solver, tol, max_iter, q0, constraints, options
+):
+    if solver == "dls":
+        options = {}  # FABRIK's option names
+    try:
+        res = solve(
+            ROBOT,
+            target,
+            solver=solver,
+            tol=tol,
+            max_iter=max_iter,
+            q0=q0,
+            constraints=constraints,
+            **options,
+        )
+    except ValueError:
+        return
+    # accepted: then the input was valid and the answer is judged like any other
+    assert isinstance(res.status, Status) and np.all(np.isfinite(res.q))
+    if res.converged:
+        assert res.position_error_m <= tol
