@@ -28,18 +28,22 @@ __version__ = "0.1.0"
 
 # Loaded on first access (PEP 562), so that the model imports without the solvers.
 _ENTRY_POINTS = {"solve": "hretr_bench.api", "solve_batch": "hretr_bench.api"}
+_SUBPACKAGES = ("solvers", "experiments")
 
 
 def __getattr__(name: str):
     if name in _ENTRY_POINTS:
         value = getattr(importlib.import_module(_ENTRY_POINTS[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'hretr_bench' has no attribute {name!r}")
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module 'hretr_bench' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_ENTRY_POINTS))
+    return sorted(set(globals()) | set(_ENTRY_POINTS) | set(_SUBPACKAGES))
 
 
 __all__ = [

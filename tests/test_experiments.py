@@ -163,3 +163,15 @@ def test_no_generic_top_level_name_is_installed(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[True, True]"
+
+
+def test_the_package_face_loads_entry_points_and_subpackages_on_first_use(tmp_path):
+    proc = _run(
+        "import sys, hretr_bench as hb\n"
+        "before = [m in sys.modules for m in ('hretr_bench.api', 'hretr_bench.solvers')]\n"
+        "print(before, hb.solvers.available()[:1], callable(hb.solve), 'solve' in dir(hb))\n"
+        "hb.no_such_name\n",
+        tmp_path,
+    )
+    assert proc.stdout.strip() == "[False, False] ['dls'] True True"
+    assert "AttributeError: module 'hretr_bench' has no attribute 'no_such_name'" in proc.stderr
