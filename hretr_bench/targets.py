@@ -96,3 +96,34 @@ def random_configurations_by_module(
             out[filled : filled + len(take), 2 * k : 2 * k + 2] = take
             filled += len(take)
     return out
+
+
+def near_full_reach_targets(
+    robot: Robot, count: int, seed: int, straight_rad: float = math.radians(0.3)
+) -> tuple[np.ndarray, ...]:
+    """Reachable targets with the chain nearly stretched: the hard case for FABRIK.
+
+    Modules 2 to n-1 bend at most ``straight_rad`` per axis; modules 1 and n are drawn
+    admissible (:func:`random_configurations_by_module`), so that the tip lies about the
+    full reach from P1 with a free normal. Every configuration passes ``robot.check``.
+
+    Returns:
+        ``(q_true, positions, normals)`` as :func:`random_targets`.
+    """
+    q = random_configurations_by_module(robot, count, seed)
+    rng = np.random.default_rng(seed + 1)
+    middle = slice(2, robot.nq - 2)
+    q[:, middle] = rng.uniform(-straight_rad, straight_rad, q[:, middle].shape)
+    return (q, *robot.forward_many(q))
+
+
+def normal_only_targets(robot: Robot, count: int, seed: int) -> tuple[np.ndarray, ...]:
+    """Targets at the straight tip (0, 0, sum d) with the end normal turned by the last
+    module alone: only the normal is off from the straight start.
+
+    Returns:
+        ``(q_true, positions, normals)`` as :func:`random_targets`.
+    """
+    q = np.zeros((count, robot.nq))
+    q[:, -2:] = random_configurations_by_module(robot, count, seed)[:, -2:]
+    return (q, *robot.forward_many(q))

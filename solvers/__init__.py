@@ -75,6 +75,7 @@ class _Lazy:
 _BUILTIN = {
     "fabrik": _Lazy(".fabrik", "fabrik_solve_problem", "fabrik_solve_batch", ("numba",), "numba"),
     "dls": _Lazy(".dls", "dls_solve_problem", None, ("numba",), "numba"),
+    "fabrik-plus": _Lazy(".fabrik_plus", "fabrik_plus_solve_problem", None, ("numba",), "numba"),
     "ipopt": _Lazy(".ipopt", "ipopt_solve_problem", None, ("casadi",), "casadi"),
 }
 _REGISTRY: dict[str, Solver] = {}

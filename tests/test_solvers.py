@@ -13,7 +13,7 @@ from hretr_bench.targets import random_targets
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 SOLVERS = solvers.available()
 # Fewest of the seeded random targets each solver must solve (measured: all 30 for each).
-MIN_SOLVED = {"fabrik": 29, "dls": 28, "ipopt": 30}
+MIN_SOLVED = {"fabrik": 29, "dls": 28, "ipopt": 30, "fabrik-plus": 30}
 
 
 def test_the_builtin_solvers_are_registered():

@@ -1,0 +1,80 @@
+"""The robust composition: where plain FABRIK gives up, fabrik-plus reaches the target."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hretr_bench import Status, Target, solve, solve_batch
+from hretr_bench.targets import circle_path, near_full_reach_targets, normal_only_targets
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 30.0])
+def test_every_trajectory_point_where_plain_fabrik_stalls(robot, tilt_deg):
+    positions, normals = circle_path(60, tilt_rad=math.radians(tilt_deg))
+    plain = solve_batch(robot, positions, normals, tol=1e-4, chain=True)
+    plus = solve_batch(robot, positions, normals, tol=1e-4, chain=True, solver="fabrik-plus")
+    assert plus.converged.all()
+    if tilt_deg == 0.0:
+        assert plain.converged.sum() < 30  # trajectory 1 is the hard one for plain FABRIK
+    # every answer judged by the shared model: within tolerance, every limit holding
+    assert (plus.position_error_m <= 1e-4).all() and (plus.worst_margin >= -1e-12).all()
+
+
+@pytest.mark.parametrize(
+    "make", [near_full_reach_targets, normal_only_targets], ids=["near full reach", "normal"]
+)
+def test_the_sets_plain_fabrik_cannot_finish(robot, make):
+    _, positions, normals = make(robot, 15, seed=3)
+    for p, n in zip(positions, normals, strict=True):
+        plain = solve(robot, Target(p, n), tol=1e-6)
+        plus = solve(robot, Target(p, n), tol=1e-6, solver="fabrik-plus")
+        assert not plain.converged and plain.status is not Status.UNREACHABLE
+        assert plus.converged and plus.constraints_ok, plus.info
+        # the stages are recorded and their iterations add up
+        stages = plus.info["stages"]
+        assert stages[0]["stage"] == "fabrik" and len(stages) >= 2
+        assert sum(s["iterations"] for s in stages) == plus.iterations == len(plus.history)
+
+
+def test_a_target_plain_fabrik_solves_is_solved_the_same_way(robot):
+    target = Target([0.4, 0.4, 0.9], [0, 0, 1])
+    plain = solve(robot, target, tol=1e-9)
+    plus = solve(robot, target, tol=1e-9, solver="fabrik-plus")
+    assert plain.converged and plus.converged
+    np.testing.assert_array_equal(plus.q, plain.q)
+    assert [s["stage"] for s in plus.info["stages"]] == ["fabrik"]
+
+
+def test_restarts_are_seeded(robot):
+    positions, normals = circle_path(4)  # the first point needs restarts from straight
+    a = solve(robot, Target(positions[0], normals[0]), tol=1e-6, solver="fabrik-plus")
+    b = solve(robot, Target(positions[0], normals[0]), tol=1e-6, solver="fabrik-plus")
+    assert len(a.info["stages"]) > 1
+    np.testing.assert_array_equal(a.q, b.q)
+    assert a.info == b.info
+
+
+def test_an_unreachable_target_returns_the_best_answer_found(robot):
+    target = Target([1.5, 0.0, 0.2])
+    res = solve(robot, target, tol=1e-6, solver="fabrik-plus")
+    plain = solve(robot, target, tol=1e-6)
+    assert res.status is Status.UNREACHABLE and res.constraints_ok
+    # no worse than plain FABRIK's stretched chain, and no closer than the reach allows
+    assert 1.5 - robot.reach_m <= res.position_error_m <= plain.position_error_m + 1e-12
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"near_restarts": -1}, "near_restarts"),
+        ({"far_restarts": 2.5}, "far_restarts"),
+        ({"far_scale": 1.5}, "far_scale"),
+        ({"near_spread_rad": "x"}, "near_spread_rad"),
+        ({"finish_radius_m": 0}, "finish_radius_m"),
+        ({"seed": True}, "seed"),
+    ],
+)
+def test_bad_settings(robot, options, match):
+    with pytest.raises(ValueError, match=match):
+        solve(robot, Target([0.4, 0.4, 0.9]), solver="fabrik-plus", **options)
