@@ -79,8 +79,8 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "compare",
             "every solver on seeded random reachable targets, from two starts",
-            full={"n_targets": 1000},
-            quick={"n_targets": 20},
+            full={"n_targets": 1000, "n_hard": 200},
+            quick={"n_targets": 20, "n_hard": 5},
         ),
         Experiment(
             "perf",

@@ -16,21 +16,30 @@ from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
-from hretr_bench.targets import nearby_starts, random_targets
+from hretr_bench.targets import (
+    near_full_reach_targets,
+    nearby_starts,
+    normal_only_targets,
+    random_targets,
+)
 
 TITLE = "Cross-method benchmark on random reachable targets"
-SOLVERS = ("fabrik", "ipopt", "dls")
+SOLVERS = ("fabrik", "ipopt", "dls", "fabrik-plus")
+# The target sets beside the random one (each from the straight start): the stretched chain
+# on which FABRIK crawls, and a normal to turn with the tip already in place.
+HARD_SETS = {"near-full-reach": near_full_reach_targets, "normal-only": normal_only_targets}
 TOL_M = 1e-6
 # Solver options for timing runs: IPOPT without the per-iteration history callback.
 TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
-def steps(n_targets: int = 1000) -> int:
-    return n_targets
+def steps(n_targets: int = 1000, n_hard: int = 200) -> int:
+    return n_targets + len(HARD_SETS) * n_hard
 
 
 def run(
     n_targets: int = 1000,
+    n_hard: int = 200,
     seed: int = 2022,
     solvers: tuple[str, ...] = SOLVERS,
     tol_m: float = TOL_M,
@@ -38,16 +47,35 @@ def run(
     robot: Robot | None = None,
     progress=None,
 ) -> dict:
-    """Solve ``n_targets`` seeded targets with every solver from two starts.
+    """Solve seeded target sets with every solver; one row per (case, target, solver, start).
 
-    Starts: ``straight`` (the home configuration) and ``near`` (the true configuration
-    plus uniform noise of +-0.1 rad, seeded). ``progress`` is called after each target.
+    Cases: ``random`` (``n_targets`` FK of admissible random configurations) from two
+    starts, ``straight`` (the home configuration) and ``near`` (the true configuration plus
+    uniform noise of +-0.1 rad, seeded); and each of :data:`HARD_SETS` (``n_hard`` targets)
+    from the straight start. ``progress`` is called after each target.
     """
     robot = Robot.paper() if robot is None else robot
     q_true, positions, normals = random_targets(robot, n_targets, seed)
-    starts = {"straight": np.zeros_like(q_true), "near": nearby_starts(robot, q_true, seed + 1)}
+    cases = [
+        (
+            "random",
+            positions,
+            normals,
+            {"straight": np.zeros_like(q_true), "near": nearby_starts(robot, q_true, seed + 1)},
+        )
+    ]
+    for k, (case, make) in enumerate(HARD_SETS.items()):
+        q_hard, p_hard, n_hard_ = make(robot, n_hard, seed + 10 + k)
+        cases.append((case, p_hard, n_hard_, {"straight": np.zeros_like(q_hard)}))
     rows = []
-    for i in range(n_targets):
+    for case, P, N, starts in cases:
+        _solve_set(robot, case, P, N, starts, solvers, tol_m, max_iter, rows, progress)
+    df = pd.DataFrame(rows)
+    return {"compare": df, "compare_summary": summary(df)}
+
+
+def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter, rows, progress):
+    for i in range(len(positions)):
         target = Target(positions[i], normals[i])
         for solver in solvers:
             for start, q0 in starts.items():
@@ -62,6 +90,7 @@ def run(
                 )
                 rows.append(
                     {
+                        "case": case,
                         "target_id": i,
                         "solver": solver,
                         "start": start,
@@ -78,13 +107,11 @@ def run(
                 )
         if progress is not None:
             progress()
-    df = pd.DataFrame(rows)
-    return {"compare": df, "compare_summary": summary(df)}
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
-    """Per (solver, start): success rate, time and iteration percentiles, errors."""
-    g = df.groupby(["solver", "start"], sort=False)
+    """Per (case, solver, start): success rate, time and iteration percentiles, errors."""
+    g = df.groupby(["case", "solver", "start"], sort=False)
 
     def q(col, p):
         return g[col].quantile(p)
@@ -108,26 +135,32 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
 
 def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
     df, s = tables["compare"], tables["compare_summary"]
-    n = df["target_id"].nunique()
+    sizes = df.groupby("case", sort=False)["target_id"].nunique()
     lines = [markdown_header(TITLE, info)]
     lines += [
-        f"{n} seeded targets, each the FK of random joint angles (uniform in +-0.8 theta_max) "
-        "that pass every constraint, with their end normal. Every solver from the straight "
-        "configuration and from a start near the true angles (+-0.1 rad). Success: the "
+        f"`random`: {sizes.get('random', 0)} seeded targets, each the FK of random joint "
+        "angles (uniform in +-0.8 theta_max) that pass every constraint, with their end "
+        "normal; every solver from the straight configuration and from a start near the true "
+        "angles (+-0.1 rad). "
+        f"`near-full-reach`: {sizes.get('near-full-reach', 0)} targets whose middle modules "
+        "bend at most 0.3 deg, so that the tip lies at about the full reach from P1. "
+        f"`normal-only`: {sizes.get('normal-only', 0)} targets at the straight tip with the "
+        "normal turned by the last module: only the normal is off from the straight start. "
+        "Those two from the straight start. Success: the "
         f"shared model confirms the tip within {tol_m * 1e3:g} mm, the normal within "
         f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
         "wall time of the solver call inside `solve`, without the framework's validation and "
         "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
         "`hretr-bench run compare`.",
         "",
-        "| solver | start | success | median time [ms] | p95 time [ms] | median iterations "
-        "| p95 iterations | median tip error [m] | p95 tip error [m] | max tip error [m] "
-        "| results breaking a limit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| case | solver | start | success | median time [ms] | p95 time [ms] "
+        "| median iterations | p95 iterations | median tip error [m] | p95 tip error [m] "
+        "| max tip error [m] | results breaking a limit |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in s.iterrows():
         lines.append(
-            f"| {r.solver} | {r.start} | {100 * r.success_rate:.1f} % "
+            f"| {r.case} | {r.solver} | {r.start} | {100 * r.success_rate:.1f} % "
             f"| {1e3 * r.median_time_s:.2f} | {1e3 * r.p95_time_s:.2f} "
             f"| {r.median_iterations:g} | {r.p95_iterations:g} "
             f"| {r.median_position_error_m:.2e} | {r.p95_position_error_m:.2e} "
@@ -141,26 +174,29 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
             + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in builds.items())
             + ".",
         ]
-    statuses = df.groupby(["solver", "start"], sort=False)["status"].value_counts()
+    statuses = df.groupby(["case", "solver", "start"], sort=False)["status"].value_counts()
     lines += [
         "",
-        "Statuses: " + "; ".join(f"{a}/{b} {c}: {k}" for (a, b, c), k in statuses.items()) + ".",
+        "Statuses: "
+        + "; ".join(f"{a}/{b}/{c} {d}: {k}" for (a, b, c, d), k in statuses.items())
+        + ".",
         "",
     ]
     return "\n".join(lines)
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:
-    """Box plots of time and tip error, and a success-rate bar chart, as PNG."""
+    """Box plots of time and tip error on the random set, and a success-rate bar chart of
+    every set, as PNG."""
     df = tables["compare"]
-    groups = list(df.groupby(["solver", "start"], sort=False))
+    groups = list(df[df["case"] == "random"].groupby(["solver", "start"], sort=False))
     labels = [f"{a}\n{b}" for (a, b), _ in groups]
     paths = []
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     axes[0].boxplot([1e3 * g["time_s"].to_numpy() for _, g in groups], showfliers=True)
     axes[0].set_yscale("log")
     axes[0].set_ylabel("time per solve [ms]")
-    axes[0].set_title("Time per solve")
+    axes[0].set_title("Time per solve (random targets)")
     floor = 1e-17
     axes[1].boxplot([np.maximum(g["position_error_m"].to_numpy(), floor) for _, g in groups])
     axes[1].set_yscale("log")
@@ -174,16 +210,27 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6.5, 3.8))
-    rates = [100 * g["converged"].mean() for _, g in groups]
-    colors = [f"C{sorted(set(df['solver'])).index(a)}" for (a, _), _ in groups]
-    bars = ax.bar(range(len(labels)), rates, color=colors)
-    for b, r in zip(bars, rates, strict=True):
-        ax.text(b.get_x() + b.get_width() / 2, r + 1, f"{r:.1f}%", ha="center", fontsize=8)
-    ax.set_xticks(range(len(labels)), labels, fontsize=8)
-    ax.set_ylim(0, 110)
+    cases = list(df.groupby(["case", "start"], sort=False).groups)
+    solvers = list(dict.fromkeys(df["solver"]))
+    width = 0.8 / len(solvers)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for k, solver in enumerate(solvers):
+        rates = [
+            100
+            * df[(df["case"] == c) & (df["start"] == s) & (df["solver"] == solver)][
+                "converged"
+            ].mean()
+            for c, s in cases
+        ]
+        x = np.arange(len(cases)) + (k - (len(solvers) - 1) / 2) * width
+        bars = ax.bar(x, rates, width, color=f"C{k}", label=solver)
+        for b, r in zip(bars, rates, strict=True):
+            ax.text(b.get_x() + b.get_width() / 2, r + 1, f"{r:.0f}", ha="center", fontsize=7)
+    ax.set_xticks(range(len(cases)), [f"{c}\n({s} start)" for c, s in cases], fontsize=8)
+    ax.set_ylim(0, 112)
     ax.set_ylabel("success rate [%]")
     ax.set_title("Targets solved (tip, normal and every limit confirmed)")
+    ax.legend(fontsize=8, ncol=len(solvers), loc="lower right")
     fig.tight_layout()
     paths.append(out_dir / "compare_success.png")
     fig.savefig(paths[-1], dpi=120)

@@ -30,6 +30,7 @@ RUNS = (
     ("fabrik-reference", "fabrik", {"backend": "reference"}),
     ("ipopt", "ipopt", TIMING_OPTIONS["ipopt"]),
     ("dls", "dls", {}),
+    ("fabrik-plus", "fabrik-plus", {}),
 )
 
 

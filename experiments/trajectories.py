@@ -37,6 +37,7 @@ DEFAULT_RUNS = (
     ("ipopt", "ipopt", {}),
     ("dls", "dls", {}),
     ("fabrik-cone", "fabrik", {"variant": "cone"}),
+    ("fabrik-plus", "fabrik-plus", {}),
 )
 
 

@@ -80,6 +80,11 @@ class IpoptSettings:
         mu_strategy: IPOPT's barrier update; ``adaptive`` needs fewer iterations here than
             ``monotone`` (Table III: 44 against 65; 100 random targets: median 10 vs 12).
         hessian_approximation: ``exact`` (CasADi's exact Hessian) or ``limited-memory``.
+        retry_from_straight: When a solve from a warm start fails, solve again as from the
+            straight configuration (initial point and least-motion objective): on
+            trajectory 1, warm starts on an active leg limit otherwise fail.
+        ipopt_options: Further IPOPT options, as a mapping or (name, value) pairs (e.g.
+            ``{"mu_init": 1e-3}``); they override the ones above. Kept as sorted pairs.
         record_history: Keep the iterate of each IPOPT iteration to report the tip error
             history (a callback per iteration; off for timing runs).
     """
@@ -90,6 +95,8 @@ class IpoptSettings:
     mu_strategy: str = "adaptive"
     hessian_approximation: str = "exact"
     record_history: bool = True
+    ipopt_options: tuple = ()
+    retry_from_straight: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -100,6 +107,19 @@ class IpoptSettings:
         as_choice("mu_strategy", self.mu_strategy, ("adaptive", "monotone"))
         as_choice("hessian_approximation", self.hessian_approximation, ("exact", "limited-memory"))
         object.__setattr__(self, "record_history", as_flag("record_history", self.record_history))
+        retry = as_flag("retry_from_straight", self.retry_from_straight)
+        object.__setattr__(self, "retry_from_straight", retry)
+        extra = self.ipopt_options
+        try:
+            pairs = tuple(sorted(dict(extra).items()))
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"ipopt_options must be a mapping of IPOPT option names to values, got {extra!r}"
+            ) from None
+        for name, value in pairs:
+            if not isinstance(name, str) or not isinstance(value, (str, int, float)):
+                raise ValueError(f"ipopt_options: {name!r} = {value!r} is not a name and value")
+        object.__setattr__(self, "ipopt_options", pairs)
 
     @classmethod
     def from_options(cls, **options) -> IpoptSettings:
@@ -296,6 +316,7 @@ def _build(
         "ipopt.mu_strategy": settings.mu_strategy,
         "ipopt.hessian_approximation": settings.hessian_approximation,
         "ipopt.max_iter": max_iter,
+        **{f"ipopt.{name}": value for name, value in settings.ipopt_options},
     }
     callback = None
     if settings.record_history:
@@ -320,7 +341,9 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     Returns IPOPT's iterate, its iteration count, the tip error of each iterate (if
     ``record_history``), and in ``info`` IPOPT's return status, the time of the nlpsol call
     alone (``ipopt_time_s``) and of its function evaluations (``nlp_eval_time_s``), and
-    the NLP build time (``build_time_s``, 0 when a built solver was reused).
+    the NLP build time (``build_time_s``, 0 when a built solver was reused). A retry from
+    the straight configuration (``retry_from_straight``) adds its iterations and times and
+    records the first call's status as ``first_ipopt_status``.
     """
     settings = IpoptSettings.from_options(**options)
     robot = problem.robot
@@ -336,36 +359,61 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     built = robot.memo(("ipopt", *key), build)
     n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
     t1, t2 = geo.tangent_basis(n_t)
-    params = np.concatenate([target.position, n_t, t1, t2, problem.q0])
-    x0 = np.clip(problem.q0, built.lbx, built.ubx)
-    if built.callback is not None:
-        built.callback.iterates.clear()
-    start = time.perf_counter()
-    sol = built.solver(x0=x0, p=params, lbg=built.lbg, ubg=built.ubg, lbx=built.lbx, ubx=built.ubx)
-    call_time = time.perf_counter() - start
-    stats = built.solver.stats()
-    q = np.array(sol["x"]).ravel()
-    return_status = stats.get("return_status", "unknown")
-    status = _STATUS.get(return_status, Status.FAILED)
-    history = np.array([])
-    if built.callback is not None:
-        history = np.array(
-            [
-                geo.norm3(robot.end_position(x) - target.position)
-                for x in built.callback.iterates[1:]
-            ]
+
+    def call(x0, reference):
+        params = np.concatenate([target.position, n_t, t1, t2, reference])
+        if built.callback is not None:
+            built.callback.iterates.clear()
+        start = time.perf_counter()
+        sol = built.solver(
+            x0=np.clip(x0, built.lbx, built.ubx),
+            p=params,
+            lbg=built.lbg,
+            ubg=built.ubg,
+            lbx=built.lbx,
+            ubx=built.ubx,
         )
+        elapsed = time.perf_counter() - start
+        stats = built.solver.stats()
+        iterates = [] if built.callback is None else list(built.callback.iterates[1:])
+        return np.array(sol["x"]).ravel(), stats, elapsed, iterates
+
+    q, stats, call_time, iterates = call(problem.q0, problem.q0)
+    return_status = stats.get("return_status", "unknown")
+    iterations = int(stats.get("iter_count", 0))
+    eval_time = _eval_time(stats)
+    info = {}
+    home = robot.q_home()
+    if (
+        settings.retry_from_straight
+        and _STATUS.get(return_status) is not Status.CONVERGED
+        and not np.array_equal(problem.q0, home)
+    ):
+        # A warm start can sit where IPOPT cannot leave (on an active limit, or past one),
+        # and the least motion from it may not exist: solve again as from the straight
+        # configuration (initial point and objective), as a cold start would.
+        info["first_ipopt_status"] = return_status
+        q, stats, again_time, again = call(home, home)
+        return_status = stats.get("return_status", "unknown")
+        iterations += int(stats.get("iter_count", 0))
+        call_time += again_time
+        eval_time += _eval_time(stats)
+        iterates += again
+    history = np.array([geo.norm3(robot.end_position(x) - target.position) for x in iterates])
     return SolverOutput(
         q=q,
-        iterations=int(stats.get("iter_count", 0)),
+        iterations=iterations,
         history=history,
-        status=status,
+        status=_STATUS.get(return_status, Status.FAILED),
         info={
             "ipopt_status": return_status,
             "ipopt_time_s": call_time,
-            "nlp_eval_time_s": float(
-                sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-            ),
+            "nlp_eval_time_s": eval_time,
             "build_time_s": built.build_time_s if built_now else 0.0,
+            **info,
         },
     )
+
+
+def _eval_time(stats: dict) -> float:
+    return float(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
