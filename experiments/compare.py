@@ -33,8 +33,8 @@ TOL_M = 1e-6
 TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
-def steps(n_targets: int = 1000, n_hard: int = 200) -> int:
-    return n_targets + len(HARD_SETS) * n_hard
+def steps(n_targets: int = 1000, n_hard: int = 200, solvers: tuple[str, ...] = SOLVERS) -> int:
+    return len(solvers) * (n_targets + len(HARD_SETS) * n_hard)
 
 
 def run(
@@ -52,7 +52,7 @@ def run(
     Cases: ``random`` (``n_targets`` FK of admissible random configurations) from two
     starts, ``straight`` (the home configuration) and ``near`` (the true configuration plus
     uniform noise of +-0.1 rad, seeded); and each of :data:`HARD_SETS` (``n_hard`` targets)
-    from the straight start. ``progress`` is called after each target.
+    from the straight start. ``progress`` is called after each target of each solver.
     """
     robot = Robot.paper() if robot is None else robot
     q_true, positions, normals = random_targets(robot, n_targets, seed)
@@ -75,9 +75,11 @@ def run(
 
 
 def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter, rows, progress):
-    for i in range(len(positions)):
-        target = Target(positions[i], normals[i])
-        for solver in solvers:
+    # One solver at a time over the whole set, as a user would run it: interleaving the
+    # solvers target by target would time each with the caches the previous one left.
+    targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
+    for solver in solvers:
+        for i, target in enumerate(targets):
             for start, q0 in starts.items():
                 res = solve(
                     robot,
@@ -105,8 +107,8 @@ def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter
                         "constraints_ok": res.constraints_ok,
                     }
                 )
-        if progress is not None:
-            progress()
+            if progress is not None:
+                progress()
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
