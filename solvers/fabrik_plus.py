@@ -80,7 +80,12 @@ class FabrikPlusSettings:
 
     @classmethod
     def from_options(cls, **options) -> FabrikPlusSettings:
+        if not options:
+            return _DEFAULT_SETTINGS  # validated once: the common call costs nothing here
         return settings_from_options(cls, "fabrik-plus", options)
+
+
+_DEFAULT_SETTINGS = FabrikPlusSettings()
 
 
 def _errors(problem: Problem, q: np.ndarray) -> tuple[float, float]:
@@ -133,13 +138,14 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
     history: list[np.ndarray] = []
 
     def run(name, function, start):
-        out = function(replace(problem, q0=_read_only(start)))
+        start_problem = problem if start is problem.q0 else replace(problem, q0=_read_only(start))
+        out = function(start_problem)
         stages.append({"stage": name, "status": out.status.value, "iterations": out.iterations})
         history.append(np.asarray(out.history, dtype=float))
         return out
 
     def done(out: SolverOutput, status: Status) -> SolverOutput:
-        hist = np.concatenate(history) if history else np.zeros(0)
+        hist = history[0] if len(history) == 1 else np.concatenate(history)
         return SolverOutput(out.q, len(hist), hist, status, {"stages": stages})
 
     first = run("fabrik", fabrik_solve_problem, problem.q0)
