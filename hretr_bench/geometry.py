@@ -350,12 +350,13 @@ def iteration_target(position: np.ndarray, p1: np.ndarray) -> np.ndarray:
     """The point a solver aims at: ``position`` itself unless it lies farther than
     :data:`FAR_M` from ``p1``, then the point at FAR_M along the same ray. (3,) or (N, 3)."""
     offset = position - p1
-    distance = np.asarray(norm3(offset))
+    if offset.ndim == 1:  # one target: no array overhead on the common path
+        distance = math.hypot(offset[0], offset[1], offset[2])
+        return position if distance <= FAR_M else p1 + offset * (FAR_M / distance)
+    distance = norm3(offset)
     far = distance > FAR_M
     if not np.any(far):
         return position
-    if offset.ndim == 1:
-        return p1 + offset * (FAR_M / float(distance))
     out = np.array(position, dtype=float)  # the other rows untouched, to the last bit
     out[far] = p1 + offset[far] * (FAR_M / distance[far])[:, None]
     return out
@@ -364,5 +365,6 @@ def iteration_target(position: np.ndarray, p1: np.ndarray) -> np.ndarray:
 def far_target_shift(position: np.ndarray, p1: np.ndarray) -> float:
     """What to add to a distance measured from :func:`iteration_target` to get the distance
     from the target itself: the difference of the two (exact to round-off that far away)."""
-    distance = norm3(position - p1)
+    offset = position - p1
+    distance = math.hypot(offset[0], offset[1], offset[2])
     return distance - FAR_M if distance > FAR_M else 0.0

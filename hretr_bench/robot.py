@@ -314,10 +314,10 @@ class Robot:
             return math.hypot(offset[0], offset[1], offset[2]) > limit
         return geo.norm3(offset) > limit
 
-    @property
+    @cached_property
     def p1_m(self) -> np.ndarray:
-        """The fixed U joint of module 1, P1 = d_1 e_z [m], (3,)."""
-        return np.array([0.0, 0.0, self.link_lengths_m[0]])
+        """The fixed U joint of module 1, P1 = d_1 e_z [m], (3,), read-only."""
+        return _read_only(np.array([0.0, 0.0, self.link_lengths_m[0]]))
 
     def q_home(self) -> np.ndarray:
         """The straight configuration, (2n,) zeros."""

@@ -391,6 +391,10 @@ def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> 
     return (robot.twist_rotations, robot.params), config
 
 
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 def _compiled_settings(options: dict, where: str) -> FabrikSettings:
     settings = FabrikSettings.from_options(**options)
     if settings.refine:
@@ -402,21 +406,20 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     arrays, config = kernel_inputs(problem, settings)
     normal = problem.target.normal
     position = problem.target.position
+    p1 = problem.robot.p1_m
+    aim = geo.iteration_target(position, p1)
     q = np.empty(problem.robot.nq)
     history = np.empty(min(problem.max_iter, _kernel.HISTORY_START))
     iterations, code, history = _kernel.fabrik_kernel(
-        problem.q0,
-        geo.iteration_target(position, problem.robot.p1_m),
-        np.zeros(3) if normal is None else normal,
-        arrays,
-        config,
-        q,
-        history,
+        problem.q0, aim, _ZERO3 if normal is None else normal, arrays, config, q, history
     )
+    history = history[:iterations].copy()
+    if aim is not position:  # errors from the stand-in back to errors from the target
+        history += geo.far_target_shift(position, p1)
     return SolverOutput(
         q=q,
         iterations=int(iterations),
-        history=history[:iterations] + geo.far_target_shift(position, problem.robot.p1_m),
+        history=history,
         status=Status(_KERNEL_STATUS[code]),
         info={"variant": settings.variant},
     )
