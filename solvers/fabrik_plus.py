@@ -10,19 +10,16 @@ known ways of giving up where a feasible answer exists:
 
 This solver composes the stages that fix each (measured in ``results/``):
 
-1. FABRIK from the problem's start, with the paper's settings;
-2. if it did not reach the target: damped least squares (:mod:`~hretr_bench.solvers.dls`)
-   from FABRIK's answer, which converges quadratically where FABRIK crawls (a stretched
-   chain; a normal to turn with the tip already in place), and whose projection keeps every
-   limit;
-   this comes first when FABRIK ended at the cap or with its tip within
-   ``finish_radius_m``; an answer stuck farther away goes to the near restarts first, whose
-   answers stay close to the start (a smooth path), and to the finish after them;
-3. then FABRIK again from seeded restarts, first near the
-   start (small moves keep a path smooth), then from admissible random configurations
-   (each module's angles drawn within its limits), each of those followed, if FABRIK
-   stalls again, by DLS from the same restart;
-4. if every restart fails: DLS from the best answer found.
+1. FABRIK from the problem's start, with the paper's settings.
+2. Where FABRIK ended at the iteration cap, or with its tip within ``finish_radius_m`` (a
+   stretched chain; a normal still to turn with the tip in place): damped least squares
+   (:mod:`~hretr_bench.solvers.dls`) from FABRIK's answer, which converges quadratically
+   where FABRIK crawls and whose projection keeps every limit.
+3. FABRIK again from seeded restarts near the start, whose answers stay close to it (a
+   smooth path); then, if step 2 has not run yet, the DLS finish.
+4. FABRIK, then DLS, from each of a few admissible random configurations (each module's
+   angles drawn within its limits).
+5. DLS from the best answer found.
 
 Every stage works in joint angles on the shared model and keeps every limit; the framework
 judges the final answer, as for every solver. The stages call the solvers' functions
@@ -36,6 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hretr_bench.geometry import angle_between
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers.dls import dls_solve_problem
@@ -96,8 +94,7 @@ def _errors(problem: Problem, q: np.ndarray) -> tuple[float, float]:
     pos = math.hypot(e[0], e[1], e[2])
     if target.normal is None:
         return pos, 0.0
-    c = float(np.clip(end[0] @ target.normal, -1.0, 1.0))
-    return pos, math.acos(c)
+    return pos, angle_between(end[0], target.normal)  # atan2: exact for tiny angles
 
 
 def _reached(problem: Problem, out: SolverOutput) -> bool:
