@@ -17,6 +17,7 @@ every table to the one column vocabulary. Modules are imported when their experi
 from __future__ import annotations
 
 import importlib
+import inspect
 import sys
 import time
 from dataclasses import dataclass, field
@@ -172,6 +173,10 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
     replace entries of the size (e.g. ``repeats=0`` for table3).
     """
     experiment = get(name)
+    known = set(inspect.signature(experiment.load().run).parameters) - {"progress", "robot"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(f"{name}: unknown size(s) {unknown}; known: {sorted(known)}")
     info = provenance()  # before any file changes the tree
     size = experiment.size(quick) | overrides
     bar = Progress(experiment.load().steps(**size), stream)

@@ -30,6 +30,12 @@ def test_unknown_experiment_lists_the_known_ones():
         experiments.get("table-3")
 
 
+def test_an_unknown_size_is_refused_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match=r"compare: unknown size\(s\) \['foo'\]"):
+        experiments.run("compare", tmp_path, quick=True, foo=1)
+    assert not any(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("path", sorted(RESULTS.rglob("*.csv")), ids=lambda p: p.name)
 def test_committed_tables_use_the_one_vocabulary(path):
     assert unknown_columns(pd.read_csv(path, nrows=1).columns) == []
