@@ -14,20 +14,22 @@ import numpy as np
 MAX_ITER_CAP = 2**31 - 1
 
 
-def _not_complex(name: str, value) -> None:
+def _float_array(name: str, value, expected: str) -> np.ndarray:
+    """``value`` as a float array, refusing strings and complex values; ``expected`` says what
+    ``name`` must be, for the message."""
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be {expected}, got a string")
     if np.iscomplexobj(value):
         raise ValueError(f"{name} must be real numbers, got complex values")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {expected}, got {value!r}") from None
 
 
 def as_vector(name: str, value, size: int) -> np.ndarray:
     """``value`` as a finite float array of shape (size,), or ``ValueError`` naming ``name``."""
-    if isinstance(value, (str, bytes)):
-        raise ValueError(f"{name} must be {size} numbers, got a string")
-    _not_complex(name, value)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {size} numbers, got {value!r}") from None
+    arr = _float_array(name, value, f"{size} numbers")
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -41,13 +43,7 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
 
     ``count`` fixes N; ``ValueError`` naming ``name`` for another shape or a non-finite entry.
     """
-    if isinstance(value, (str, bytes)):
-        raise ValueError(f"{name} must be an array of shape (N, {width}), got a string")
-    _not_complex(name, value)
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of shape (N, {width}), got {value!r}") from None
+    arr = _float_array(name, value, f"an array of shape (N, {width})")
     if arr.ndim != 2 or arr.shape[1] != width or (count is not None and arr.shape[0] != count):
         want = f"({'N' if count is None else count}, {width})"
         raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
