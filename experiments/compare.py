@@ -194,7 +194,7 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     groups = list(df[df["case"] == "random"].groupby(["solver", "start"], sort=False))
     labels = [f"{a}\n{b}" for (a, b), _ in groups]
     paths = []
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(13.5, 4.4))
     axes[0].boxplot([1e3 * g["time_s"].to_numpy() for _, g in groups], showfliers=True)
     axes[0].set_yscale("log")
     axes[0].set_ylabel("time per solve [ms]")
@@ -229,10 +229,10 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
         for b, r in zip(bars, rates, strict=True):
             ax.text(b.get_x() + b.get_width() / 2, r + 1, f"{r:.0f}", ha="center", fontsize=7)
     ax.set_xticks(range(len(cases)), [f"{c}\n({s} start)" for c, s in cases], fontsize=8)
-    ax.set_ylim(0, 112)
+    ax.set_ylim(0, 125)
     ax.set_ylabel("success rate [%]")
     ax.set_title("Targets solved (tip, normal and every limit confirmed)")
-    ax.legend(fontsize=8, ncol=len(solvers), loc="lower right")
+    ax.legend(fontsize=8, ncol=len(solvers), loc="upper center")
     fig.tight_layout()
     paths.append(out_dir / "compare_success.png")
     fig.savefig(paths[-1], dpi=120)
