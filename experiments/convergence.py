@@ -106,6 +106,11 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     return [plot(tables["convergence"], tables["convergence_eps"], out_dir / "convergence.png")]
 
 
+def _line_style(solver: str) -> str:
+    # fabrik-plus is FABRIK wherever FABRIK converges: dashed, so that both lines show
+    return "--" if solver == "fabrik-plus" else "-"
+
+
 def plot(history: pd.DataFrame, by_eps: pd.DataFrame, path: Path) -> Path:
     names = list(dict.fromkeys(history["case"]))
     solvers = list(dict.fromkeys(history["solver"]))
@@ -120,6 +125,7 @@ def plot(history: pd.DataFrame, by_eps: pd.DataFrame, path: Path) -> Path:
                 color=f"C{k}",
                 label=solver,
                 lw=1.3,
+                ls=_line_style(solver),
             )
         ax.axhline(FINEST_TOL_M, color="0.5", ls=":", lw=0.8)
         ax.set_title(name)
@@ -131,7 +137,9 @@ def plot(history: pd.DataFrame, by_eps: pd.DataFrame, path: Path) -> Path:
     t3 = by_eps[by_eps["case"] == "table3"]
     for k, solver in enumerate(solvers):
         s = t3[t3["solver"] == solver]
-        ax.semilogx(s["eps_mm"], s["iterations"], "o-", color=f"C{k}", label=solver)
+        ax.semilogx(
+            s["eps_mm"], s["iterations"], "o", ls=_line_style(solver), color=f"C{k}", label=solver
+        )
     ax.semilogx(paper.TABLE3_EPS_MM, paper.TABLE3_ITERATIONS, "k^--", label="paper (Table III)")
     ax.invert_xaxis()
     ax.set_xlabel("epsilon [mm]")
