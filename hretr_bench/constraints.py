@@ -12,7 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from hretr_bench.geometry import leg_values_local
+from hretr_bench.geometry import leg_values_local, leg_values_of_rotation, ry_rx
 
 LEG_KINDS = ("leg_length", "leg_u", "spherical")
 # Round-off allowance on every limit [rad or m]: Robot.check's default, and the batch judge's.
@@ -195,8 +195,9 @@ def evaluate(
 def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
     """Smallest margin of all four constraints of N (module, angles) pairs, (N,).
 
-    A module's legs are fixed in its base frame, so its constraints depend on its own two
-    angles only. This is :meth:`Robot.check` for one module at a time, vectorised.
+    Under the ``"chain"`` leg frames a module's legs are fixed in its base frame, so its
+    constraints depend on its own two angles only: :func:`worst_margins_of_rotation` with
+    the U joint's rotation ``Ry(phi_y) Rx(phi_x)``.
 
     Args:
         modules: N :class:`~hretr_bench.robot.Module` (one per pair), or one for all.
@@ -205,17 +206,35 @@ def worst_margins_local(modules, phi_y, phi_x) -> np.ndarray:
     """
     a = np.atleast_1d(np.asarray(phi_y, dtype=float))
     b = np.atleast_1d(np.asarray(phi_x, dtype=float))
+    return worst_margins_of_rotation(modules, ry_rx(a, b))
+
+
+def worst_margins_of_rotation(modules, R, theta=None) -> np.ndarray:
+    """Smallest margin of all four constraints of N modules, (N,), each given the rotation
+    of its moving leg frame relative to its base leg frame, ``R`` (N, 3, 3)
+    (:func:`hretr_bench.geometry.relative_leg_rotations`, either leg-frame model).
+
+    The central U-joint angle is the angle between the two platforms' normals, R's z axis
+    and e_z (Eq. 15), whatever the frames' spin about them.
+
+    Args:
+        modules: N :class:`~hretr_bench.robot.Module` (one per rotation), or one for all.
+        theta: The central U-joint angles [rad], (N,), if known (``Robot.check`` takes them
+            from the joint angles); None: from R.
+    """
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
     single = not isinstance(modules, (list, tuple))
 
     def field(name):
         if single:
-            return np.full(a.size, getattr(modules, name))
+            return np.full(R.shape[0], getattr(modules, name))
         return np.array([getattr(m, name) for m in modules])
 
-    lengths, leg_u, spherical = leg_values_local(
-        field("link_length_m"), field("r_base_m"), field("r_moving_m"), field("gamma0_rad"), a, b
+    lengths, leg_u, spherical = leg_values_of_rotation(
+        field("link_length_m"), field("r_base_m"), field("r_moving_m"), field("gamma0_rad"), R
     )
-    theta = np.arccos(np.clip(np.cos(a) * np.cos(b), -1.0, 1.0))
+    if theta is None:
+        theta = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
     legs = leg_margins(
         field("leg_min_m"),
         field("leg_max_m"),

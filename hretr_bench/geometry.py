@@ -12,6 +12,23 @@ compiled kernel. Frames follow the chain of SPEC §1 and the paper's Eq. (1)-(3)
 
 Joint angles ``q`` are ordered as the Pinocchio model's joints: ``q[2k] = phi_y`` and
 ``q[2k+1] = phi_x`` of module ``k+1``.
+
+Leg frames. The legs (Eq. 4-5), their U joints (Eq. 20-23) and spherical joints (Eq. 24-25)
+are attached in a frame on each platform. Two models of those frames (:data:`LEG_FRAMES`):
+
+* ``"chain"``, the physical U-joint chain: module k's legs sit in ``B_k`` and ``F_k`` above.
+* ``"paper"``, the frames the paper's Table III was computed with: every platform frame is
+  built from the platform's normal alone, ``A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y)``
+  (:func:`normal_frames`), and module k's legs sit in ``A(n_{k-1}) Rz(tau_k)`` and
+  ``A(n_k) Rz(tau_k)``, with ``tau_k`` the twists summed up to module k and ``n_j`` the
+  normal of platform j (``n_0 = e_z``, then the links' directions, then the end normal).
+  Relative to its base frame, the moving frame is then ``Ry Rx Rz(delta_k)`` with a spin
+  ``delta_k`` that a U joint does not have: this is not a physical chain.
+
+Both models share ``q``, the chain, the centres and the end normal; only what depends on the
+platforms' spin about their normals -- the legs -- differs. Either way a module's legs are
+fixed by one rotation, its moving leg frame seen from its base leg frame
+(:func:`relative_leg_rotations`), and :func:`leg_values_of_rotation` evaluates them.
 """
 
 from __future__ import annotations
@@ -22,6 +39,8 @@ import numpy as np
 
 # Leg attachment angles on every platform, the paper's beta of Eq. (24).
 LEG_ANGLES_RAD = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
+# The models of the frames the legs are attached in (module docstring); "chain" is physical.
+LEG_FRAMES = ("chain", "paper")
 
 
 def rot_x(a: float) -> np.ndarray:
@@ -299,24 +318,43 @@ def tangent_basis(n: np.ndarray) -> np.ndarray:
 def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi_x):
     """Leg lengths, leg U angles and spherical angles of modules at their own angles.
 
-    Vectorised over N (module, angle) pairs: every argument broadcasts to shape (N,). A
-    module's legs are fixed in its base frame, so they are computed there (base frame = I,
-    moving frame = Ry(phi_y) Rx(phi_x)): the same Eq. (5), (20-22), (24-25) as
-    :func:`module_leg_values`, which takes the frames in the world.
+    :func:`leg_values_of_rotation` with the U joint's rotation ``Ry(phi_y) Rx(phi_x)``: the
+    legs of the ``"chain"`` leg-frame model. Every argument broadcasts to shape (N,).
+    """
+    a, b, d, r_b, r_m, g0 = (
+        x.ravel()
+        for x in np.broadcast_arrays(
+            *(
+                np.atleast_1d(np.asarray(x, dtype=float))
+                for x in (phi_y, phi_x, link_length_m, r_base_m, r_moving_m, gamma0_rad)
+            )
+        )
+    )
+    return leg_values_of_rotation(d, r_b, r_m, g0, ry_rx(a, b))
+
+
+def leg_values_of_rotation(link_length_m, r_base_m, r_moving_m, gamma0_rad, R):
+    """Leg lengths, leg U angles and spherical angles of N modules, each from the rotation
+    ``R`` of its moving leg frame relative to its base leg frame, (N, 3, 3).
+
+    A module's legs are fixed by that rotation, so they are computed in its base leg frame
+    (base frame = I, moving frame = R): Eq. (5), (20-22) and (24-25), as
+    :func:`module_leg_values` computes them from the frames in the world. The scalar
+    arguments broadcast to shape (N,).
 
     Returns:
         ``(lengths (N, 3) [m], leg_u (N, 3, 2) [rad] as (phi_x, phi_y), spherical (N, 3))``.
     """
-    a, b, d, r_b, r_m, g0 = np.broadcast_arrays(
-        *(
-            np.atleast_1d(np.asarray(x, dtype=float))
-            for x in (phi_y, phi_x, link_length_m, r_base_m, r_moving_m, gamma0_rad)
-        )
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    N = R.shape[0]
+    d, r_b, r_m, g0 = (
+        np.broadcast_to(np.asarray(x, dtype=float).ravel(), (N,))
+        for x in (link_length_m, r_base_m, r_moving_m, gamma0_rad)
     )
-    R = ry_rx(a, b)
     beta = LEG_ANGLES_RAD
     u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=1)  # (3 legs, 3)
-    leg = r_m[:, None, None] * np.einsum("nij,lj->nli", R, u) - r_b[:, None, None] * u[None]
+    Ru = np.einsum("nij,lj->nli", R, u)  # the moving attachment directions
+    leg = r_m[:, None, None] * Ru - r_b[:, None, None] * u[None]
     leg[..., 2] += d[:, None]
     lengths = np.linalg.norm(leg, axis=2)
     w = leg / lengths[..., None]
@@ -324,13 +362,103 @@ def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi
     wx = -(np.cos(beta) * w[..., 0] + np.sin(beta) * w[..., 1])
     wy = np.sin(beta) * w[..., 0] - np.cos(beta) * w[..., 1]
     leg_u = np.stack([-np.arcsin(np.clip(wy, -1.0, 1.0)), np.arctan2(wx, w[..., 2])], axis=2)
-    sg, cg = np.sin(g0)[:, None], np.cos(g0)[:, None]
-    s_local = np.stack(
-        [-sg * np.cos(beta), -sg * np.sin(beta), np.broadcast_to(cg, (a.size, 3))], axis=2
-    )  # (N, 3 legs, 3)
-    s = np.einsum("nij,nlj->nli", R, s_local)
+    # the socket axis R s_local, s_local = (-sin g0 cos beta, -sin g0 sin beta, cos g0)
+    s = -np.sin(g0)[:, None, None] * Ru + np.cos(g0)[:, None, None] * R[:, None, :, 2]
     spherical = np.arccos(np.clip(np.sum(s * w, axis=2), -1.0, 1.0))
     return lengths, leg_u, spherical
+
+
+def normal_frames(normals) -> np.ndarray:
+    """The paper's platform frame of a unit normal n: ``A(n) = Ry(atan2(n_x, n_z)) Rx(-asin
+    n_y)``, the frame whose z axis is n. (..., 3) -> (..., 3, 3)."""
+    n = np.asarray(normals, dtype=float)
+    return ry_rx(np.arctan2(n[..., 0], n[..., 2]), -np.arcsin(np.clip(n[..., 1], -1.0, 1.0)))
+
+
+def cumulative_twists(twists_rad) -> np.ndarray:
+    """tau_k, the twists summed from module 1 to module k, (n,): the spin of module k's
+    base frame in a straight chain, and of both its leg frames in the ``"paper"`` model."""
+    return np.cumsum(np.asarray(twists_rad, dtype=float))
+
+
+def chain_normals(Q, twists_rad) -> np.ndarray:
+    """Normals of platforms 0..n of N configurations, (N, n+1, 3): ``e_z``, then the links'
+    directions P_k -> P_{k+1}, then the end normal (the chain of :func:`frames`)."""
+    Q = np.asarray(Q, dtype=float).reshape(-1, 2 * len(twists_rad))
+    N, n = Q.shape[0], len(twists_rad)
+    out = np.empty((N, n + 1, 3))
+    R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
+    out[:, 0] = (0.0, 0.0, 1.0)
+    for k in range(n):
+        R = R @ rot_z(twists_rad[k]) @ ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1])
+        out[:, k + 1] = R[:, :, 2]
+    return out
+
+
+def paper_leg_frames(normals, twists_rad) -> tuple[np.ndarray, np.ndarray]:
+    """The ``"paper"`` model's leg frames in the world from the platform normals.
+
+    Args:
+        normals: Unit normals of platforms 0..n, (..., n+1, 3) (:func:`chain_normals`).
+        twists_rad: Module twists, (n,).
+
+    Returns:
+        ``(B, F)``, each (..., n, 3, 3): module k's base leg frame ``A(n_{k-1}) Rz(tau_k)``
+        and moving leg frame ``A(n_k) Rz(tau_k)``.
+    """
+    A = normal_frames(normals)
+    Rz = np.stack([rot_z(t) for t in cumulative_twists(twists_rad)])
+    return A[..., :-1, :, :] @ Rz, A[..., 1:, :, :] @ Rz
+
+
+def paper_relative_rotations(n_base, n_moving, tau_rad) -> np.ndarray:
+    """``Rz(-tau) A(n_base)^T A(n_moving) Rz(tau)``: the ``"paper"`` model's moving leg
+    frame relative to its base leg frame, broadcast over (..., 3) normals and (...) twists."""
+    G = np.swapaxes(normal_frames(n_base), -1, -2) @ normal_frames(n_moving)
+    tau = np.asarray(tau_rad, dtype=float)
+    c, s = np.cos(tau), np.sin(tau)
+    Rz = np.zeros((*tau.shape, 3, 3))
+    Rz[..., 0, 0], Rz[..., 0, 1], Rz[..., 1, 0], Rz[..., 1, 1] = c, -s, s, c
+    Rz[..., 2, 2] = 1.0
+    return np.swapaxes(Rz, -1, -2) @ G @ Rz
+
+
+def relative_leg_rotations(Q, twists_rad, leg_frames: str = "chain") -> np.ndarray:
+    """Each module's moving leg frame relative to its base leg frame, (N, n, 3, 3).
+
+    ``"chain"``: the U joint's ``Ry(phi_y) Rx(phi_x)``; ``"paper"``:
+    :func:`paper_relative_rotations` of consecutive platform normals. ``Q`` is (N, 2n) or
+    (2n,).
+    """
+    n = len(twists_rad)
+    Q = np.asarray(Q, dtype=float).reshape(-1, 2 * n)
+    if leg_frames == "chain":
+        return ry_rx(Q[:, 0::2], Q[:, 1::2])
+    normals = chain_normals(Q, twists_rad)
+    return paper_relative_rotations(normals[:, :-1], normals[:, 1:], cumulative_twists(twists_rad))
+
+
+def paper_module_angles(normals, twists_rad) -> np.ndarray:
+    """The paper's per-module (phi_x, phi_y) [rad] from platform normals (..., n+1, 3):
+    ``n_k = B_k Ry(phi_y) Rx(phi_x) e_z`` in the ``"paper"`` base frame ``B_k``, (..., n, 2)."""
+    B, _ = paper_leg_frames(normals, twists_rad)
+    v = np.einsum("...ji,...j->...i", B, np.asarray(normals)[..., 1:, :])
+    phi_y = np.arctan2(v[..., 0], v[..., 2])
+    phi_x = -np.arcsin(np.clip(v[..., 1], -1.0, 1.0))
+    return np.stack([phi_x, phi_y], axis=-1)
+
+
+def normals_from_paper_angles(angles, twists_rad) -> np.ndarray:
+    """Platform normals 0..n, (n+1, 3), from the paper's per-module (phi_x, phi_y) (n, 2):
+    the inverse of :func:`paper_module_angles`, module by module from the base."""
+    angles = np.asarray(angles, dtype=float)
+    tau = cumulative_twists(twists_rad)
+    normals = np.empty((len(twists_rad) + 1, 3))
+    normals[0] = (0.0, 0.0, 1.0)
+    for k in range(len(twists_rad)):
+        B = normal_frames(normals[k]) @ rot_z(tau[k])
+        normals[k + 1] = B @ ry_rx(angles[k, 1], angles[k, 0])[:, 2]
+    return normals
 
 
 # Targets farther than this from P1 [m] are aimed at from this distance along the same ray:

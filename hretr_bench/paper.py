@@ -57,17 +57,73 @@ TABLE3_LEGS_M = np.array(
     ]
 )
 
+# Table III, every epsilon column as printed: (phi_x, phi_y) [rad], centres P0..P6 [m] and
+# legs [m]. The 1e-3 and 1e-6 columns print the 1e-10 column's centres and legs (and the
+# 1e-6 column its angles too); the 1e-1 column differs in the fourth decimal.
+_POINTS_0P1_M = TABLE3_POINTS_M.copy()
+_POINTS_0P1_M[6, 2] = 0.8999
+TABLE3_COLUMNS = {
+    1e-1: (
+        np.deg2rad(
+            [
+                [-4.3084, 4.3207],
+                [3.0291, 11.2607],
+                [33.2667, 9.1340],
+                [14.1836, -24.3022],
+                [29.5842, 28.2508],
+                [39.6393, 6.2064],
+            ]
+        ),
+        _POINTS_0P1_M,
+        np.array(
+            [
+                [0.1885, 0.1968, 0.2195],
+                [0.1732, 0.2235, 0.2087],
+                [0.2018, 0.2679, 0.1464],
+                [0.2516, 0.1895, 0.1790],
+                [0.1631, 0.2457, 0.2114],
+                [0.1934, 0.2339, 0.1805],
+            ]
+        ),
+    ),
+    1e-3: (
+        np.deg2rad(
+            [
+                [-4.3088, 4.3210],
+                [3.0293, 11.2614],
+                [33.3031, 9.1466],
+                [14.1395, -24.2411],
+                [29.5687, 28.2671],
+                [39.5940, 6.2124],
+            ]
+        ),
+        TABLE3_POINTS_M,
+        TABLE3_LEGS_M,
+    ),
+    1e-6: (TABLE3_MODULE_ANGLES_RAD, TABLE3_POINTS_M, TABLE3_LEGS_M),
+    1e-10: (TABLE3_MODULE_ANGLES_RAD, TABLE3_POINTS_M, TABLE3_LEGS_M),
+}
+for _column in TABLE3_COLUMNS.values():
+    for _array in _column:
+        _array.setflags(write=False)
+
 # Table IV (trajectory 1): iterations and times [s] for the epsilons of Table III.
 TABLE4_ITERATIONS = (391, 675, 1118, 1708)
 TABLE4_TIME_S = (86.999, 129.897, 207.499, 320.316)
 
 
-def table3_q(robot) -> np.ndarray:
+def table3_q(robot, eps_mm: float = 1e-10) -> np.ndarray:
     """Joint angles of the Table III configuration, from its printed centres and normal.
 
-    The printed (phi_x, phi_y) of modules 3-6 follow frame conventions the paper does not
-    give, so the configuration is rebuilt from the centres (rounded to 0.1 mm) with the
-    end normal vertical. Its modules 5 and 6 then bend 40.002 and 40.004 deg: on
-    theta_max = 40 deg, just past it by the rounding.
+    The centres are printed to 0.1 mm and hold the configuration whatever the frames (the
+    printed angles are the paper's convention, ``Robot.module_angles(q, "paper")``, and
+    rounded to 1e-4 deg). With the end normal vertical its modules 5 and 6 bend 40.002 and
+    40.004 deg: on theta_max = 40 deg, just past it by the rounding.
+
+    Args:
+        robot: The robot (its chain; the leg frames do not matter here).
+        eps_mm: Which epsilon column of Table III (:data:`TABLE3_COLUMNS`).
     """
-    return robot.q_from_points(TABLE3_POINTS_M, TABLE3_NORMAL)
+    if eps_mm not in TABLE3_COLUMNS:
+        raise ValueError(f"eps_mm must be one of {tuple(TABLE3_COLUMNS)}, got {eps_mm!r}")
+    return robot.q_from_points(TABLE3_COLUMNS[eps_mm][1], TABLE3_NORMAL)

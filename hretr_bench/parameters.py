@@ -16,15 +16,22 @@ import numpy as np
 D, R_BASE, R_MOVING, LEG_MIN, LEG_MAX, U_MAX, S_MAX, GAMMA0 = range(8)
 THETA_MAX, COS_THETA_MAX, SIN_THETA_MAX, SAFE, COS_FAST = range(8, 13)
 COS_GAMMA0, SIN_GAMMA0, SIN_U_MAX, COS_U_MAX, COS_S_MAX = range(13, 18)
-N_PARAMS = 18
+# The leg-frame model (1.0: "paper", 0.0: "chain") and the module's summed twist tau_k, by
+# which the "paper" model turns both of its leg frames (geometry.paper_leg_frames).
+PAPER_FRAMES, COS_TAU, SIN_TAU = range(18, 21)
+N_PARAMS = 21
 
 
-def module_row(module, safe_bend_rad: float) -> list[float]:
+def module_row(
+    module, safe_bend_rad: float, tau_rad: float = 0.0, paper_frames: bool = False
+) -> list[float]:
     """One module's row of the parameter array (columns as named above).
 
     Args:
         module: A :class:`~hretr_bench.robot.Module`.
         safe_bend_rad: Its safe bend (:func:`hretr_bench.constraints.safe_bend_rad`).
+        tau_rad: The twists summed from module 1 to this one [rad].
+        paper_frames: Whether the robot's legs follow the ``"paper"`` leg frames.
     """
     theta_max = module.theta_max_rad
     return [
@@ -46,6 +53,9 @@ def module_row(module, safe_bend_rad: float) -> list[float]:
         math.sin(module.leg_u_max_rad),
         math.cos(module.leg_u_max_rad),
         math.cos(module.spherical_max_rad),
+        1.0 if paper_frames else 0.0,
+        math.cos(tau_rad),
+        math.sin(tau_rad),
     ]
 
 

@@ -26,9 +26,11 @@ from hretr_bench.constraints import (
     evaluate,
     safe_bend_rad,
     worst_margins_local,
+    worst_margins_of_rotation,
 )
 from hretr_bench.urdf import urdf_string
 from hretr_bench.validation import (
+    as_choice,
     as_count,
     as_finite,
     as_in_range,
@@ -44,6 +46,9 @@ PAPER_THETA_MAX_RAD = math.radians(40.0)
 DEFAULT_LEG_U_MAX_RAD = math.radians(30.0)
 DEFAULT_SPHERICAL_MAX_RAD = math.radians(55.0)
 PAPER_TWIST_RAD = math.pi / 3.0
+# How the module angles of a configuration are reported (Robot.module_angles): the U joints'
+# own angles, or the paper's, measured in its leg frames (geometry.paper_module_angles).
+ANGLE_CONVENTIONS = ("joint", "paper")
 
 
 @dataclass(frozen=True)
@@ -139,9 +144,15 @@ class Robot:
 
     Args:
         modules: The modules from the base to the tip; at least one.
+        leg_frames: The frames the legs are attached in (:data:`geometry.LEG_FRAMES`):
+            ``"chain"`` (default), the physical U-joint chain, or ``"paper"``, the frames
+            built from each platform's normal alone that the paper's Table III uses (see
+            :mod:`hretr_bench.geometry`). It changes the legs and their limits only; ``q``,
+            the Pinocchio chain, the centres and the end normal are the same.
     """
 
-    def __init__(self, modules: Sequence[Module]) -> None:
+    def __init__(self, modules: Sequence[Module], leg_frames: str = "chain") -> None:
+        self.leg_frames = as_choice("leg_frames", leg_frames, geo.LEG_FRAMES)
         modules = tuple(modules)
         if not modules:
             raise ValueError("modules: a robot needs at least one module")
@@ -161,6 +172,12 @@ class Robot:
         self.end_frame_id = self.model.getFrameId("end")
         self._memo: dict = {}
 
+    def with_leg_frames(self, leg_frames: str) -> Robot:
+        """The same modules under another leg-frame model (``self`` if it is this one)."""
+        if as_choice("leg_frames", leg_frames, geo.LEG_FRAMES) == self.leg_frames:
+            return self
+        return Robot(self.modules, leg_frames=leg_frames)
+
     # ------------------------------------------------------------------ factories
     @classmethod
     def paper(
@@ -169,6 +186,7 @@ class Robot:
         leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
         spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
         gamma0_rad: float | None = None,
+        leg_frames: str = "chain",
         **unknown,
     ) -> Robot:
         """The paper's six-module robot (Tables I-II, d = 0.2 m, pi/3 twist).
@@ -179,6 +197,7 @@ class Robot:
             spherical_max_rad: Spherical-joint limit [rad] (not printed in the paper).
             gamma0_rad: Spherical mounting angle [rad] (not printed); ``None`` aligns each
                 socket with its leg in the straight configuration (7.1 deg for every module).
+            leg_frames: ``"chain"`` (physical, default) or ``"paper"`` (Table III's frames).
 
         Raises:
             ValueError: For an out-of-range limit, or an option it does not know.
@@ -202,7 +221,8 @@ class Robot:
                     twist_rad=0.0 if k == 0 else PAPER_TWIST_RAD,
                 )
                 for k in range(6)
-            ]
+            ],
+            leg_frames=leg_frames,
         )
 
     @classmethod
@@ -217,6 +237,7 @@ class Robot:
         leg_u_max_rad: float = DEFAULT_LEG_U_MAX_RAD,
         spherical_max_rad: float = DEFAULT_SPHERICAL_MAX_RAD,
         twist_rad: float = PAPER_TWIST_RAD,
+        leg_frames: str = "chain",
         **unknown,
     ) -> Robot:
         """A trunk of ``n_modules`` identical modules, for scaling studies.
@@ -240,11 +261,15 @@ class Robot:
                     twist_rad=0.0 if k == 0 else twist_rad,
                 )
                 for k in range(int(n_modules))
-            ]
+            ],
+            leg_frames=leg_frames,
         )
 
     def __repr__(self) -> str:
-        return f"Robot(n_modules={self.n_modules}, reach_m={self.reach_m:.4g})"
+        return (
+            f"Robot(n_modules={self.n_modules}, reach_m={self.reach_m:.4g}, "
+            f"leg_frames={self.leg_frames!r})"
+        )
 
     # ------------------------------------------------------------------ derived, made once
     @cached_property
@@ -257,7 +282,14 @@ class Robot:
 
     @cached_property
     def safe_bends_rad(self) -> np.ndarray:
-        """Each module's safe bend (:func:`hretr_bench.constraints.safe_bend_rad`), (n,)."""
+        """Each module's safe bend (:func:`hretr_bench.constraints.safe_bend_rad`), (n,).
+
+        Zero under the ``"paper"`` leg frames: there a module's legs also depend on its
+        frames' spin, which even a small bend can make large (near n = +-e_y, where A(n) is
+        singular), so no bend is safe without checking the legs.
+        """
+        if self.leg_frames == "paper":
+            return _read_only(np.zeros(self.n_modules))
         return _read_only(np.array([safe_bend_rad(m) for m in self.modules]))
 
     @cached_property
@@ -267,7 +299,12 @@ class Robot:
         Columns as named in :mod:`hretr_bench.parameters`; read-only.
         """
         bends = self.safe_bends_rad
-        rows = [parameters.module_row(m, s) for m, s in zip(self.modules, bends, strict=True)]
+        paper_frames = self.leg_frames == "paper"
+        taus = geo.cumulative_twists(self.twists_rad)
+        rows = [
+            parameters.module_row(m, s, tau, paper_frames)
+            for m, s, tau in zip(self.modules, bends, taus, strict=True)
+        ]
         return _read_only(np.array(rows))
 
     @cached_property
@@ -368,8 +405,36 @@ class Robot:
         return self.forward(q)[0][-1]
 
     def frames(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """Base and moving frame rotations of every module, each (n, 3, 3)."""
+        """Base and moving frame rotations of every module in the U-joint chain, (n, 3, 3)."""
         return geo.frames(self.validate_q(q), self.twists_rad)
+
+    def leg_frames_of(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The frames each module's legs are attached in, base and moving, each (n, 3, 3).
+
+        The chain's frames (:meth:`frames`) under ``leg_frames="chain"``; under ``"paper"``
+        the frames built from the platform normals (:func:`geometry.paper_leg_frames`).
+        """
+        q = self.validate_q(q)
+        if self.leg_frames == "chain":
+            return geo.frames(q, self.twists_rad)
+        return geo.paper_leg_frames(geo.chain_normals(q, self.twists_rad)[0], self.twists_rad)
+
+    def platform_normals(self, q) -> np.ndarray:
+        """Normals of platforms 0..n, (n+1, 3): e_z, the links' directions, the end normal."""
+        return geo.chain_normals(self.validate_q(q), self.twists_rad)[0]
+
+    def spins_rad(self, q) -> np.ndarray:
+        """Each module's spin delta_k [rad], (n,): its moving leg frame relative to its base
+        leg frame is ``Ry(phi_y) Rx(phi_x) Rz(delta_k)`` in the robot's leg-frame model.
+
+        Zero for every module of the physical chain (a U joint does not spin); under
+        ``"paper"`` it is what makes those frames not a U-joint chain.
+        """
+        R = geo.relative_leg_rotations(self.validate_q(q), self.twists_rad, self.leg_frames)[0]
+        z = R[:, :, 2]
+        U = geo.ry_rx(np.arctan2(z[:, 0], z[:, 2]), -np.arcsin(np.clip(z[:, 1], -1.0, 1.0)))
+        spin = np.swapaxes(U, -1, -2) @ R
+        return np.arctan2(spin[:, 1, 0], spin[:, 0, 0])
 
     def points_geometric(self, q) -> np.ndarray:
         """Centres from the point chain P_k = P_{k-1} + d_k B_k e_z (no Pinocchio), (n+1, 3)."""
@@ -391,16 +456,35 @@ class Robot:
         return np.vstack([J[:3], J_normal])
 
     # ------------------------------------------------------------------ conversions
-    def module_angles(self, q) -> np.ndarray:
-        """Per-module (phi_x, phi_y) [rad], (n, 2), in the order the paper tabulates them."""
-        q = self.validate_q(q)
-        return np.stack([q[1::2], q[0::2]], axis=1)
+    def module_angles(self, q, convention: str = "joint") -> np.ndarray:
+        """Per-module (phi_x, phi_y) [rad], (n, 2), in the order the paper tabulates them.
 
-    def q_from_module_angles(self, angles) -> np.ndarray:
-        """Joint angles from per-module (phi_x, phi_y) [rad], (n, 2) -> (2n,)."""
+        Args:
+            q: Joint angles [rad], (2n,).
+            convention: ``"joint"``, the U joints' own angles (``q`` reordered), or
+                ``"paper"``, the angles as the paper prints them: module k's moving normal
+                in the paper's base frame, ``n_k = B_k Ry(phi_y) Rx(phi_x) e_z`` with
+                ``B_k = A(n_{k-1}) Rz(tau_k)`` (:func:`geometry.paper_module_angles`). The two
+                agree for module 1 and differ from module 2 on. Either is independent of
+                the robot's ``leg_frames``.
+        """
+        q = self.validate_q(q)
+        if as_choice("convention", convention, ANGLE_CONVENTIONS) == "joint":
+            return np.stack([q[1::2], q[0::2]], axis=1)
+        return geo.paper_module_angles(self.platform_normals(q), self.twists_rad)
+
+    def q_from_module_angles(self, angles, convention: str = "joint") -> np.ndarray:
+        """Joint angles from per-module (phi_x, phi_y) [rad], (n, 2) -> (2n,): the inverse
+        of :meth:`module_angles` in the same ``convention``."""
+        convention = as_choice("convention", convention, ANGLE_CONVENTIONS)
         angles = np.asarray(angles, dtype=float)
         if angles.shape != (self.n_modules, 2):
             raise ValueError(f"angles must have shape ({self.n_modules}, 2), got {angles.shape}")
+        if not np.all(np.isfinite(angles)):
+            raise ValueError("angles contain NaN or inf")
+        if convention == "paper":
+            normals = geo.normals_from_paper_angles(angles, self.twists_rad)
+            return geo.q_from_directions(normals[:-1], normals[-1], self.twists_rad)
         q = np.empty(self.nq)
         q[0::2], q[1::2] = angles[:, 1], angles[:, 0]
         return self.validate_q(q)
@@ -443,9 +527,10 @@ class Robot:
 
     # ------------------------------------------------------------------ legs
     def leg_endpoints(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """Leg base points b and moving points a [m] (Eq. 4), each (n, 3, 3)."""
-        B, F = self.frames(q)
-        P = geo.points_from_frames(B, self.link_lengths_m)
+        """Leg base points b and moving points a [m] (Eq. 4), each (n, 3, 3), in the
+        robot's leg frames (:meth:`leg_frames_of`)."""
+        P = self.points_geometric(q)
+        B, F = self.leg_frames_of(q)
         b = np.empty((self.n_modules, 3, 3))
         a = np.empty((self.n_modules, 3, 3))
         for k, m in enumerate(self.modules):
@@ -459,13 +544,13 @@ class Robot:
 
     def leg_u_angles(self, q) -> np.ndarray:
         """Leg U-joint angles (phi_x, phi_y) [rad] (Eq. 20-22), (n, 3, 2)."""
-        B, _ = self.frames(q)
+        B, _ = self.leg_frames_of(q)
         b, a = self.leg_endpoints(q)
         return np.stack([geo.leg_u_angles(b[k], a[k], B[k]) for k in range(self.n_modules)])
 
     def spherical_angles(self, q) -> np.ndarray:
         """Spherical-joint angles eta [rad] (Eq. 24-25), (n, 3)."""
-        _, F = self.frames(q)
+        _, F = self.leg_frames_of(q)
         b, a = self.leg_endpoints(q)
         return np.stack(
             [
@@ -492,8 +577,9 @@ class Robot:
         q = self.validate_q(q)
         angle_tol_rad = as_non_negative("angle_tol_rad", angle_tol_rad)
         length_tol_m = as_non_negative("length_tol_m", length_tol_m)
-        legs, leg_u, spherical = geo.leg_values_local(
-            self.link_lengths_m, self._r_base, self._r_moving, self._gamma0, q[0::2], q[1::2]
+        R = geo.relative_leg_rotations(q, self.twists_rad, self.leg_frames)[0]
+        legs, leg_u, spherical = geo.leg_values_of_rotation(
+            self.link_lengths_m, self._r_base, self._r_moving, self._gamma0, R
         )
         return evaluate(
             self,
@@ -508,9 +594,16 @@ class Robot:
     def module_worst_margin(self, k: int, phi_y: float, phi_x: float) -> float:
         """Smallest margin of every constraint of module ``k`` (0-based) at its own angles.
 
-        A module's legs are fixed in its base frame, so its four constraints depend on its
-        two joint angles only: this is ``check`` restricted to one module [rad or m].
+        Under the ``"chain"`` leg frames a module's legs are fixed in its base frame, so its
+        four constraints depend on its two joint angles only: this is ``check`` restricted
+        to one module [rad or m]. Under ``"paper"`` they also depend on the module's base
+        normal, and this raises ``ValueError``: use :meth:`check` on a whole configuration.
         """
+        if self.leg_frames != "chain":
+            raise ValueError(
+                "module_worst_margin: under leg_frames='paper' a module's limits depend on "
+                "its base normal too; use check(q)"
+            )
         return float(worst_margins_local(self.modules[k], phi_y, phi_x)[0])
 
     def worst_margins(self, Q) -> np.ndarray:
@@ -520,8 +613,10 @@ class Robot:
         """
         Q = np.asarray(Q, dtype=float)
         N, n = Q.shape[0], self.n_modules
-        per_module = worst_margins_local(
-            list(self.modules) * N, Q[:, 0::2].ravel(), Q[:, 1::2].ravel()
+        R = geo.relative_leg_rotations(Q, self.twists_rad, self.leg_frames)
+        theta = np.arccos(np.clip(np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]), -1.0, 1.0))
+        per_module = worst_margins_of_rotation(
+            list(self.modules) * N, R.reshape(N * n, 3, 3), theta.ravel()
         )
         return per_module.reshape(N, n).min(axis=1)
 

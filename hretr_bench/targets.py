@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from hretr_bench.constraints import worst_margins_local
+from hretr_bench import geometry as geo
+from hretr_bench.constraints import worst_margins_local, worst_margins_of_rotation
 from hretr_bench.robot import Robot
 
 
@@ -79,12 +80,17 @@ def random_configurations_by_module(
 ) -> np.ndarray:
     """Seeded admissible random joint angles, drawn module by module, (count, 2n).
 
-    A module's limits depend on its own two angles only, so each module's pair is drawn
-    uniformly in ``+-scale * theta_max`` and redrawn until that module's limits hold. Unlike
-    :func:`random_configurations` (which redraws the whole configuration) this stays cheap
-    for long trunks, where a whole admissible draw becomes vanishingly rare.
+    Under the ``"chain"`` leg frames a module's limits depend on its own two angles only, so
+    each module's pair is drawn uniformly in ``+-scale * theta_max`` and redrawn until that
+    module's limits hold. Under ``"paper"`` they depend on the module's base normal too: the
+    modules are drawn from the base, each row's pair redrawn until it holds on the base the
+    modules below it have settled. Unlike :func:`random_configurations` (which redraws the
+    whole configuration) this stays cheap for long trunks, where a whole admissible draw
+    becomes vanishingly rare.
     """
     rng = np.random.default_rng(seed)
+    if robot.leg_frames == "paper":
+        return _paper_configurations_by_module(robot, count, rng, scale)
     out = np.empty((count, robot.nq))
     for k, module in enumerate(robot.modules):
         bound = scale * module.theta_max_rad
@@ -95,6 +101,28 @@ def random_configurations_by_module(
             take = ok[: count - filled]
             out[filled : filled + len(take), 2 * k : 2 * k + 2] = take
             filled += len(take)
+    return out
+
+
+def _paper_configurations_by_module(robot: Robot, count: int, rng, scale: float) -> np.ndarray:
+    out = np.empty((count, robot.nq))
+    base = np.broadcast_to(geo.rot_z(robot.twists_rad[0]), (count, 3, 3))
+    taus = geo.cumulative_twists(robot.twists_rad)
+    for k, module in enumerate(robot.modules):
+        bound = scale * module.theta_max_rad
+        pending = np.arange(count)
+        while pending.size:
+            cand = rng.uniform(-bound, bound, (pending.size, 2))
+            turn = geo.ry_rx(cand[:, 0], cand[:, 1])
+            moving = np.einsum("nij,nj->ni", base[pending], turn[:, :, 2])
+            R = geo.paper_relative_rotations(base[pending][:, :, 2], moving, taus[k])
+            theta = np.arccos(np.clip(turn[:, 2, 2], -1.0, 1.0))
+            ok = worst_margins_of_rotation(module, R, theta) >= 0.0
+            out[pending[ok], 2 * k : 2 * k + 2] = cand[ok]
+            pending = pending[~ok]
+        if k + 1 < robot.n_modules:
+            turn = geo.ry_rx(out[:, 2 * k], out[:, 2 * k + 1])
+            base = base @ turn @ geo.rot_z(robot.twists_rad[k + 1])
     return out
 
 
@@ -110,11 +138,31 @@ def near_full_reach_targets(
     Returns:
         ``(q_true, positions, normals)`` as :func:`random_targets`.
     """
-    q = random_configurations_by_module(robot, count, seed)
-    rng = np.random.default_rng(seed + 1)
-    middle = slice(2, robot.nq - 2)
-    q[:, middle] = rng.uniform(-straight_rad, straight_rad, q[:, middle].shape)
+
+    def draw(s: int) -> np.ndarray:
+        q = random_configurations_by_module(robot, count, s)
+        rng = np.random.default_rng(s + 1)
+        middle = slice(2, robot.nq - 2)
+        q[:, middle] = rng.uniform(-straight_rad, straight_rad, q[:, middle].shape)
+        return q
+
+    q = _admissible_rows(robot, draw, count, seed)
     return (q, *robot.forward_many(q))
+
+
+def _admissible_rows(robot: Robot, draw, count: int, seed: int) -> np.ndarray:
+    """The first ``count`` rows of ``draw(seed)``, ``draw(seed + 1000)``, ... that pass
+    ``robot.check``. Under the ``"chain"`` leg frames every row of the first draw does; under
+    ``"paper"`` changing one module's angles can break the module above it (its base normal
+    moves), and such rows are replaced."""
+    kept, have, round_ = [], 0, 0
+    while have < count:
+        q = draw(seed + 1000 * round_)
+        q = q[robot.worst_margins(q) >= 0.0]
+        kept.append(q)
+        have += len(q)
+        round_ += 1
+    return np.vstack(kept)[:count]
 
 
 def normal_only_targets(robot: Robot, count: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -124,6 +172,11 @@ def normal_only_targets(robot: Robot, count: int, seed: int) -> tuple[np.ndarray
     Returns:
         ``(q_true, positions, normals)`` as :func:`random_targets`.
     """
-    q = np.zeros((count, robot.nq))
-    q[:, -2:] = random_configurations_by_module(robot, count, seed)[:, -2:]
+
+    def draw(s: int) -> np.ndarray:
+        q = np.zeros((count, robot.nq))
+        q[:, -2:] = random_configurations_by_module(robot, count, s)[:, -2:]
+        return q
+
+    q = _admissible_rows(robot, draw, count, seed)
     return (q, *robot.forward_many(q))

@@ -18,6 +18,11 @@ What the kernel does differently, none of which changes an answer beyond round-o
 * the leg check stops at the first leg that does not fit, and the Delta-theta steps turn
   (cos, sin) by the angle-difference formulas.
 
+Under the ``"paper"`` leg frames (``Robot(leg_frames="paper")``) a module's legs depend on its
+two platforms' normals in the world, which both passes know where they check the legs: the
+backward pass has the base normal and the new link, the forward pass the new link (the base
+normal) and the link above it. No bend is safe there (``Robot.safe_bends_rad``).
+
 Measured here (results/perf.md has the current numbers): the first and the last two
 bullets took the Table III call from 79 to about 20 us; splitting the cone test from
 :func:`_limit` took the random-target batch from about 43,000 to about 100,000 targets/s
@@ -39,8 +44,16 @@ import math
 import numpy as np
 from numba import njit
 
-from hretr_bench.parameters import COS_FAST, COS_THETA_MAX, SAFE, SIN_THETA_MAX, THETA_MAX, D
-from hretr_bench.solvers.limits import legs_fit
+from hretr_bench.parameters import (
+    COS_FAST,
+    COS_THETA_MAX,
+    PAPER_FRAMES,
+    SAFE,
+    SIN_THETA_MAX,
+    THETA_MAX,
+    D,
+)
+from hretr_bench.solvers.limits import legs_fit, legs_fit_paper
 
 CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
@@ -181,6 +194,14 @@ def _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
     """Whether module k's legs fit when the new link is ``fixed`` turned by (c, s) about h."""
     tmp, new, loc = S[1], S[2], S[3]
     _rotate(fixed, h, c, s, new)
+    if params[k, PAPER_FRAMES] != 0.0:  # the paper's leg frames: from the two normals alone
+        if align:  # forward pass: the new link is the base normal, ``fixed`` the moving one
+            return legs_fit_paper(
+                k, new[0], new[1], new[2], fixed[0], fixed[1], fixed[2], params, rules
+            )
+        return legs_fit_paper(
+            k, fixed[0], fixed[1], fixed[2], new[0], new[1], new[2], params, rules
+        )
     if align:  # forward pass: base frame carried over, moving direction = fixed
         _local_aligned(B_legs, new, fixed, tmp, loc)
     else:  # backward pass: base frame known, moving direction = the new link

@@ -10,10 +10,12 @@ of Sugihara (2011), ``lambda = damping * ||e||^2 + damping_bias``, scaled up by 
 step does not reduce the error and back down when it does (the Levenberg-Marquardt trust
 rule). Steps are applied with ``pin.integrate``.
 
-Limits: with constraints on, a step is projected module by module. Each module's limits
-(central U-joint cone, leg stroke, leg U joints, spherical joints) depend on its own two
-angles only, so a module whose new angles break one is moved back along its step to the
-last admissible point (sampled and refined, from the previous admissible angles). A start
+Limits: with constraints on, a step is projected module by module, from the base. Each
+module's limits (central U-joint cone, leg stroke, leg U joints, spherical joints) depend
+on its own two angles (and, under the ``"paper"`` leg frames, on its base normal, which the
+modules below it have settled), so a module whose new angles break one is moved back along
+its step to the last admissible point (sampled and refined, from the previous admissible
+angles). A start
 past a limit is first moved the same way from the straight module, which is admissible.
 The box |q_j| <= theta_max follows from the cone (|phi_x|, |phi_y| <= theta).
 """
@@ -119,7 +121,7 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     :func:`hretr_bench.solvers.limits.project_modules`).
     """
     q = np.empty_like(q_new)
-    project_modules(q_new, q_old, robot.params, rounds, q)
+    project_modules(q_new, q_old, robot.twist_rotations, robot.params, rounds, q)
     return q
 
 

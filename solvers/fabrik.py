@@ -156,6 +156,7 @@ class _Chain:
         self.d = robot.link_lengths_m
         self.theta_max = robot.theta_max_rad
         self.twist_R = [geo.rot_z(t) for t in robot.twists_rad]
+        self.tau = geo.cumulative_twists(robot.twists_rad)
         self.constrained = problem.constraints
         self.legs_on = bool(self.constrained and settings.variant != "cone" and settings.leg_rules)
         self.legs_forward = self.legs_on and settings.variant == "both"
@@ -169,9 +170,14 @@ class _Chain:
 
     # -- the leg rules ---------------------------------------------------------------
     def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
-        """Smallest margin of module k's enforced leg constraints, base frame B."""
+        """Smallest margin of module k's enforced leg constraints, base frame B (under the
+        ``"paper"`` leg frames only its z axis, the base normal, counts)."""
         m = self.robot.modules[k]
-        F = geo.moving_frame(B, moving_dir)
+        if self.robot.leg_frames == "paper":  # the frames of the two normals alone
+            spin = geo.rot_z(self.tau[k])
+            B, F = geo.normal_frames(B[:, 2]) @ spin, geo.normal_frames(moving_dir) @ spin
+        else:
+            F = geo.moving_frame(B, moving_dir)
         values = geo.module_leg_values(
             B, F, m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
         )

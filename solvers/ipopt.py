@@ -17,9 +17,11 @@ as two equalities on a basis (t1, t2) of the plane normal to n_t, plus one inequ
 IPOPT then sees 5 independent equalities, not 3 redundant ones. A position-only target
 drops the normal rows.
 
-Every mechanical constraint depends on its own module's two angles only (a module's legs
-are fixed in its base frame), so each is written on (phi_y, phi_x) with unit leg
-directions, in units close to metres and radians. The inequalities are backed off by
+Under the ``"chain"`` leg frames every mechanical constraint depends on its own module's
+two angles only (a module's legs are fixed in its base frame), so each is written on
+(phi_y, phi_x); under ``"paper"`` on the rotation between its two leg frames built from the
+chain's platform normals. Both with unit leg directions, in units close to metres and
+radians. The inequalities are backed off by
 ``backoff`` so that IPOPT's admissible violation (``constr_viol_tol``) cannot make the
 shared evaluator see a broken limit.
 
@@ -165,9 +167,48 @@ def casadi_fk(model, frame_id: int, q):
     )
 
 
-def _module_constraints(module, phi_y, phi_x):
-    """One module's mechanical constraints as (expressions, lower bounds, upper bounds)."""
-    R = _axis_rotation("JointModelRY", phi_y) @ _axis_rotation("JointModelRX", phi_x)
+def _normal_frame(n):
+    """The paper's platform frame A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y) of a unit normal
+    (geometry.normal_frames), from ratios of its components."""
+    cx = ca.sqrt(n[0] ** 2 + n[2] ** 2)
+    cy, sy, sx = n[2] / cx, n[0] / cx, -n[1]
+    return ca.vertcat(
+        ca.horzcat(cy, sy * sx, n[0]),
+        ca.horzcat(0, cx, n[1]),
+        ca.horzcat(-sy, cy * sx, n[2]),
+    )
+
+
+def relative_leg_rotations(robot, q) -> list:
+    """Each module's moving leg frame relative to its base leg frame, as CasADi expressions
+    in q: the U joint's Ry Rx under the ``"chain"`` leg frames; under ``"paper"``,
+    Rz(-tau) A(n_{k-1})^T A(n_k) Rz(tau) of the chain's platform normals
+    (geometry.relative_leg_rotations)."""
+    turns = [
+        _axis_rotation("JointModelRY", q[2 * k]) @ _axis_rotation("JointModelRX", q[2 * k + 1])
+        for k in range(robot.n_modules)
+    ]
+    if robot.leg_frames == "chain":
+        return turns
+    out = []
+    R = ca.SX.eye(3)
+    base_normal = ca.DM([0.0, 0.0, 1.0])
+    for k, (twist, tau) in enumerate(
+        zip(robot.twists_rad, geo.cumulative_twists(robot.twists_rad), strict=True)
+    ):
+        R = R @ ca.DM(geo.rot_z(twist)) @ turns[k]
+        normal = R[:, 2]
+        spin = ca.DM(geo.rot_z(tau))
+        out.append(spin.T @ _normal_frame(base_normal).T @ _normal_frame(normal) @ spin)
+        base_normal = normal
+    return out
+
+
+def _module_constraints(module, phi_y, phi_x, R):
+    """One module's mechanical constraints as (expressions, lower bounds, upper bounds).
+
+    ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`).
+    """
     exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
     lower = [math.cos(module.theta_max_rad)]
     upper = [math.inf]
@@ -293,8 +334,9 @@ def _build(
         lbg.append(0.0)
         ubg.append(math.inf)
     if constraints:
+        rotations = relative_leg_rotations(robot, q)
         for k, m in enumerate(robot.modules):
-            exprs, lo, hi = _module_constraints(m, q[2 * k], q[2 * k + 1])
+            exprs, lo, hi = _module_constraints(m, q[2 * k], q[2 * k + 1], rotations[k])
             g += exprs
             lbg += [v + settings.backoff for v in lo]
             ubg += [v - settings.backoff for v in hi]

@@ -5,7 +5,8 @@ from hretr_bench import Target, solve, solve_batch
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 
-def test_chain_fk_and_margins_equal_the_shared_model(robot, rng):
+def test_chain_fk_and_margins_equal_the_shared_model(any_robot, rng):
+    robot = any_robot
     Q = rng.uniform(-1.0, 1.0, (30, robot.nq))
     tips, ends = robot.forward_many(Q)
     margins = robot.worst_margins(Q)
@@ -16,7 +17,8 @@ def test_chain_fk_and_margins_equal_the_shared_model(robot, rng):
         assert margins[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
 
 
-def test_batch_equals_solve_one_by_one(robot):
+def test_batch_equals_solve_one_by_one(any_robot):
+    robot = any_robot
     q_true, positions, normals = random_targets(robot, 40, seed=77)
     hard_p, hard_n = circle_path(10)  # trajectory 1: several stall
     positions = np.vstack([positions, hard_p, [[0, 0, 1.4], [0.0, 0.0, 0.2]]])

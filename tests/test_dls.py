@@ -9,11 +9,12 @@ from tests.helpers import random_feasible_q
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 
 
-def test_every_iterate_keeps_the_limits(robot):
+@pytest.mark.parametrize("cap", [3, 7, 15])
+def test_every_iterate_keeps_the_limits(any_robot, cap):
     # the projection keeps each module admissible: a capped run ends admissible too
-    res = solve(robot, TABLE3, solver="dls", tol=1e-12, max_iter=7)
-    assert res.iterations == 7 and res.status is Status.MAX_ITERATIONS
-    assert robot.check(res.q).ok
+    res = solve(any_robot, TABLE3, solver="dls", tol=1e-12, max_iter=cap)
+    assert res.iterations == cap and res.status is Status.MAX_ITERATIONS
+    assert any_robot.check(res.q).ok
 
 
 def test_unconstrained_reaches_the_target_past_the_limits(robot):

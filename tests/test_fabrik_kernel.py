@@ -21,16 +21,31 @@ def both(problem, **options):
     return fast, slow
 
 
+# Tip error [m] below which two implementations' errors are round-off apart: a run that
+# stalls there (its tip on the target, the normal held off by a limit) can count its
+# stall from iterations a few apart, as the error reaches exactly 0 a step earlier in one.
+ROUND_OFF_FLOOR_M = 1e-14
+
+
 def assert_same(fast, slow):
     assert fast.status is slow.status
-    assert fast.iterations == slow.iterations
+    at_floor = (
+        fast.status is Status.STALLED
+        and max(fast.history[-1], slow.history[-1]) < ROUND_OFF_FLOOR_M
+    )
+    if at_floor:  # the same answer; only the stall count may differ
+        m = min(fast.iterations, slow.iterations)
+        np.testing.assert_allclose(fast.history[:m], slow.history[:m], atol=1e-12, rtol=0)
+    else:
+        assert fast.iterations == slow.iterations
+        np.testing.assert_allclose(fast.history, slow.history, atol=1e-12, rtol=0)
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12, rtol=0)
-    np.testing.assert_allclose(fast.history, slow.history, atol=1e-12, rtol=0)
 
 
 @pytest.mark.parametrize("variant", ["both", "backward", "cone"])
 @pytest.mark.parametrize("constraints", [True, False])
-def test_random_targets_and_starts(robot, variant, constraints):
+def test_random_targets_and_starts(any_robot, variant, constraints):
+    robot = any_robot
     q_true, positions, normals = random_targets(robot, 25, seed=31)
     starts = nearby_starts(robot, q_true, seed=32)
     for i in range(25):
@@ -41,7 +56,8 @@ def test_random_targets_and_starts(robot, variant, constraints):
             assert_same(*both(problem, variant=variant))
 
 
-def test_statuses_agree_on_hard_and_degenerate_targets(robot):
+def test_statuses_agree_on_hard_and_degenerate_targets(any_robot):
+    robot = any_robot
     seen = set()
     positions, normals = circle_path(24)
     targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
@@ -63,16 +79,18 @@ def test_statuses_agree_on_hard_and_degenerate_targets(robot):
     assert {Status.CONVERGED, Status.STALLED} <= seen <= set(Status) - {Status.UNREACHABLE}
 
 
+@pytest.mark.parametrize("leg_frames", ["chain", "paper"])
 @pytest.mark.parametrize("n", [1, 3, 12])
-def test_other_trunks_and_settings(n):
-    r = Robot.uniform(n)
+def test_other_trunks_and_settings(n, leg_frames):
+    r = Robot.uniform(n, leg_frames=leg_frames)
     _, positions, normals = random_targets(r, 5, seed=n)
     for p, nn in zip(positions, normals, strict=True):
         problem = Problem.make(r, Target(p, nn), 1e-8, 500)
         assert_same(*both(problem, delta_theta_rad=0.003, leg_rules=("leg_length",)))
 
 
-def test_table3_every_epsilon(robot):
+def test_table3_every_epsilon(any_robot):
+    robot = any_robot
     for eps_mm in paper.TABLE3_EPS_MM:
         problem = Problem.make(
             robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), eps_mm * 1e-3

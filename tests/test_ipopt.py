@@ -23,21 +23,31 @@ def test_symbolic_fk_and_jacobian_equal_pinocchio(robot_, rng):
         np.testing.assert_allclose(jac, robot_.jacobian(qv), atol=1e-12)
 
 
-def test_symbolic_constraints_agree_with_the_shared_evaluator(robot, rng):
-    phi_y, phi_x = ca.SX.sym("phi_y"), ca.SX.sym("phi_x")
+def _module_worst(report, k: int) -> float:
+    return min(float(np.min(m[k])) for m in report.margins.values())
+
+
+@pytest.mark.parametrize("leg_frames", ["chain", "paper"])
+def test_symbolic_constraints_agree_with_the_shared_evaluator(leg_frames, rng):
+    robot = Robot.paper(leg_frames=leg_frames)
+    q = ca.SX.sym("q", robot.nq)
+    rotations = ipopt.relative_leg_rotations(robot, q)
+    g, bounds = [], []
     for k, module in enumerate(robot.modules):
-        exprs, lo, hi = ipopt._module_constraints(module, phi_y, phi_x)
-        g = ca.Function("g", [phi_y, phi_x], [ca.vertcat(*exprs)])
-        agree = 0
-        for _ in range(300):
-            a = rng.uniform(-0.8, 0.8, 2)
-            values = np.array(g(*a)).ravel()
-            inside = bool(
-                np.all(values >= np.array(lo) - 1e-12) and np.all(values <= np.array(hi) + 1e-12)
-            )
-            assert inside == (robot.module_worst_margin(k, *a) >= -1e-12), (k, a)
-            agree += inside
-        assert 0 < agree < 300  # the samples cover both sides of the boundary
+        exprs, lo, hi = ipopt._module_constraints(module, q[2 * k], q[2 * k + 1], rotations[k])
+        g.append(ca.Function(f"g{k}", [q], [ca.vertcat(*exprs)]))
+        bounds.append((np.array(lo), np.array(hi)))
+    agree = np.zeros(robot.n_modules)
+    for _ in range(300):
+        qv = rng.uniform(-0.6, 0.6, robot.nq)
+        report = robot.check(qv)
+        for k in range(robot.n_modules):
+            values = np.array(g[k](qv)).ravel()
+            lo, hi = bounds[k]
+            inside = bool(np.all(values >= lo - 1e-12) and np.all(values <= hi + 1e-12))
+            assert inside == (_module_worst(report, k) >= -1e-12), (k, qv)
+            agree[k] += inside
+    assert np.all((agree > 0) & (agree < 300))  # both sides of the boundary, every module
 
 
 @pytest.mark.parametrize("eps", [1e-4, 1e-6, 1e-9])

@@ -21,7 +21,8 @@ def test_the_builtin_solvers_are_registered():
 
 
 @pytest.mark.parametrize("name", SOLVERS)
-def test_table3_target(robot, name):
+def test_table3_target(any_robot, name):
+    robot = any_robot
     res = solve(robot, TABLE3, solver=name, tol=1e-6, max_iter=1000)
     assert res.status is Status.CONVERGED and res.solver == name
     assert res.position_error_m <= 1e-6 and res.normal_error_rad <= 1e-6 / 0.2
@@ -32,7 +33,8 @@ def test_table3_target(robot, name):
 
 
 @pytest.mark.parametrize("name", SOLVERS)
-def test_seeded_random_targets_and_no_false_success(robot, name):
+def test_seeded_random_targets_and_no_false_success(any_robot, name):
+    robot = any_robot
     _, positions, normals = random_targets(robot, 30, seed=2718)
     solved = 0
     for p, n in zip(positions, normals, strict=True):
@@ -64,7 +66,8 @@ def test_unknown_option_is_refused_by_name(robot, name):
 
 
 @pytest.mark.parametrize("name", SOLVERS)
-def test_solve_batch_is_solve_target_by_target(robot, name):
+def test_solve_batch_is_solve_target_by_target(any_robot, name):
+    robot = any_robot
     q_true, positions, normals = random_targets(robot, 4, seed=99)
     positions = np.vstack([positions, [[1.5, 0.0, 0.2]]])
     normals = np.vstack([normals, [[0.0, 0.0, 1.0]]])
