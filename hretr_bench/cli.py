@@ -18,6 +18,7 @@ import numpy as np
 
 from hretr_bench import experiments
 from hretr_bench.api import solve
+from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
 from hretr_bench.validation import MAX_ITER_CAP, as_count, as_positive
 
@@ -55,7 +56,9 @@ def _cmd_fk(args, robot: Robot) -> int:
                     "points": points.tolist(),
                     "normal": normal.tolist(),
                     "legs": legs.tolist(),
+                    "leg_frames": robot.leg_frames,
                     "module_angles_rad": robot.module_angles(q).tolist(),
+                    "paper_module_angles_rad": robot.module_angles(q, "paper").tolist(),
                     "constraints_ok": report.ok,
                     "worst_margin": report.worst_margin,
                     "violations": [v.as_dict() for v in report.violations],
@@ -63,7 +66,9 @@ def _cmd_fk(args, robot: Robot) -> int:
             )
         )
         return 0
-    angles = np.rad2deg(robot.module_angles(q))
+    convention = _convention(robot)
+    angles = np.rad2deg(robot.module_angles(q, convention))
+    print(f"leg frames: {robot.leg_frames}; angles phi_x, phi_y: the {_ANGLES[convention]}")
     print("module  phi_x[deg]  phi_y[deg]  theta[deg]   legs [m]")
     theta = np.rad2deg(report.theta_rad)
     for k in range(robot.n_modules):
@@ -105,7 +110,7 @@ def _cmd_solve(args, robot: Robot) -> int:
             "history",
         )
         data = result.as_dict()
-        print(json.dumps({k: data[k] for k in keys}))
+        print(json.dumps({"leg_frames": robot.leg_frames, **{k: data[k] for k in keys}}))
     else:
         print(
             f"{result.solver}: {result.status} after {result.iterations} iterations "
@@ -116,7 +121,9 @@ def _cmd_solve(args, robot: Robot) -> int:
         if result.normal_error_rad is not None:
             print(f", normal error: {math.degrees(result.normal_error_rad):.3g} deg", end="")
         print()
-        angles = np.rad2deg(robot.module_angles(result.q))
+        convention = _convention(robot)
+        angles = np.rad2deg(robot.module_angles(result.q, convention))
+        print(f"leg frames: {robot.leg_frames}; angles: the {_ANGLES[convention]}")
         for k, (phi_x, phi_y) in enumerate(angles):
             p = result.points[k + 1]
             print(
@@ -125,6 +132,14 @@ def _cmd_solve(args, robot: Robot) -> int:
             )
         print("constraints:", result.constraints.summary())
     return 0 if result.converged else 1
+
+
+_ANGLES = {"joint": "U joints' own", "paper": "paper's, in its leg frames"}
+
+
+def _convention(robot: Robot) -> str:
+    """The angles printed beside a robot's legs: the paper's under its leg frames."""
+    return "paper" if robot.leg_frames == "paper" else "joint"
 
 
 def _report(paths: list[Path]) -> int:
@@ -203,10 +218,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _negative_numbers(parser)
 
+    def leg_frames(p):
+        p.add_argument(
+            "--leg-frames",
+            choices=LEG_FRAMES,
+            default="chain",
+            help="the frames the legs are attached in: chain (the physical U-joint chain, "
+            "default) or paper (built from each platform's normal, as the paper's Table III)",
+        )
+
     p = _subparser(sub, "fk", help="forward kinematics, legs and constraints of a configuration")
     p.add_argument("q", nargs="+", help="joint angles, (phi_y, phi_x) per module, base first")
     p.add_argument("--deg", action="store_true", help="angles are in degrees")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    leg_frames(p)
     p.set_defaults(run=_cmd_fk)
 
     p = _subparser(sub, "solve", help="solve the inverse displacement for a target")
@@ -217,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iter", type=int, default=500, help="iteration cap")
     p.add_argument("--no-constraints", action="store_true", help="ignore mechanical limits")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    leg_frames(p)
     p.set_defaults(run=_cmd_solve)
 
     def outputs(p):
@@ -252,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     # Negative numbers are values here, never options.
     args = parser.parse_args(argv)
-    robot = Robot.paper()
+    robot = Robot.paper(leg_frames=getattr(args, "leg_frames", "chain"))
     try:
         return args.run(args, robot)
     except (UsageError, ValueError) as exc:

@@ -10,6 +10,7 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
+from hretr_bench import Robot, paper
 from hretr_bench.cli import main
 
 
@@ -189,3 +190,34 @@ def test_solve_with_each_baseline(capsys):
         data = json.loads(out)
         assert code == 0 and data["solver"] == name and data["converged"] is True
         assert data["constraints_ok"] is True and data["position_error_m"] <= 1e-6
+
+
+def test_leg_frames_at_the_command_line(capsys):
+    q = paper.table3_q(Robot.paper())
+    angles = [f"{x:.17g}" for x in q]
+    outputs = {}
+    for model in ("chain", "paper"):
+        code, out, err = run(capsys, "fk", *angles, "--leg-frames", model, "--json")
+        assert code == 0 and err == ""
+        outputs[model] = json.loads(out)
+        assert outputs[model]["leg_frames"] == model
+    # the same chain, other legs; the paper's frames give its printed legs
+    np.testing.assert_allclose(outputs["chain"]["points"], outputs["paper"]["points"])
+    legs = np.array(outputs["paper"]["legs"])
+    assert np.abs(legs - paper.TABLE3_LEGS_M).max() <= 0.15e-3
+    assert np.abs(np.array(outputs["chain"]["legs"]) - paper.TABLE3_LEGS_M).max() > 0.02
+    code, out, _ = run(
+        capsys, "solve", "--target", "0.4", "0.4", "0.9", "--leg-frames", "paper", "--json"
+    )
+    data = json.loads(out)
+    assert code == 0 and data["leg_frames"] == "paper" and data["constraints_ok"]
+    code, out, _ = run(capsys, "solve", "--target", "0.4", "0.4", "0.9", "--leg-frames", "paper")
+    assert "leg frames: paper" in out
+
+
+def test_unknown_leg_frames_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:  # argparse's own refusal: exit status 2
+        main(["fk", *["0"] * 12, "--leg-frames", "physical"])
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and out == ""
+    assert "invalid choice: 'physical'" in err and "'chain', 'paper'" in err

@@ -130,6 +130,8 @@ TOKENS = st.sampled_from(
         "--json",
         "--deg",
         "--no-constraints",
+        "--leg-frames",
+        "paper",
         "--quick",
         "0",
         "0.4",
