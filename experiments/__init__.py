@@ -61,15 +61,15 @@ EXPERIMENTS: dict[str, Experiment] = {
     for e in (
         Experiment(
             "table3",
-            "the paper's Table III, ours beside the paper's, for every reading of FABRIK",
+            "the paper's Table III, ours beside the paper's, both leg-frame models",
             full={"readings": "all", "repeats": 5},
             quick={"readings": "quick", "repeats": 0},
         ),
         Experiment(
             "trajectories",
-            "the paper's two circles and Table IV, every solver",
+            "the paper's two circles and Table IV, every solver, both leg-frame models",
             full={"n_points": 60, "eps_mm": _FULL_EPS},
-            quick={"n_points": 12, "eps_mm": (1e-1,)},
+            quick={"n_points": 12, "eps_mm": (1e-1,), "heights_m": (0.9, 0.92)},
         ),
         Experiment(
             "convergence",

@@ -40,9 +40,10 @@ def draw_robot(
         for k, m in enumerate(robot.modules):
             c = _circle(P[k + 1], F[k], m.r_moving_m)
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="0.35", lw=0.8, alpha=alpha)
-    if legs:
-        for k, m in enumerate(robot.modules):
-            b, a = geo.leg_endpoints(P[k], B[k], P[k + 1], F[k], m.r_base_m, m.r_moving_m)
+    if legs:  # in the robot's leg frames
+        ends = robot.leg_endpoints(q)
+        for k in range(robot.n_modules):
+            b, a = ends[0][k], ends[1][k]
             for i in range(3):
                 ax.plot(*np.stack([b[i], a[i]]).T, color="tab:blue", lw=0.8, alpha=alpha)
 

@@ -32,8 +32,12 @@ def fresh(tmp_path_factory):
     "name",
     [
         "table3.csv",
+        "table3_solvers.csv",
+        "table3_paper_configuration.csv",
         "trajectories.csv",
         "table4.csv",
+        "table4_height.csv",
+        "actuators.csv",
         "convergence.csv",
         "convergence_eps.csv",
         "compare.csv",

@@ -1,0 +1,64 @@
+"""The trajectories experiment: both leg-frame models, the height sensitivity, actuator space."""
+
+import numpy as np
+import pandas as pd
+
+from hretr_bench.experiments import trajectories
+from tests.helpers import INFO
+
+RUNS = (("fabrik", "fabrik", {}), ("dls", "dls", {}))
+
+
+def _tables():
+    return trajectories.run(n_points=8, eps_mm=(1e-1,), runs=RUNS, heights_m=(0.9, 0.92))
+
+
+def test_every_table_holds_both_models():
+    tables = _tables()
+    df, s, heights, acts = (
+        tables[k] for k in ("trajectories", "table4", "table4_height", "actuators")
+    )
+    for table in (df, s, heights, acts):
+        assert set(table["leg_frames"]) == {"chain", "paper"}
+    assert len(df) == 2 * 2 * 2 * 8  # models, trajectories, runs, points
+    assert len(heights) == 2 * 2  # models, heights
+    assert len(acts) == 2 * 2 * 2 * 8 * 18  # ... and 18 legs per point
+    # the same joint angles give each model's own legs
+    one = acts[(acts["run"] == "fabrik") & (acts["trajectory"] == 2) & (acts["point"] == 3)]
+    chain = one[one["leg_frames"] == "chain"]["length_m"].to_numpy()
+    ours = one[one["leg_frames"] == "paper"]["length_m"].to_numpy()
+    assert chain.shape == ours.shape == (18,)
+    # stroke margins are recomputable from the row
+    margin = np.minimum(acts["length_m"] - acts["leg_min_m"], acts["leg_max_m"] - acts["length_m"])
+    np.testing.assert_allclose(acts["stroke_margin_m"], margin, atol=1e-15)
+    # a converged point keeps every leg in its stroke
+    assert (acts[acts["converged"]]["stroke_margin_m"] >= -1e-12).all()
+    text = trajectories.report(tables, INFO)
+    assert "## Sensitivity to the circle's height" in text and "## Actuator space" in text
+    assert "| chain | 1 | fabrik | 0.1 |" in text and "| paper | 1 | fabrik | 0.1 |" in text
+
+
+def test_the_best_height_is_computed_from_the_table():
+    rows = []
+    for model, its in (("chain", (500, 400)), ("paper", (392, 700))):
+        for height, total in zip((0.90, 0.92), its, strict=True):
+            rows.append(
+                {
+                    "leg_frames": model,
+                    "trajectory": 1,
+                    "height_m": height,
+                    "run": "fabrik",
+                    "solver": "fabrik",
+                    "eps_mm": 0.1,
+                    "n_targets": 60,
+                    "n_converged": 60 if total != 392 else 59,
+                    "total_iterations": total,
+                    "paper_total_iterations": 391,
+                }
+            )
+    fit = trajectories.height_fit(pd.DataFrame(rows))
+    # the closest total (392) did not converge everywhere: the best is chain at 0.92 m
+    best = fit.iloc[0]
+    assert (best.leg_frames, best.height_m) == ("chain", 0.92)
+    text = "\n".join(trajectories._height_section(pd.DataFrame(rows)))
+    assert "`chain` frames at 0.92 m" in text and "(59 of 60 converged)" in text
