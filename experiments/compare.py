@@ -33,8 +33,16 @@ TOL_M = 1e-6
 TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
-def steps(n_targets: int = 1000, n_hard: int = 200, solvers: tuple[str, ...] = SOLVERS) -> int:
-    return len(solvers) * (n_targets + len(HARD_SETS) * n_hard)
+LEG_FRAMES = ("chain", "paper")
+
+
+def steps(
+    n_targets: int = 1000,
+    n_hard: int = 200,
+    solvers: tuple[str, ...] = SOLVERS,
+    leg_frames: tuple[str, ...] = LEG_FRAMES,
+) -> int:
+    return len(leg_frames) * len(solvers) * (n_targets + len(HARD_SETS) * n_hard)
 
 
 def run(
@@ -44,17 +52,31 @@ def run(
     solvers: tuple[str, ...] = SOLVERS,
     tol_m: float = TOL_M,
     max_iter: int = 500,
+    leg_frames: tuple[str, ...] = LEG_FRAMES,
     robot: Robot | None = None,
     progress=None,
 ) -> dict:
-    """Solve seeded target sets with every solver; one row per (case, target, solver, start).
+    """Solve seeded target sets with every solver; one row per (model, case, target, solver,
+    start).
 
     Cases: ``random`` (``n_targets`` FK of admissible random configurations) from two
     starts, ``straight`` (the home configuration) and ``near`` (the true configuration plus
     uniform noise of +-0.1 rad, seeded); and each of :data:`HARD_SETS` (``n_hard`` targets)
-    from the straight start. ``progress`` is called after each target of each solver.
+    from the straight start. Under each leg-frame model in ``leg_frames`` (the robot's legs
+    and limits; each model draws its own targets, admissible under it, from the same seeds).
+    ``progress`` is called after each target of each solver.
     """
-    robot = Robot.paper() if robot is None else robot
+    base = Robot.paper() if robot is None else robot
+    rows = []
+    for model in leg_frames:
+        robot = base.with_leg_frames(model)
+        for case, P, N, starts in _cases(robot, n_targets, n_hard, seed):
+            _solve_set(robot, case, P, N, starts, solvers, tol_m, max_iter, rows, progress, model)
+    df = pd.DataFrame(rows)
+    return {"compare": df, "compare_summary": summary(df)}
+
+
+def _cases(robot: Robot, n_targets: int, n_hard: int, seed: int) -> list:
     q_true, positions, normals = random_targets(robot, n_targets, seed)
     cases = [
         (
@@ -67,14 +89,12 @@ def run(
     for k, (case, make) in enumerate(HARD_SETS.items()):
         q_hard, p_hard, n_hard_ = make(robot, n_hard, seed + 10 + k)
         cases.append((case, p_hard, n_hard_, {"straight": np.zeros_like(q_hard)}))
-    rows = []
-    for case, P, N, starts in cases:
-        _solve_set(robot, case, P, N, starts, solvers, tol_m, max_iter, rows, progress)
-    df = pd.DataFrame(rows)
-    return {"compare": df, "compare_summary": summary(df)}
+    return cases
 
 
-def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter, rows, progress):
+def _solve_set(
+    robot, case, positions, normals, starts, solvers, tol_m, max_iter, rows, progress, model
+):
     # One solver at a time over the whole set, as a user would run it: interleaving the
     # solvers target by target would time each with the caches the previous one left.
     targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
@@ -92,6 +112,7 @@ def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter
                 )
                 rows.append(
                     {
+                        "leg_frames": model,
                         "case": case,
                         "target_id": i,
                         "solver": solver,
@@ -113,7 +134,7 @@ def _solve_set(robot, case, positions, normals, starts, solvers, tol_m, max_iter
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Per (case, solver, start): success rate, time and iteration percentiles, errors."""
-    g = df.groupby(["case", "solver", "start"], sort=False)
+    g = df.groupby(["leg_frames", "case", "solver", "start"], sort=False)
 
     def q(col, p):
         return g[col].quantile(p)
@@ -153,16 +174,19 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
         f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
         "wall time of the solver call inside `solve`, without the framework's validation and "
         "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
-        "`hretr-bench run compare`.",
+        "`hretr-bench run compare`. Every set under each leg-frame model (`leg_frames`: "
+        "`chain`, the physical U-joint chain; `paper`, the frames of the paper's Table III), "
+        "each drawing its own admissible targets from the same seeds.",
         "",
-        "| case | solver | start | success | median time [ms] | p95 time [ms] "
+        "| leg frames | case | solver | start | success | median time [ms] | p95 time [ms] "
         "| median iterations | p95 iterations | median tip error [m] | p95 tip error [m] "
         "| max tip error [m] | results breaking a limit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in s.iterrows():
         lines.append(
-            f"| {r.case} | {r.solver} | {r.start} | {100 * r.success_rate:.1f} % "
+            f"| {r.leg_frames} | {r.case} | {r.solver} | {r.start} "
+            f"| {100 * r.success_rate:.1f} % "
             f"| {1e3 * r.median_time_s:.2f} | {1e3 * r.p95_time_s:.2f} "
             f"| {r.median_iterations:g} | {r.p95_iterations:g} "
             f"| {r.median_position_error_m:.2e} | {r.p95_position_error_m:.2e} "
@@ -176,11 +200,12 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
             + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in builds.items())
             + ".",
         ]
-    statuses = df.groupby(["case", "solver", "start"], sort=False)["status"].value_counts()
+    keys = ["leg_frames", "case", "solver", "start"]
+    statuses = df.groupby(keys, sort=False)["status"].value_counts()
     lines += [
         "",
         "Statuses: "
-        + "; ".join(f"{a}/{b}/{c} {d}: {k}" for (a, b, c, d), k in statuses.items())
+        + "; ".join(f"{m}/{a}/{b}/{c} {d}: {k}" for (m, a, b, c, d), k in statuses.items())
         + ".",
         "",
     ]
@@ -190,7 +215,8 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
 def figures(tables: dict, out_dir: Path) -> list[Path]:
     """Box plots of time and tip error on the random set, and a success-rate bar chart of
     every set, as PNG."""
-    df = tables["compare"]
+    every = tables["compare"]
+    df = every[every["leg_frames"] == "chain"] if "leg_frames" in every else every
     groups = list(df[df["case"] == "random"].groupby(["solver", "start"], sort=False))
     labels = [f"{a}\n{b}" for (a, b), _ in groups]
     paths = []
@@ -198,7 +224,7 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     axes[0].boxplot([1e3 * g["time_s"].to_numpy() for _, g in groups], showfliers=True)
     axes[0].set_yscale("log")
     axes[0].set_ylabel("time per solve [ms]")
-    axes[0].set_title("Time per solve (random targets)")
+    axes[0].set_title("Time per solve (random targets, chain leg frames)")
     floor = 1e-17
     axes[1].boxplot([np.maximum(g["position_error_m"].to_numpy(), floor) for _, g in groups])
     axes[1].set_yscale("log")
@@ -212,23 +238,29 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    cases = list(df.groupby(["case", "start"], sort=False).groups)
+    df = every
+    cases = list(df.groupby(["leg_frames", "case", "start"], sort=False).groups)
     solvers = list(dict.fromkeys(df["solver"]))
     width = 0.8 / len(solvers)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = plt.subplots(figsize=(4 + 1.6 * len(cases), 4))
     for k, solver in enumerate(solvers):
         rates = [
             100
-            * df[(df["case"] == c) & (df["start"] == s) & (df["solver"] == solver)][
-                "converged"
-            ].mean()
-            for c, s in cases
+            * df[
+                (df["leg_frames"] == m)
+                & (df["case"] == c)
+                & (df["start"] == s)
+                & (df["solver"] == solver)
+            ]["converged"].mean()
+            for m, c, s in cases
         ]
         x = np.arange(len(cases)) + (k - (len(solvers) - 1) / 2) * width
         bars = ax.bar(x, rates, width, color=f"C{k}", label=solver)
         for b, r in zip(bars, rates, strict=True):
             ax.text(b.get_x() + b.get_width() / 2, r + 1, f"{r:.0f}", ha="center", fontsize=7)
-    ax.set_xticks(range(len(cases)), [f"{c}\n({s} start)" for c, s in cases], fontsize=8)
+    ax.set_xticks(
+        range(len(cases)), [f"{c}\n({s} start)\n{m} frames" for m, c, s in cases], fontsize=8
+    )
     ax.set_ylim(0, 125)
     ax.set_ylabel("success rate [%]")
     ax.set_title("Targets solved (tip, normal and every limit confirmed)")

@@ -350,10 +350,12 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
             return 0, CONVERGED, history
     # the target relative to P1 = d_1 e_z
     dt0, dt1, dt2 = target[0], target[1], target[2] - params[0, D]
-    # a straight chain aimed along its own axis: start slightly bent (fabrik._collinear)
-    straight = True
+    # a straight chain aimed along its own axis: start slightly bent (fabrik._collinear),
+    # unless its tip is already on the target (only the normal to turn: no need to leave
+    # the line, and a bent start would have to re-stretch to full reach, 1/k slowly)
+    straight = err > tol
     a0, a1, a2 = Bs[0, 0, 2], Bs[0, 1, 2], Bs[0, 2, 2]
-    for k in range(n):
+    for k in range(n if straight else 0):
         c0 = Bs[k, 1, 2] * a2 - Bs[k, 2, 2] * a1
         c1 = Bs[k, 2, 2] * a0 - Bs[k, 0, 2] * a2
         c2 = Bs[k, 0, 2] * a1 - Bs[k, 1, 2] * a0

@@ -320,9 +320,10 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
     if err <= problem.tol_m and chain.normal_error() <= problem.normal_tol_rad:
         chain.q[:] = problem.q0
         return _output(chain, history, Status.CONVERGED, problem.target.position)
-    if _collinear(robot, problem.q0, chain.target):
+    if err > problem.tol_m and _collinear(robot, problem.q0, chain.target):
         # A straight chain aimed along its own axis cannot leave that line by Eq. (8)-(13)
-        # alone (every point stays on it); start from a slightly bent copy instead.
+        # alone (every point stays on it); start from a slightly bent copy instead. Not
+        # when its tip is already on the target: only the normal is to turn, on the line.
         chain = _Chain(problem, settings, problem.q0 + SYMMETRY_BREAK_RAD)
     best_err, since_best = err, 0
     status = Status.MAX_ITERATIONS

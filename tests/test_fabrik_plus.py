@@ -21,11 +21,9 @@ def test_every_trajectory_point_where_plain_fabrik_stalls(robot, tilt_deg):
     assert (plus.position_error_m <= 1e-4).all() and (plus.worst_margin >= -1e-12).all()
 
 
-@pytest.mark.parametrize(
-    "make", [near_full_reach_targets, normal_only_targets], ids=["near full reach", "normal"]
-)
-def test_the_sets_plain_fabrik_cannot_finish(robot, make):
-    _, positions, normals = make(robot, 15, seed=3)
+def test_the_set_plain_fabrik_cannot_finish(any_robot):
+    robot = any_robot
+    _, positions, normals = near_full_reach_targets(robot, 15, seed=3)
     for p, n in zip(positions, normals, strict=True):
         plain = solve(robot, Target(p, n), tol=1e-6)
         plus = solve(robot, Target(p, n), tol=1e-6, solver="fabrik-plus")
@@ -35,6 +33,19 @@ def test_the_sets_plain_fabrik_cannot_finish(robot, make):
         stages = plus.info["stages"]
         assert stages[0]["stage"] == "fabrik" and len(stages) >= 2
         assert sum(s["iterations"] for s in stages) == plus.iterations == len(plus.history)
+
+
+def test_plain_fabrik_turns_the_normal_with_the_tip_in_place(any_robot):
+    """From the straight start the tip is already on a normal-only target: FABRIK turns the
+    last module in one iteration, without bending the chain off its line."""
+    robot = any_robot
+    _, positions, normals = normal_only_targets(robot, 15, seed=3)
+    for p, n in zip(positions, normals, strict=True):
+        plain = solve(robot, Target(p, n), tol=1e-6)
+        assert plain.converged and plain.iterations == 1, plain
+        np.testing.assert_allclose(plain.q[:-2], 0.0, atol=1e-15)
+        plus = solve(robot, Target(p, n), tol=1e-6, solver="fabrik-plus")
+        np.testing.assert_array_equal(plus.q, plain.q)
 
 
 def test_a_target_plain_fabrik_solves_is_solved_the_same_way(robot):
