@@ -244,6 +244,8 @@ class Robot:
 
         The defaults are the paper's middle modules (sleeve and rod 0.142 m) with equal
         platform radii on both sides, so that a module can be repeated any number of times.
+        ``leg_frames`` is ``"chain"`` (physical, default) or ``"paper"``, as for
+        :meth:`paper`.
         """
         _refuse_unknown("Robot.uniform", unknown, cls.uniform)
         n_modules = as_count("n_modules", n_modules)
