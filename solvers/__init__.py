@@ -78,6 +78,32 @@ _BUILTIN = {
     "fabrik-plus": _Lazy(".fabrik_plus", "fabrik_plus_solve_problem", None, ("numba",), "numba"),
     "ipopt": _Lazy(".ipopt", "ipopt_solve_problem", None, ("casadi",), "casadi"),
 }
+# Outside IK libraries, each an optional extra (``solvers/peer_*.py``): judged like every
+# solver, but they know only the URDF's joint box of the mechanism's limits.
+_PEERS = {
+    "pink": _Lazy(
+        ".peer_pink", "pink_solve_problem", None, ("pink", "qpsolvers"), '"hretr-bench[pink]"'
+    ),
+    "pink-limits": _Lazy(
+        ".peer_pink",
+        "pink_limits_solve_problem",
+        None,
+        ("pink", "qpsolvers"),
+        '"hretr-bench[pink]"',
+    ),
+}
+_PEERS["ikpy"] = _Lazy(".peer_ikpy", "ikpy_solve_problem", None, ("ikpy",), '"hretr-bench[ikpy]"')
+_PEERS["trac-ik"] = _Lazy(
+    ".peer_tracik", "tracik_solve_problem", None, ("trac_ik", "pytracik"), '"hretr-bench[trac-ik]"'
+)
+_PEERS["rtb"] = _Lazy(
+    ".peer_rtb", "rtb_solve_problem", None, ("roboticstoolbox",), '"hretr-bench[rtb]"'
+)
+_PEERS["pybullet"] = _Lazy(
+    ".peer_pybullet", "pybullet_solve_problem", None, ("pybullet",), '"hretr-bench[pybullet]"'
+)
+_BUILTIN.update(_PEERS)
+PEERS = tuple(_PEERS)
 _REGISTRY: dict[str, Solver] = {}
 _MISSING: dict[str, str] = {}  # solver name -> why it is not available
 
@@ -162,11 +188,19 @@ def get(name: str) -> Solver:
     )
 
 
+def peers() -> list[str]:
+    """Names of the outside-library peers that can run here (a subset of
+    :func:`available`); the others are in :func:`unavailable` with their install line."""
+    return [name for name in available() if name in PEERS]
+
+
 __all__ = [
+    "PEERS",
     "Solver",
     "UnknownSolverError",
     "available",
     "get",
+    "peers",
     "register",
     "unavailable",
 ]

@@ -114,7 +114,7 @@ def test_the_largest_cap_allocates_only_what_the_iterations_use(robot, backend):
     assert slow.history[-1] <= 1e-7 < slow.history[-2]
 
 
-@pytest.mark.parametrize("name", solvers.available())
+@pytest.mark.parametrize("name", [n for n in solvers.available() if n not in solvers.PEERS])
 def test_a_one_module_trunk_turns_its_normal_in_place(name):
     # the tip of a one-module trunk is P1, fixed: only the normal can be asked for
     robot = Robot.uniform(1)

@@ -1,7 +1,9 @@
 """The contract every registered solver keeps, judged by the shared model.
 
-Parametrised over ``solvers.available()``: a solver added to the registry is held to the
-same targets, statuses and errors. Solver-specific behaviour lives in test_<solver>.py.
+Parametrised over ``solvers.available()`` less the outside-library peers (which know only
+the URDF's joint box and are held to their own contract in test_peers.py): a solver added
+to the registry is held to the same targets, statuses and errors. Solver-specific behaviour
+lives in test_<solver>.py.
 """
 
 import numpy as np
@@ -11,7 +13,7 @@ from hretr_bench import Status, Target, paper, solve, solve_batch, solvers
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
-SOLVERS = solvers.available()
+SOLVERS = [name for name in solvers.available() if name not in solvers.PEERS]
 # Fewest of the seeded random targets each solver must solve (measured: all 30 for each).
 MIN_SOLVED = {"fabrik": 29, "dls": 28, "ipopt": 30, "fabrik-plus": 30}
 

@@ -1,0 +1,123 @@
+"""pybullet's ``calculateInverseKinematics`` (damped least squares) as a peer: an optional
+extra.
+
+The robot's URDF is loaded into a headless pybullet client (``DIRECT``, fixed base) kept
+per robot. pybullet takes only a full pose, so the target normal comes with a rotation
+about it: the start's end frame turned by the smallest rotation onto the normal
+(:func:`solvers._peer.full_pose_rotation`). Each call starts from the joint state it is
+given (reset to the start), runs up to ``problem.max_iter`` of pybullet's iterations with
+``residualThreshold`` the problem's tolerance, and bounds the joints by the URDF's box
+(only with ``null_space=True``: pybullet's null-space form, ``lowerLimits`` ...
+``restPoses``). Its SDLS mode crashes on this chain; the default DLS mode is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hretr_bench.problem import Problem, settings_from_options
+from hretr_bench.result import SolverOutput
+from hretr_bench.solvers import _peer
+from hretr_bench.validation import as_flag
+
+with _peer.quiet():  # pybullet prints its build time on stdout when it loads
+    import pybullet
+
+
+@dataclass(frozen=True)
+class PybulletSettings:
+    """Settings of the pybullet peer.
+
+    Attributes:
+        null_space: Pass the URDF's joint box as pybullet's null-space limits (off by
+            default: with it, pybullet's answers stop 0.5-2 mm short here).
+        restarts: Seeded random starts in the joint box after the problem's start.
+        seed: Seed of those starts.
+    """
+
+    null_space: bool = False
+    restarts: int = 3
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "null_space", as_flag("null_space", self.null_space))
+        object.__setattr__(self, "restarts", _peer.as_restarts(self.restarts))
+        object.__setattr__(self, "seed", _peer.as_restarts(self.seed))
+
+
+class _Client:
+    """A headless pybullet client holding the robot; disconnected with it."""
+
+    def __init__(self, robot) -> None:
+        with _peer.quiet():  # pybullet's C++ prints its URDF warnings on the process's stdout
+            self.id = pybullet.connect(pybullet.DIRECT)
+            self.body = pybullet.loadURDF(
+                str(_peer.urdf_path(robot)), useFixedBase=True, physicsClientId=self.id
+            )
+        names = [
+            pybullet.getJointInfo(self.body, j, physicsClientId=self.id)[12].decode()
+            for j in range(pybullet.getNumJoints(self.body, physicsClientId=self.id))
+        ]
+        self.end = names.index(_peer.END_FRAME)
+        self.joints = list(range(robot.nq))  # the revolute joints come first, in q's order
+
+    def __del__(self) -> None:
+        try:
+            pybullet.disconnect(physicsClientId=self.id)
+        except Exception:  # noqa: BLE001 - the interpreter may be shutting down
+            pass
+
+
+def _xyzw(R: np.ndarray) -> list[float]:
+    """The quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    t = np.trace(R)
+    if t > 0:
+        s = 2.0 * np.sqrt(1.0 + t)
+        return [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4]
+    i = int(np.argmax(np.diag(R)))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+    q = np.empty(4)
+    q[i] = s / 4
+    q[j] = (R[j, i] + R[i, j]) / s
+    q[k] = (R[k, i] + R[i, k]) / s
+    q[3] = (R[k, j] - R[j, k]) / s
+    return q.tolist()
+
+
+def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with pybullet's IK; one call is one iteration here (it iterates inside it)."""
+    settings = settings_from_options(PybulletSettings, "pybullet", options)
+    robot, target = problem.robot, problem.target
+    client = robot.memo(("pybullet", "client"), lambda: _Client(robot))
+    rotation = _peer.full_pose_rotation(robot, problem.q0, target.normal)
+    lower, upper = robot.joint_limits()
+    extra = {}
+    if settings.null_space:
+        extra = {
+            "lowerLimits": lower.tolist(),
+            "upperLimits": upper.tolist(),
+            "jointRanges": (upper - lower).tolist(),
+            "restPoses": [0.0] * robot.nq,
+        }
+
+    def attempt(q_start):
+        for j, value in zip(client.joints, q_start, strict=True):
+            pybullet.resetJointState(client.body, j, float(value), physicsClientId=client.id)
+        q = pybullet.calculateInverseKinematics(
+            client.body,
+            client.end,
+            list(map(float, _peer.aim(problem))),
+            _xyzw(rotation) if target.normal is not None else None,
+            maxNumIterations=int(problem.max_iter),
+            residualThreshold=float(problem.tol_m),
+            physicsClientId=client.id,
+            **extra,
+        )
+        q = np.asarray(q, dtype=float)
+        return q, [_peer.errors(problem, q)[0]], True
+
+    info = {"peer": "pybullet", "full_pose": True}
+    return _peer.run_with_restarts(problem, attempt, settings.restarts, settings.seed, info)
