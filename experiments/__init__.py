@@ -40,6 +40,8 @@ class Experiment:
         quick: Keyword sizes of the quick run (seconds; no figures).
         timing: Its numbers are timings: ``reproduce --quick`` leaves it out (its quick
             version still runs with ``run NAME --quick``), and the golden test ignores it.
+        on_demand: It depends on optional extras (the peers): ``reproduce`` leaves it out,
+            so that a machine without them cannot overwrite its results; ``run NAME`` runs it.
     """
 
     name: str
@@ -47,6 +49,7 @@ class Experiment:
     full: dict = field(default_factory=dict)
     quick: dict = field(default_factory=dict)
     timing: bool = False
+    on_demand: bool = False
 
     def load(self):
         """The experiment's module."""
@@ -102,6 +105,14 @@ EXPERIMENTS: dict[str, Experiment] = {
             full={},
             quick={"modules": (6, 12), "n_targets": 3},
             timing=True,
+        ),
+        Experiment(
+            "peers",
+            "outside IK libraries (the installed extras) beside ours, judged alike",
+            full={"n_targets": 1000},
+            quick={"n_targets": 10},
+            timing=True,
+            on_demand=True,
         ),
     )
 }
@@ -184,9 +195,10 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
 
 
 def reproduce(out_dir="results", quick: bool = False, stream=None) -> list[Path]:
-    """Run every experiment (``quick``: the quick sizes of the non-timing ones) into
+    """Run every experiment but the on-demand ones (``quick``: the quick sizes of the
+    non-timing ones) into
     ``out_dir`` (``out_dir/quick`` when quick); returns the files written."""
-    chosen = [e for e in EXPERIMENTS.values() if not (quick and e.timing)]
+    chosen = [e for e in EXPERIMENTS.values() if not e.on_demand and not (quick and e.timing)]
     info = provenance()
     total = sum(e.load().steps(**e.size(quick)) for e in chosen)
     bar = Progress(total, stream)

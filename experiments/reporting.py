@@ -47,6 +47,8 @@ COLUMNS = {
     "refine": "FABRIK brackets the limit exactly after its Delta-theta steps",
     # the judged outcome of one solve
     "converged": "the shared model confirms tip, normal and (if enforced) every limit",
+    "reached": "tip and normal within tolerance by the shared FK, whatever the limits",
+    "worst_limit": "the limit broken most: kind, module, leg (a summary: the kind most often)",
     "status": "judged status: converged, infeasible, max_iterations, stalled, unreachable, failed",
     "iterations": "iterations the solver ran",
     "time_s": "wall time of the solver call, without the framework's judging [s]",
@@ -80,6 +82,7 @@ COLUMNS = {
     "n_converged": "of those, converged",
     "n_samples": "timed repetitions",
     "success_rate": "fraction converged",
+    "reached_rate": "fraction reached",
     "total_iterations": "iterations summed over the targets",
     "total_time_s": "time_s summed over the targets [s]",
     "median_time_s": "median time_s [s]",

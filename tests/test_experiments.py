@@ -1,6 +1,7 @@
 """The registry, the column vocabulary and the package's layering hold."""
 
 import ast
+import io
 import subprocess
 import sys
 from pathlib import Path
@@ -8,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from hretr_bench import experiments
+from hretr_bench import experiments, solvers
 from hretr_bench.experiments.reporting import COLUMNS, unknown_columns, write_tables
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -181,3 +182,17 @@ def test_the_package_face_loads_entry_points_and_subpackages_on_first_use(tmp_pa
     )
     assert proc.stdout.strip() == "[False, False] ['dls'] True True"
     assert "AttributeError: module 'hretr_bench' has no attribute 'no_such_name'" in proc.stderr
+
+
+def test_the_peers_experiment_runs_on_demand_only(tmp_path):
+    assert experiments.EXPERIMENTS["peers"].on_demand
+    paths = experiments.run("peers", tmp_path, quick=True, stream=io.StringIO())
+    names = sorted(p.name for p in paths)
+    assert names == ["peers.csv", "peers.md", "peers_summary.csv"]
+    df = pd.read_csv(tmp_path / "quick" / "peers.csv")
+    assert {"fabrik", "dls"} <= set(df["solver"]) and set(df["case"]) == {"table3", "random"}
+    assert (df["converged"] <= df["reached"]).all()  # converged is reached, every limit held
+    text = (tmp_path / "quick" / "peers.md").read_text()
+    for name in solvers.unavailable():
+        if name in solvers.PEERS:
+            assert f"`{name}`: " in text and "pip install" in text
