@@ -124,7 +124,7 @@ def _solve_set(
                         "build_time_s": float(res.info.get("build_time_s", 0.0)),
                         "position_error_m": res.position_error_m,
                         "normal_error_rad": res.normal_error_rad,
-                        "worst_margin": res.constraints.worst_margin,
+                        "worst_margin": res.worst_margin,
                         "constraints_ok": res.constraints_ok,
                     }
                 )

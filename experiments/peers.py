@@ -98,7 +98,7 @@ def run(
                     "time_s": res.time_s,
                     "position_error_m": res.position_error_m,
                     "normal_error_rad": res.normal_error_rad,
-                    "worst_margin": res.constraints.worst_margin,
+                    "worst_margin": res.worst_margin,
                     "worst_limit": _worst_limit(res),
                 }
             )

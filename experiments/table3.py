@@ -205,7 +205,7 @@ def run(
                         "time_s": t,
                         "position_error_m": res.position_error_m,
                         "normal_error_rad": res.normal_error_rad,
-                        "worst_margin": res.constraints.worst_margin,
+                        "worst_margin": res.worst_margin,
                     }
                     row |= _configuration_row(robot, res.q, k) | _paper_columns(k, *finest)
                     rows.append(
@@ -228,7 +228,7 @@ def run(
                     "status": str(res.status),
                     "converged": res.converged,
                     "iterations": res.iterations,
-                    "worst_margin": res.constraints.worst_margin,
+                    "worst_margin": res.worst_margin,
                 }
                 row |= _configuration_row(robot, res.q, k) | _paper_columns(k, *finest)
                 solver_rows.append(row | _errors(row))

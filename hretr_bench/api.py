@@ -10,8 +10,15 @@ from __future__ import annotations
 import time
 
 from hretr_bench import solvers
-from hretr_bench.problem import DEFAULT_MAX_ITER, DEFAULT_TOL_M, BatchProblem, Problem
+from hretr_bench.problem import (
+    DEFAULT_MAX_ITER,
+    DEFAULT_TOL_M,
+    BatchProblem,
+    Problem,
+    available_cores,
+)
 from hretr_bench.result import BatchResult, Result, judge, judge_batch
+from hretr_bench.validation import as_count
 
 
 def solve(
@@ -61,6 +68,7 @@ def solve_batch(
     normal_tol: float | None = None,
     chain: bool = False,
     solver: str = "fabrik",
+    workers: int | None = None,
     **options,
 ) -> BatchResult:
     """Solve N targets; judged like :func:`solve`, target by target, vectorised.
@@ -79,6 +87,9 @@ def solve_batch(
         chain: Solve the targets as a path: each after the first starts from the previous
             answer (the first from ``q0``), as the paper's trajectories do.
         solver: Registry name.
+        workers: Threads for FABRIK's compiled kernel (default: every core this process
+            may use); the answers do not depend on it. A path (``chain``) runs on one, and
+            solvers without a batch kernel solve one target at a time.
         **options: The solver's settings (for FABRIK, :class:`~hretr_bench.solvers.fabrik.
             FabrikSettings` fields; ``refine`` is not compiled and is refused here).
     """
@@ -87,6 +98,7 @@ def solve_batch(
         robot, positions, normals, tol, max_iter, q0, constraints, normal_tol, chain
     )
     start = time.perf_counter()
-    out = function.solve_batch(batch, **options)
+    out = function.solve_batch(batch, workers=workers, **options)
     elapsed = time.perf_counter() - start
-    return judge_batch(batch, out, solver=solver, time_s=elapsed)
+    threads = available_cores() if workers is None else as_count("workers", workers)
+    return judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)

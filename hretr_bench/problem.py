@@ -7,6 +7,7 @@ settings. Both are made through the same checks (:func:`_settings`), so that ``s
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -24,6 +25,12 @@ from hretr_bench.validation import (
 
 DEFAULT_TOL_M = 1e-6  # position tolerance epsilon [m]
 DEFAULT_MAX_ITER = 500  # iteration cap
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity mask where the OS has one): the
+    default thread count of a batch."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
 def _settings(robot, tol, max_iter, constraints, normal_tol) -> tuple[float, int, bool, float]:

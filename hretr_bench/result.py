@@ -12,6 +12,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -102,8 +103,13 @@ class Result:
         position_error_m: ||P_n - P_t|| [m] from Pinocchio FK.
         normal_error_rad: Angle between end normal and target normal [rad]; None if the
             target has no normal.
-        constraints: The shared evaluator's report for ``q``.
+        worst_margin: Smallest margin of every limit (``Robot.check(q).worst_margin``,
+            compiled: :mod:`hretr_bench.margins`) [rad or m]; < 0 where one breaks.
         info: Solver-specific details.
+        robot: The robot judged on (for :attr:`constraints`).
+
+    ``constraints``, the shared evaluator's full report (every value, margin and violation),
+    is built on first access: the judge needs only the worst margin.
     """
 
     solver: str
@@ -116,8 +122,9 @@ class Result:
     time_s: float
     position_error_m: float
     normal_error_rad: float | None
-    constraints: ConstraintReport
+    worst_margin: float
     info: dict = field(default_factory=dict)
+    robot: object = field(default=None, repr=False, compare=False)
 
     @property
     def converged(self) -> bool:
@@ -125,7 +132,15 @@ class Result:
 
     @property
     def constraints_ok(self) -> bool:
-        return self.constraints.ok
+        """Every limit holds (within the evaluator's round-off allowance)."""
+        return self.worst_margin >= -FEASIBLE_TOL
+
+    @cached_property
+    def constraints(self) -> ConstraintReport:
+        """The shared evaluator's report for ``q`` (``Robot.check``), built on first use."""
+        if self.robot is None:
+            raise ValueError("this Result was made without its robot: no constraint report")
+        return self.robot.check(self.q)
 
     def as_dict(self) -> dict:
         """JSON-able summary (SI units; ``q`` in radians in the robot's order)."""
@@ -180,7 +195,8 @@ class BatchResult:
 
 
 def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
-    """Judge a solver's answer to ``problem`` with Pinocchio FK and ``Robot.check``.
+    """Judge a solver's answer to ``problem`` with Pinocchio FK and the constraint
+    evaluator's worst margin (``Robot.check``'s, compiled; the full report on demand).
 
     The target counts as reached with the position within ``problem.tol_m`` and the normal
     (if any) within ``problem.normal_tol_rad``; the status follows :func:`decide_status`.
@@ -190,9 +206,10 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     points, normal = robot.forward(q)
     pos_err = math.hypot(*(points[-1] - target.position))  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
-    report = robot.check(q)
+    worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
     reached = pos_err <= problem.tol_m and (n_err is None or n_err <= problem.normal_tol_rad)
-    status = decide_status(reached, report.ok, problem.constraints, problem.unreachable, out.status)
+    feasible = worst >= -FEASIBLE_TOL
+    status = decide_status(reached, feasible, problem.constraints, problem.unreachable, out.status)
     return Result(
         solver=solver,
         status=status,
@@ -204,21 +221,49 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
         time_s=float(time_s),
         position_error_m=pos_err,
         normal_error_rad=n_err,
-        constraints=report,
+        worst_margin=worst,
         info=dict(out.info),
+        robot=robot,
     )
 
 
-def judge_batch(batch, out: BatchOutput, *, solver: str, time_s: float) -> BatchResult:
+def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
+    """Tips (N, 3), end normals (N, 3) and worst margins (N,) of the rows of Q."""
+    import numba  # noqa: PLC0415 - loaded with the compiled judge, not with the model
+
+    from hretr_bench.margins import judge_many  # noqa: PLC0415
+
+    N = Q.shape[0]
+    tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(workers, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        judge_many(Q, robot.twist_rotations, robot.params, tips, ends, worst)
+    finally:
+        numba.set_num_threads(threads)
+    return tips, ends, worst
+
+
+def _compiled_worst_margin():
+    """:func:`hretr_bench.margins.worst_margin`, imported on first use (it loads numba)."""
+    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - the model imports no numba
+
+    return worst_margin
+
+
+def judge_batch(
+    batch, out: BatchOutput, *, solver: str, time_s: float, workers: int = 1
+) -> BatchResult:
     """:func:`judge` for a :class:`~hretr_bench.problem.BatchProblem`, vectorised.
 
-    The tip and normal come from the robot's vectorised FK (:meth:`Robot.forward_many`,
-    tested equal to Pinocchio's) and the limits from its vectorised margins
-    (:meth:`Robot.worst_margins`, tested equal to ``Robot.check``).
+    The tip, normal and worst margin of every answer come from one compiled call
+    (:func:`hretr_bench.margins.judge_many`, on ``workers`` threads: the point chain of
+    :meth:`Robot.forward_many`, tested equal to Pinocchio's FK, and ``Robot.check``'s worst
+    margin, tested equal to it).
     """
     robot = batch.robot
-    Q = np.asarray(out.q, dtype=float)
-    tips, ends = robot.forward_many(Q)
+    Q = np.ascontiguousarray(out.q, dtype=float)
+    tips, ends, margins = _compiled_judge_many(robot, Q, workers)
     e = tips - batch.positions
     pos_err = np.hypot(np.hypot(e[:, 0], e[:, 1]), e[:, 2])  # no overflow for far targets
     if batch.normals is None:
@@ -227,7 +272,6 @@ def judge_batch(batch, out: BatchOutput, *, solver: str, time_s: float) -> Batch
     else:
         n_err = angle_between(ends, batch.normals)
         normal_ok = n_err <= batch.normal_tol_rad
-    margins = robot.worst_margins(Q)
     status = decide_status(
         (pos_err <= batch.tol_m) & normal_ok,
         margins >= -FEASIBLE_TOL,

@@ -2,10 +2,11 @@
 
 A solver module defines ``<name>_solve_problem(problem, **options) -> SolverOutput`` for one
 validated :class:`~hretr_bench.problem.Problem`, and may define
-``<name>_solve_batch(batch, **options) -> BatchOutput`` for a
-:class:`~hretr_bench.problem.BatchProblem`; without one, a batch is solved target by target
-through the one-target function (:meth:`Solver.solve_batch`). Unknown options raise
-``ValueError``. The framework, not the solver, judges the answer.
+``<name>_solve_batch(batch, workers=None, **options) -> BatchOutput`` for a
+:class:`~hretr_bench.problem.BatchProblem` (``workers``: the threads it may use); without
+one, a batch is solved target by target through the one-target function
+(:meth:`Solver.solve_batch`). Unknown options raise ``ValueError``. The framework, not
+the solver, judges the answer.
 
 Solver modules are imported on first use, so that importing the package does not load
 numba or CasADi. A solver whose dependency is missing is listed by :func:`unavailable` with
@@ -24,6 +25,7 @@ import numpy as np
 
 from hretr_bench.problem import BatchProblem, Problem
 from hretr_bench.result import BatchOutput, SolverOutput, Status
+from hretr_bench.validation import as_count
 
 SolveFunction = Callable[..., SolverOutput]
 BatchFunction = Callable[..., BatchOutput]
@@ -45,11 +47,16 @@ class Solver:
     def __call__(self, problem: Problem, **options) -> SolverOutput:
         return self.solve(problem, **options)
 
-    def solve_batch(self, batch: BatchProblem, **options) -> BatchOutput:
-        """Solve every target of ``batch``: the solver's batch function if it has one,
-        otherwise one target at a time (a path starting each from the previous answer)."""
+    def solve_batch(
+        self, batch: BatchProblem, workers: int | None = None, **options
+    ) -> BatchOutput:
+        """Solve every target of ``batch``: the solver's batch function if it has one (it
+        takes ``workers``, the threads to use; None: every core), otherwise one target at a
+        time in this thread (a path starting each from the previous answer)."""
         if self.batch is not None:
-            return self.batch(batch, **options)
+            return self.batch(batch, workers=workers, **options)
+        if workers is not None:
+            as_count("workers", workers)
         N = len(batch)
         Q = np.empty((N, batch.robot.nq))
         iterations = np.empty(N, dtype=np.int64)

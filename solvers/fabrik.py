@@ -28,12 +28,13 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba
 import numpy as np
 from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
-from hretr_bench.problem import BatchProblem, Problem, settings_from_options
+from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
 from hretr_bench.validation import as_choice, as_count, as_flag, as_positive
@@ -432,14 +433,18 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     )
 
 
-def fabrik_solve_batch(batch: BatchProblem, **options) -> BatchOutput:
+def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **options) -> BatchOutput:
     """Solve every target of ``batch`` with the compiled kernel (a path if ``batch.chain``).
 
     Args:
         batch: The validated batch.
+        workers: Threads to spread the targets over (numba's); None: every core this
+            process may use. A path (``batch.chain``) is solved in order on one. The answers
+            are the same whatever the count: each target is solved exactly as alone.
         **options: Fields of :class:`FabrikSettings` (``refine`` is not compiled and is
             refused; ``backend`` is ignored: a batch always runs the kernel).
     """
+    workers = _workers(workers)
     settings = _compiled_settings(options, "solve_batch")
     arrays, config = kernel_inputs(batch, settings)
     N = len(batch)
@@ -448,7 +453,39 @@ def fabrik_solve_batch(batch: BatchProblem, **options) -> BatchOutput:
     iterations = np.empty(N, dtype=np.int64)
     codes = np.empty(N, dtype=np.int64)
     positions = np.ascontiguousarray(geo.iteration_target(batch.positions, batch.robot.p1_m))
-    _kernel.fabrik_batch(
-        batch.q0, positions, normals, arrays, config, batch.chain, Q, iterations, codes
-    )
+    if batch.chain or workers == 1 or N < 2:
+        _kernel.fabrik_batch(
+            batch.q0, positions, normals, arrays, config, batch.chain, Q, iterations, codes
+        )
+    else:
+        threads = numba.get_num_threads()
+        numba.set_num_threads(workers)
+        try:  # a few chunks per thread, so that a slow run of targets does not hold one back
+            _kernel.fabrik_batch_parallel(
+                batch.q0,
+                positions,
+                normals,
+                arrays,
+                config,
+                Q,
+                iterations,
+                codes,
+                min(N, 4 * workers),
+            )
+        finally:
+            numba.set_num_threads(threads)
     return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])
+
+
+def _workers(workers) -> int:
+    """``workers`` as a thread count within numba's pool; None: every available core."""
+    limit = numba.config.NUMBA_NUM_THREADS
+    if workers is None:
+        return max(1, min(available_cores(), limit))
+    workers = as_count("workers", workers)
+    if workers > limit:
+        raise ValueError(
+            f"workers must be at most {limit} (numba's thread pool, NUMBA_NUM_THREADS), "
+            f"got {workers}"
+        )
+    return workers

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hretr_bench import Target, solve, solve_batch
+from hretr_bench import Robot, Target, solve, solve_batch
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 
@@ -84,3 +84,26 @@ def test_chained_batch_is_the_warm_started_path(robot):
         assert path.status[i] == one.status.value and path.iterations[i] == one.iterations
         np.testing.assert_allclose(path.q[i], one.q, atol=1e-12)
         q = one.q
+
+
+@pytest.mark.parametrize("leg_frames", ["chain", "paper"])
+def test_the_answers_do_not_depend_on_the_worker_count(leg_frames):
+    robot = Robot.paper(leg_frames=leg_frames)
+    q_true, positions, normals = random_targets(robot, 97, seed=12)  # not a multiple of 4
+    hard_p, hard_n = circle_path(7)
+    positions, normals = np.vstack([positions, hard_p]), np.vstack([normals, hard_n])
+    runs = [
+        solve_batch(robot, positions, normals, tol=1e-7, max_iter=300, workers=w)
+        for w in (1, 2, None)
+    ]
+    for other in runs[1:]:
+        np.testing.assert_array_equal(other.q, runs[0].q)
+        np.testing.assert_array_equal(other.iterations, runs[0].iterations)
+        np.testing.assert_array_equal(other.status, runs[0].status)
+    assert {"converged", "stalled"} <= set(runs[0].status)
+
+
+def test_bad_worker_counts_are_refused(robot):
+    for workers, solver in ((0, "fabrik"), (2.5, "fabrik"), ("2", "dls"), (10**6, "fabrik")):
+        with pytest.raises(ValueError, match="workers"):
+            solve_batch(robot, [[0.4, 0.4, 0.9]], workers=workers, solver=solver)

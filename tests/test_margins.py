@@ -1,0 +1,36 @@
+"""The compiled worst margin is Robot.check's, under both leg-frame models; the judged
+Result carries it and builds the full report only when asked."""
+
+import numpy as np
+import pytest
+
+from hretr_bench import Robot, Target, paper, solve
+from hretr_bench.margins import worst_margin
+from hretr_bench.targets import random_configurations
+
+
+@pytest.mark.parametrize("leg_frames", ["chain", "paper"])
+@pytest.mark.parametrize("make", [Robot.paper, lambda **kw: Robot.uniform(9, **kw)])
+def test_equal_to_check(make, leg_frames, rng):
+    robot = make(leg_frames=leg_frames)
+    Q = np.vstack(
+        [rng.uniform(-0.7, 0.7, (200, robot.nq)), random_configurations(robot, 20, seed=3)]
+    )
+    signs = set()
+    for q in Q:
+        compiled = worst_margin(q, robot.twist_rotations, robot.params)
+        assert compiled == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
+        signs.add(compiled >= 0)
+    assert signs == {True, False}  # both feasible and broken configurations
+
+
+def test_the_result_carries_the_margin_and_builds_the_report_on_demand(robot):
+    res = solve(robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), tol=1e-6)
+    assert "constraints" not in res.__dict__  # not built by the judge
+    report = res.constraints
+    assert res.worst_margin == pytest.approx(report.worst_margin, abs=1e-12)
+    assert res.constraints_ok == report.ok
+    assert res.constraints is report  # built once
+    broken = solve(robot, Target([0.4, 0.4, 0.9], [0, 0, 1]), tol=1e-6, variant="cone")
+    assert not broken.constraints_ok and broken.worst_margin < 0
+    assert broken.constraints.violations and not broken.constraints.ok
