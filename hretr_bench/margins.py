@@ -138,3 +138,41 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
     for i in range(3):
         normal[i] = R[i, 2]
     return worst
+
+
+@njit(cache=True)
+def _first_failing_bend(p, thetas, n_directions):
+    """Index of the first bend of ``thetas`` at which any of ``n_directions`` bend
+    directions breaks a leg limit (the margins of :func:`_module_worst`); -1 if none."""
+    M = np.empty((3, 3))
+    for t in range(thetas.shape[0]):
+        st, ct = math.sin(thetas[t]), math.cos(thetas[t])
+        for j in range(n_directions):
+            psi = 2.0 * math.pi * j / n_directions
+            lx, ly, lz = st * math.cos(psi), st * math.sin(psi), ct
+            # the U joint's Ry(phi_y) Rx(phi_x) with Ry Rx e_z = l, as the NumPy scan
+            a = math.atan2(lx, lz)
+            b = -math.asin(min(1.0, max(-1.0, ly)))
+            ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+            M[0, 0], M[0, 1], M[0, 2] = ca, sa * sb, sa * cb
+            M[1, 0], M[1, 1], M[1, 2] = 0.0, cb, -sb
+            M[2, 0], M[2, 1], M[2, 2] = -sa, ca * sb, ca * cb
+            if _module_worst(p, M) < 0.0:
+                return t
+    return -1
+
+
+def safe_bend(module) -> float:
+    """:func:`hretr_bench.constraints.safe_bend_rad`, compiled: the same grid of bends and
+    directions, scanned up to the first bend at which a direction fails."""
+    from hretr_bench import constraints  # noqa: PLC0415 - the grid's constants
+    from hretr_bench.parameters import module_row  # noqa: PLC0415
+
+    step, backoff = constraints.SAFE_BEND_STEP_RAD, constraints.SAFE_BEND_BACKOFF_RAD
+    theta = np.arange(0.0, module.theta_max_rad + backoff + step, step)
+    first = _first_failing_bend(
+        np.array(module_row(module, 0.0)), theta, constraints.SAFE_BEND_DIRECTIONS
+    )
+    if first < 0:
+        return float(module.theta_max_rad)
+    return float(max(0.0, theta[first] - step - backoff))

@@ -24,7 +24,6 @@ from hretr_bench.constraints import (
     FEASIBLE_TOL,
     ConstraintReport,
     evaluate,
-    safe_bend_rad,
     worst_margins_local,
     worst_margins_of_rotation,
 )
@@ -292,7 +291,11 @@ class Robot:
         """
         if self.leg_frames == "paper":
             return _read_only(np.zeros(self.n_modules))
-        return _read_only(np.array([safe_bend_rad(m) for m in self.modules]))
+        # the compiled scan (tests/test_margins.py: equal to safe_bend_rad), loaded here:
+        # only the compiled solvers ask for safe bends, and they load numba anyway
+        from hretr_bench.margins import safe_bend  # noqa: PLC0415
+
+        return _read_only(np.array([safe_bend(m) for m in self.modules]))
 
     @cached_property
     def params(self) -> np.ndarray:

@@ -30,7 +30,6 @@ from functools import lru_cache
 
 import numba
 import numpy as np
-from scipy.optimize import brentq
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
@@ -203,7 +202,10 @@ class _Chain:
             high, low = low, max(low - step, 0.0)
         if not self.settings.refine:
             return low
-        # margin(low) >= 0 > margin(high): the boundary lies between
+        # margin(low) >= 0 > margin(high): the boundary lies between. SciPy is imported
+        # here, not with the module: it would add 0.3 s to every start for this option.
+        from scipy.optimize import brentq  # noqa: PLC0415
+
         return brentq(margin_at, low, high, xtol=1e-15, rtol=1e-15) if high > low else low
 
     def _limit(self, k: int, fixed: np.ndarray, candidate: np.ndarray, frame_of) -> np.ndarray:

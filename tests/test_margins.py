@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot, Target, paper, solve
-from hretr_bench.margins import worst_margin
+from hretr_bench.constraints import safe_bend_rad
+from hretr_bench.margins import safe_bend, worst_margin
 from hretr_bench.targets import random_configurations
 
 
@@ -34,3 +35,19 @@ def test_the_result_carries_the_margin_and_builds_the_report_on_demand(robot):
     broken = solve(robot, Target([0.4, 0.4, 0.9], [0, 0, 1]), tol=1e-6, variant="cone")
     assert not broken.constraints_ok and broken.worst_margin < 0
     assert broken.constraints.violations and not broken.constraints.ok
+
+
+@pytest.mark.parametrize(
+    "robot_",
+    [
+        Robot.paper(),
+        Robot.uniform(2),
+        Robot.paper(theta_max_rad=0.3),
+        Robot.paper(leg_u_max_rad=0.2, spherical_max_rad=0.9),
+    ],
+    ids=["paper", "uniform", "tight-cone", "tight-legs"],
+)
+def test_the_compiled_safe_bend_is_the_numpy_scan(robot_):
+    bends = [safe_bend(m) for m in robot_.modules]
+    assert bends == [safe_bend_rad(m) for m in robot_.modules]
+    np.testing.assert_array_equal(robot_.safe_bends_rad, bends)
