@@ -96,6 +96,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                 "batch_targets": 200,
                 "trajectory_repeats": 1,
                 "trajectory_points": 12,
+                "process_repeats": 1,
             },
             timing=True,
         ),

@@ -9,6 +9,8 @@ FABRIK, and trajectory 1 as a whole (the paper's Table IV). Written to ``perf.cs
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -18,7 +20,7 @@ from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
 from hretr_bench.experiments.compare import TIMING_OPTIONS
 from hretr_bench.experiments.reporting import markdown_header
-from hretr_bench.problem import Problem
+from hretr_bench.problem import Problem, available_cores
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
@@ -44,6 +46,19 @@ def _times(fn, repeats: int) -> np.ndarray:
     return out
 
 
+def _process_times(repeats: int) -> np.ndarray:
+    """Wall times of ``hretr-bench solve --target 0.4 0.4 0.9`` as a fresh process (numba's
+    cache warm: the first run fills it)."""
+    argv = [sys.executable, "-m", "hretr_bench.cli", "solve", "--target", "0.4", "0.4", "0.9"]
+    subprocess.run(argv, capture_output=True, check=False)
+    out = np.empty(max(repeats, 1))
+    for i in range(out.size):
+        start = time.perf_counter()
+        subprocess.run(argv, capture_output=True, check=False)
+        out[i] = time.perf_counter() - start
+    return out
+
+
 def steps(**_) -> int:
     return 1
 
@@ -55,6 +70,7 @@ def run(
     batch_targets: int = 20000,
     trajectory_repeats: int = 3,
     trajectory_points: int = 60,
+    process_repeats: int = 5,
     tol_m: float = 1e-4,
     robot: Robot | None = None,
     progress=None,
@@ -123,24 +139,52 @@ def run(
                 success_rate=ok / count,
             )
 
+    for name in solvers.peers():  # the outside libraries installed here, same targets
+        solver_of[name] = name
+        solve(robot, targets[0], solver=name, tol=tol_m)
+        times, ok = [], 0
+        for t in targets:
+            start = time.perf_counter()
+            res = solve(robot, t, solver=name, tol=tol_m)
+            times.append(time.perf_counter() - start)
+            ok += res.converged
+        add("random targets solve()", name, np.array(times), success_rate=ok / len(targets))
+
+    add("command line: hretr-bench solve, a process", "fabrik", _process_times(process_repeats))
+
     fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
     r = solve(fresh, table3, solver="ipopt", tol=tol_m)
     add("ipopt build (once)", "ipopt", np.array([r.info["build_time_s"]]))
 
     _, bp, bn = random_targets(robot, batch_targets, seed + 1)
-    solve_batch(robot, bp[:10], bn[:10], tol=tol_m)
-    for case, constraints in (("batch, per target", True), ("batch, limits off", False)):
-        runs = [solve_batch(robot, bp, bn, tol=tol_m, constraints=constraints) for _ in range(3)]
-        batch_s = np.array([run.time_s for run in runs])
-        add(
-            case,
-            "fabrik",
-            batch_s / batch_targets,
-            throughput_per_s=batch_targets / float(np.median(batch_s)),
-            time_per_iteration_s=float(np.median(batch_s)) / int(runs[0].iterations.sum()),
-            success_rate=float(runs[0].converged.mean()),
-            median_iterations=float(np.median(runs[0].iterations)),
-        )
+    cores = available_cores()
+    for workers in sorted({1, cores}):
+        solve_batch(robot, bp[:10], bn[:10], tol=tol_m, workers=workers)  # warm-up
+        for constraints in (True, False):
+            runs, walls = [], []
+            for _ in range(3):
+                start = time.perf_counter()  # the whole call: the kernel and the judge
+                runs.append(
+                    solve_batch(robot, bp, bn, tol=tol_m, constraints=constraints, workers=workers)
+                )
+                walls.append(time.perf_counter() - start)
+            kernel_s = np.array([run.time_s for run in runs])
+            wall_s = np.array(walls)
+            kind = "" if constraints else ", limits off"
+            for case, times in (
+                (f"batch judged{kind}, {workers} worker(s)", wall_s),
+                (f"batch kernel only{kind}, {workers} worker(s)", kernel_s),
+            ):
+                add(
+                    case,
+                    "fabrik",
+                    times / batch_targets,
+                    throughput_per_s=batch_targets / float(np.median(times)),
+                    time_per_iteration_s=float(np.median(times)) / int(runs[0].iterations.sum()),
+                    success_rate=float(runs[0].converged.mean()),
+                    median_iterations=float(np.median(runs[0].iterations)),
+                    workers=workers,
+                )
 
     tp, tn = circle_path(trajectory_points)
     path_case = f"trajectory 1 ({trajectory_points} points)"
@@ -184,15 +228,18 @@ def run(
     return {"perf": df}
 
 
-# The goals set for this report: (case, run) -> (median at most [s], as stated).
+# The goals set for this report (issue table): (case, run) -> (median at most [s], as stated).
 TARGETS = {
-    ("table3 solver call", "fabrik"): (20e-6, "<= 20 us per call"),
-    ("batch, per target", "fabrik"): (5e-6, ">= 200,000 targets/s"),
+    ("table3 solver call", "fabrik"): (15e-6, "<= 15 us per call"),
+    ("table3 solve()", "fabrik"): (40e-6, "<= 40 us per solve()"),
     ("trajectory 1 (60 points), kernel only", "fabrik"): (2e-3, "<= 2 ms per path"),
-    ("random targets solve(), warm start", "ipopt"): (5e-3, "<= 5 ms per solve"),
-    ("random targets solve(), warm start", "dls"): (1e-3, "<= 1 ms per solve"),
-    ("random targets solve()", "dls"): (1e-3, "<= 1 ms per solve"),
+    ("random targets solve()", "ipopt"): (5e-3, "<= 5 ms per solve"),
+    ("random targets solve(), warm start", "ipopt"): (3e-3, "<= 3 ms per solve"),
+    ("random targets solve()", "dls"): (0.25e-3, "<= 0.25 ms per solve"),
+    ("command line: hretr-bench solve, a process", "fabrik"): (0.5, "<= 0.5 s"),
 }
+BATCH_GOAL_PER_S = 200_000  # judged targets/s on every core
+EFFICIENCY_GOAL = 0.8
 
 
 def report(tables: dict, info: dict) -> str:
@@ -201,7 +248,9 @@ def report(tables: dict, info: dict) -> str:
     lines += [
         "Wall times from Python on the machine above, warm-up excluded; tolerance 0.1 mm. "
         "`solver call` is the solver function alone; `solve()` adds the framework's "
-        "validation and judging (Pinocchio FK and `Robot.check`). `fabrik` is the compiled "
+        "validation and judging (Pinocchio FK of the tip and the compiled worst margin of "
+        "`Robot.check`). `batch judged` is the whole `solve_batch` call, `kernel only` its "
+        "solver part, on one worker and on every core. `fabrik` is the compiled "
         "kernel, `fabrik-reference` the plain implementation it is tested against. Random "
         "targets start straight, or with `warm start` from a seeded start near the answer "
         "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. The "
@@ -232,8 +281,60 @@ def report(tables: dict, info: dict) -> str:
             f"| {r['case']} | {r['run']} | {_fmt(r['median_time_s'])} | {_fmt(r['p95_time_s'])} "
             f"| {r['ratio_to_fabrik']:.2f} | {its} | {rate} | {note} |"
         )
-    lines.append("")
+    lines += ["", *_ratios(df), ""]
     return "\n".join(lines)
+
+
+def _median(df: pd.DataFrame, case: str, run: str) -> float:
+    rows = df[(df["case"] == case) & (df["run"] == run)]
+    return float(rows["median_time_s"].iloc[0]) if len(rows) else float("nan")
+
+
+def _ratios(df: pd.DataFrame) -> list[str]:
+    """The ratios that matter, from this run's rows."""
+    lines = ["## Ratios, this run", ""]
+    case = "random targets solve()"
+    fabrik = _median(df, case, "fabrik")
+    for other in ("ipopt", "dls", "fabrik-plus"):
+        lines.append(
+            f"- {case}: {other} takes {_median(df, case, other) / fabrik:.1f} times FABRIK's "
+            "median."
+        )
+    call, whole = (
+        _median(df, "table3 solver call", "fabrik"),
+        _median(df, "table3 solve()", "fabrik"),
+    )
+    lines.append(
+        f"- Table III: the whole `solve()` takes {whole / call:.1f} times the solver call "
+        f"({_fmt(whole)} against {_fmt(call)}): validation, Pinocchio FK of the tip and the "
+        "compiled worst margin."
+    )
+    batch = df[df["case"].str.match(r"^batch judged, \d+ worker")].sort_values("workers")
+    if len(batch):
+        one = float(batch["throughput_per_s"].iloc[0])
+        for r in batch.itertuples():
+            efficiency = r.throughput_per_s / (one * r.workers)
+            lines.append(
+                f"- Batch, judged: {r.throughput_per_s:,.0f} targets/s on {int(r.workers)} "
+                f"worker(s), parallel efficiency {100 * efficiency:.0f} %."
+            )
+        best = batch.iloc[-1]
+        efficiency = best.throughput_per_s / (one * best.workers)
+        met = best.throughput_per_s >= BATCH_GOAL_PER_S and efficiency >= EFFICIENCY_GOAL
+        lines.append(
+            f"- Goal: >= {BATCH_GOAL_PER_S:,} judged targets/s on every core at >= "
+            f"{100 * EFFICIENCY_GOAL:.0f} % efficiency: {'met' if met else 'not met'}."
+        )
+    peers = [r for r in df[df["case"] == case]["run"] if r in solvers.PEERS]
+    if peers:
+        fastest = min(peers, key=lambda r: _median(df, case, r))
+        lines.append(
+            f"- The fastest outside library here, `{fastest}`, takes "
+            f"{_median(df, case, fastest) / fabrik:.1f} times FABRIK's median through `solve()`."
+        )
+    else:
+        lines.append('- No outside library is installed here (`pip install -e ".[peers]"`).')
+    return lines
 
 
 def _fmt(seconds: float) -> str:

@@ -98,6 +98,7 @@ COLUMNS = {
     "median_time_per_iteration_s": "median of time_s / iterations [s]",
     "time_per_iteration_s": "time per iteration [s]",
     "throughput_per_s": "targets solved per second",
+    "workers": "threads a batch ran on",
     "ratio_to_fabrik": "median time over FABRIK's in the same case",
     "warm_up_s": "first call, compilation or build included [s]",
 }

@@ -119,10 +119,15 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
         U[1, 0], U[1, 1], U[1, 2] = 0.0, cb, -sb
         U[2, 0], U[2, 1], U[2, 2] = -sa, ca * sb, ca * cb
         worst = min(worst, p[THETA_MAX] - math.acos(min(1.0, max(-1.0, ca * cb))))
-        B[:, :] = R @ twist_R[k]
-        R[:, :] = B @ U
+        # B = R twist_k (a turn about z), then R = B U: in place, without temporaries
+        c, s = twist_R[k, 0, 0], twist_R[k, 1, 0]
         for i in range(3):
+            r0, r1 = R[i, 0], R[i, 1]
+            B[i, 0], B[i, 1], B[i, 2] = r0 * c + r1 * s, r1 * c - r0 * s, R[i, 2]
             tip[i] += p[D] * B[i, 2]
+        for i in range(3):
+            for j in range(3):
+                R[i, j] = B[i, 0] * U[0, j] + B[i, 1] * U[1, j] + B[i, 2] * U[2, j]
         if p[PAPER_FRAMES] == 0.0:
             worst = min(worst, _module_worst(p, U))
             continue

@@ -74,7 +74,7 @@ def decide_status(reached, feasible, constraints: bool, unreachable, own):
     (``max_iterations``, ``stalled``, ``failed``; a solver's claim of ``converged`` that the
     model does not confirm counts as ``max_iterations``).
     """
-    if np.ndim(reached) == 0 and np.ndim(own) == 0:  # one answer, without array overhead
+    if not isinstance(reached, np.ndarray) and not isinstance(own, np.ndarray):  # one answer
         if reached:
             return Status.INFEASIBLE if constraints and not feasible else Status.CONVERGED
         if unreachable:
@@ -95,7 +95,6 @@ class Result:
         solver: Registry name of the solver.
         status: See :class:`Status`.
         q: Joint angles [rad], (2n,), in the robot's order.
-        points: Centres P0..Pn from Pinocchio FK [m], (n+1, 3).
         normal: End normal from Pinocchio FK, (3,).
         iterations: Iterations the solver ran.
         history: Position error after each iteration [m].
@@ -109,13 +108,13 @@ class Result:
         robot: The robot judged on (for :attr:`constraints`).
 
     ``constraints``, the shared evaluator's full report (every value, margin and violation),
-    is built on first access: the judge needs only the worst margin.
+    and ``points``, the centres P0..Pn from Pinocchio FK [m] (n+1, 3), are built on first
+    access: the judge needs only the tip, the end normal and the worst margin.
     """
 
     solver: str
     status: Status
     q: np.ndarray
-    points: np.ndarray
     normal: np.ndarray
     iterations: int
     history: np.ndarray
@@ -134,6 +133,13 @@ class Result:
     def constraints_ok(self) -> bool:
         """Every limit holds (within the evaluator's round-off allowance)."""
         return self.worst_margin >= -FEASIBLE_TOL
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        """Centres P0..Pn from Pinocchio FK [m], (n+1, 3), computed on first use."""
+        if self.robot is None:
+            raise ValueError("this Result was made without its robot: no centres")
+        return self.robot.forward(self.q)[0]
 
     @cached_property
     def constraints(self) -> ConstraintReport:
@@ -203,8 +209,9 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     """
     robot, target = problem.robot, problem.target
     q = robot.validate_q(out.q)
-    points, normal = robot.forward(q)
-    pos_err = math.hypot(*(points[-1] - target.position))  # no overflow for far targets
+    tip, normal = robot.end_pose(q)
+    e = tip - target.position
+    pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
     worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
     reached = pos_err <= problem.tol_m and (n_err is None or n_err <= problem.normal_tol_rad)
@@ -214,7 +221,6 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
         solver=solver,
         status=status,
         q=q,
-        points=points,
         normal=normal,
         iterations=int(out.iterations),
         history=np.asarray(out.history, dtype=float),
@@ -244,11 +250,16 @@ def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
     return tips, ends, worst
 
 
+_WORST_MARGIN = []
+
+
 def _compiled_worst_margin():
     """:func:`hretr_bench.margins.worst_margin`, imported on first use (it loads numba)."""
-    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - the model imports no numba
+    if not _WORST_MARGIN:
+        from hretr_bench.margins import worst_margin  # noqa: PLC0415 - the model has no numba
 
-    return worst_margin
+        _WORST_MARGIN.append(worst_margin)
+    return _WORST_MARGIN[0]
 
 
 def judge_batch(

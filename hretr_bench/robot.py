@@ -388,6 +388,13 @@ class Robot:
         normal = self.data.oMf[self.end_frame_id].rotation[:, 2].copy()
         return points, normal
 
+    def end_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio forward kinematics of the tip alone: P_n [m] (3,) and end normal (3,)."""
+        q = self.validate_q(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        M = pin.updateFramePlacement(self.model, self.data, self.end_frame_id)
+        return M.translation.copy(), M.rotation[:, 2].copy()
+
     def forward_many(self, Q) -> tuple[np.ndarray, np.ndarray]:
         """Tip positions (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n).
 

@@ -29,6 +29,14 @@ def _float_array(name: str, value, expected: str) -> np.ndarray:
 
 def as_vector(name: str, value, size: int) -> np.ndarray:
     """``value`` as a finite float array of shape (size,), or ``ValueError`` naming ``name``."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (size,)
+        and math.isfinite(float(value.sum()))
+    ):  # the common case, a solver's answer: one check (a sum is finite iff every entry is,
+        # barring an overflow of finite entries, which the full check below then names)
+        return value
     arr = _float_array(name, value, f"{size} numbers")
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
