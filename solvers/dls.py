@@ -8,7 +8,9 @@ weighted by a length (the last link by default) so that both parts are in metres
 Each iteration solves ``(J^T J + lambda I) dq = J^T e`` with the error-dependent damping
 of Sugihara (2011), ``lambda = damping * ||e||^2 + damping_bias``, scaled up by 10 when a
 step does not reduce the error and back down when it does (the Levenberg-Marquardt trust
-rule). Steps are applied with ``pin.integrate``.
+rule). Steps are applied with ``pin.integrate``. Pinocchio runs once per iteration: one
+``computeJointJacobians`` pass gives the trial point's FK and, if it is accepted, its
+Jacobian; a rejected step keeps the accepted point's.
 
 Limits: with constraints on, a step is projected module by module, from the base. Each
 module's limits (central U-joint cone, leg stroke, leg U joints, spherical joints) depend
@@ -85,9 +87,10 @@ class _Task:
         self.w = settings.normal_weight_m or float(self.robot.link_lengths_m[-1])
 
     def errors(self, q: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """Task error vector, tip position error [m], normal error [rad]."""
-        pin.framesForwardKinematics(self.model, self.data, q)
-        M = self.data.oMf[self.frame]
+        """Task error vector, tip position error [m], normal error [rad]. One Pinocchio pass
+        computes the FK and the joint Jacobians at q; :meth:`jacobian` reads them."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        M = pin.updateFramePlacement(self.model, self.data, self.frame)
         e_p = self.p_t - M.translation
         if self.n_t is None:
             return e_p, math.sqrt(float(e_p @ e_p)), 0.0
@@ -105,8 +108,8 @@ class _Task:
         return e, math.sqrt(float(e_p @ e_p)), angle
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Jacobian of the task at q (after ``errors(q)``)."""
-        J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+        """Jacobian of the task at q, from the joint Jacobians of the last ``errors(q)``."""
+        J = pin.getFrameJacobian(self.model, self.data, self.frame, pin.LOCAL_WORLD_ALIGNED)
         if self.n_t is None:
             return J[:3]
         return np.vstack([J[:3], self.w * (self.T @ J[3:])])
@@ -142,8 +145,9 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     if pos_err <= problem.tol_m and n_err <= problem.normal_tol_rad:
         status = Status.CONVERGED
     else:
+        J = task.jacobian(q)  # the Jacobian and normal basis of the accepted point
+        basis = getattr(task, "T", None)
         for _ in range(problem.max_iter):
-            J = task.jacobian(q)
             lam = scale * (settings.damping * cost + settings.damping_bias)
             dq = np.linalg.solve(J.T @ J + lam * np.eye(nq), J.T @ e)
             biggest = float(np.max(np.abs(dq)))
@@ -156,10 +160,12 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
             cost_try = float(e_try @ e_try)
             if cost_try < cost:
                 q, e, cost, pos_err, n_err = q_try, e_try, cost_try, pos_try, n_try
+                J = task.jacobian(q)  # from the same Pinocchio pass as the errors
+                basis = getattr(task, "T", None)
                 scale = max(scale / 10.0, 1.0)
                 since_best = 0
             else:
-                task.errors(q)  # restore the basis of the accepted point
+                task.T = basis  # the accepted point's basis: its J and e still hold
                 scale *= 10.0
                 since_best += 1
             history.append(pos_err)
