@@ -3,8 +3,8 @@
 Layers, bottom up; each imports only those below it:
 
 1. the model -- :class:`Robot` and :class:`Module` (``robot``), ``geometry``,
-   ``constraints``, ``parameters``, ``urdf``, ``paper``, ``validation``, and the problem
-   generators of ``targets``;
+   ``constraints`` (with ``margins``, its compiled worst margin), ``parameters``, ``urdf``,
+   ``paper``, ``validation``, and the problem generators of ``targets``;
 2. the records -- :class:`Target`, :class:`Problem`, :class:`BatchProblem` (``target``,
    ``problem``) and :class:`Result`, :class:`BatchResult` with the judges (``result``);
 3. the solvers -- ``hretr_bench.solvers``, one module per solver behind one registry;

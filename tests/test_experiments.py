@@ -59,7 +59,7 @@ def test_the_writer_refuses_a_column_outside_the_vocabulary(tmp_path):
 # ---------------------------------------------------------------------- layering
 # Each layer imports only from itself and the layers below it.
 LAYERS = {
-    "model": 0,  # robot, geometry, constraints, parameters, urdf, paper, validation, targets
+    "model": 0,  # every other module of hretr_bench/: robot, geometry, margins, targets, ...
     "records": 1,  # target, problem, result, and the package's face (hretr_bench/__init__)
     "solvers": 2,
     "entry points": 3,
