@@ -131,7 +131,7 @@ def mechanism_margins(robot, Q) -> np.ndarray:
 
 
 def run_with_restarts(problem: Problem, attempt, restarts: int, seed: int, info: dict):
-    """Call ``attempt(q_start) -> (q, steps, errors_after_each_step, library_ok)`` from each
+    """Call ``attempt(q_start) -> (q, tip errors after each step, library_ok)`` from each
     start until one reaches the target; the best answer (smallest tip error plus the last
     link times the normal error) otherwise. Returns the :class:`SolverOutput`."""
     robot = problem.robot

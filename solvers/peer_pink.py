@@ -158,7 +158,8 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
                 break
             if np.max(np.abs(velocity * settings.dt)) < 1e-12:
                 break
-        return configuration.q.copy(), errors, library_ok
+        q = configuration.q.copy()
+        return q, errors or [_peer.errors(problem, q)[0]], library_ok  # at least one entry
 
     info = {"peer": "pink", "qp_solver": qp, "mechanism_limits": settings.mechanism_limits}
     return _peer.run_with_restarts(problem, attempt, settings.restarts, settings.seed, info)

@@ -61,7 +61,8 @@ def _robot(robot):
 
 
 def rtb_solve_problem(problem: Problem, **options) -> SolverOutput:
-    """Solve with ``ik_LM`` (one call; its iterations summed over its searches)."""
+    """Solve with ``ik_LM``: one call is one iteration here (its own iterations, summed
+    over its searches, are ``info["rtb_iterations"]``)."""
     settings = settings_from_options(RtbSettings, "rtb", options)
     robot, target = problem.robot, problem.target
     model = _robot(robot)
@@ -86,9 +87,13 @@ def rtb_solve_problem(problem: Problem, **options) -> SolverOutput:
         method=settings.method,
     )
     q = np.asarray(solution.q, dtype=float).reshape(-1)
-    success, iterations = bool(np.all(solution.success)), int(np.sum(solution.iterations))
-    info = {"peer": "rtb", "library_ok": success, "searches": int(np.sum(solution.searches))}
+    success = bool(np.all(solution.success))
+    info = {
+        "peer": "rtb",
+        "library_ok": success,
+        "rtb_iterations": int(np.sum(solution.iterations)),
+        "searches": int(np.sum(solution.searches)),
+    }
+    # one library call, one entry of history (its own iterations are in info)
     error = _peer.errors(problem, q)[0]
-    steps = max(int(iterations), 1)
-    out = _peer.run_with_restarts(problem, lambda _: (q, [error] * steps, success), 0, 0, info)
-    return out
+    return _peer.run_with_restarts(problem, lambda _: (q, [error], success), 0, 0, info)
