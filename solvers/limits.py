@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from hretr_bench.geometry import LEG_ANGLES_RAD
+from hretr_bench.margins import normal_frame
 from hretr_bench.parameters import (
     COS_GAMMA0,
     COS_S_MAX,
@@ -95,19 +96,6 @@ def legs_fit(k, lx, ly, lz, params, rules):
 
 
 @njit(cache=True, inline="always")
-def _normal_frame(n0, n1, n2):
-    """A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y) of a unit normal, from ratios of its
-    components (geometry.normal_frames): rows (a00, a01, a02, a10, ..., a22)."""
-    cx = math.sqrt(n0 * n0 + n2 * n2)
-    if cx > 0.0:
-        cy, sy = n2 / cx, n0 / cx
-    else:  # atan2(0, 0) = 0
-        cy, sy = 1.0, 0.0
-    sx = -n1
-    return cy, sy * sx, n0, 0.0, cx, n1, -sy, cy * sx, n2
-
-
-@njit(cache=True, inline="always")
 def legs_fit_paper(k, b0, b1, b2, m0, m1, m2, params, rules):
     """Whether module k's enforced leg rules hold under the ``"paper"`` leg frames.
 
@@ -115,8 +103,8 @@ def legs_fit_paper(k, b0, b1, b2, m0, m1, m2, params, rules):
     leg frames are A(b) Rz(tau_k) and A(m) Rz(tau_k), so the moving one relative to the base
     one is M = Rz(-tau) A(b)^T A(m) Rz(tau) (geometry.paper_relative_rotations).
     """
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = _normal_frame(b0, b1, b2)
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _normal_frame(m0, m1, m2)
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = normal_frame(b0, b1, b2)
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = normal_frame(m0, m1, m2)
     # G = A(b)^T A(m)
     g00 = a00 * c00 + a10 * c10 + a20 * c20
     g01 = a00 * c01 + a10 * c11 + a20 * c21
