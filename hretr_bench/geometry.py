@@ -300,9 +300,11 @@ def angle_between(a, b):
     atan2 of |a x b| and a.b stays accurate for tiny angles, where acos does not.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.ndim == 1 and b.ndim == 1:  # one pair: the same formula without array overhead
-        c = cross3(a, b)
-        return math.atan2(math.sqrt(float(c @ c)), float(a @ b))
+    if a.ndim == 1 and b.ndim == 1:  # one pair: the same formula in floats, no arrays
+        a0, a1, a2 = a.tolist()
+        b0, b1, b2 = b.tolist()
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        return math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a0 * b0 + a1 * b1 + a2 * b2)
     cross = np.cross(a, b)
     return np.arctan2(np.sqrt(np.sum(cross * cross, axis=-1)), np.sum(a * b, axis=-1))
 

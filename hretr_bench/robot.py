@@ -330,12 +330,12 @@ class Robot:
             return value
 
     # ------------------------------------------------------------------ basics
-    @property
+    @cached_property
     def reach_m(self) -> float:
         """Largest distance from P1 the tip can have: links 2..n end to end (Eq. 6)."""
         return float(self.link_lengths_m[1:].sum())
 
-    @property
+    @cached_property
     def reach_allowance_m(self) -> float:
         """Round-off allowance on the reach [m]: 16 ulp of the reach per module.
 
@@ -350,11 +350,15 @@ class Robot:
         Decided here once for every solver, with :attr:`reach_allowance_m`. ``positions`` is
         (3,) (returns a bool) or (N, 3) (returns (N,) bools).
         """
-        limit = self.reach_m + self.reach_allowance_m
+        limit = self._reach_limit_m
         offset = np.asarray(positions, dtype=float) - self.p1_m
         if offset.ndim == 1:
             return math.hypot(offset[0], offset[1], offset[2]) > limit
         return geo.norm3(offset) > limit
+
+    @cached_property
+    def _reach_limit_m(self) -> float:
+        return self.reach_m + self.reach_allowance_m
 
     @cached_property
     def p1_m(self) -> np.ndarray:
