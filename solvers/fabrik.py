@@ -365,6 +365,7 @@ _KERNEL_STATUS = np.empty(3, dtype="<U14")
 _KERNEL_STATUS[_kernel.CONVERGED] = Status.CONVERGED.value
 _KERNEL_STATUS[_kernel.MAX_ITERATIONS] = Status.MAX_ITERATIONS.value
 _KERNEL_STATUS[_kernel.STALLED] = Status.STALLED.value
+_CODE_STATUS = tuple(Status(value) for value in _KERNEL_STATUS)  # the same, as Status
 
 
 @lru_cache(maxsize=64)
@@ -430,7 +431,7 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
         q=q,
         iterations=int(iterations),
         history=history,
-        status=Status(_KERNEL_STATUS[code]),
+        status=_CODE_STATUS[code],
         info={"variant": settings.variant},
     )
 
