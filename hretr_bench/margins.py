@@ -13,8 +13,10 @@ Imported on first use by the judge, so that importing the model does not load nu
 
 from __future__ import annotations
 
+import contextlib
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -34,6 +36,19 @@ from hretr_bench.parameters import (
     U_MAX,
     D,
 )
+
+
+@contextlib.contextmanager
+def numba_threads(count: int):
+    """Run the block on ``count`` of numba's threads (within its pool), then restore the
+    count it had: the one place the batch's worker count is applied."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
 
 _COS_BETA = np.cos(LEG_ANGLES_RAD)
 _SIN_BETA = np.sin(LEG_ANGLES_RAD)

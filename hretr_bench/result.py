@@ -12,7 +12,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -235,31 +235,25 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
 
 def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
     """Tips (N, 3), end normals (N, 3) and worst margins (N,) of the rows of Q."""
-    import numba  # noqa: PLC0415 - loaded with the compiled judge, not with the model
-
-    from hretr_bench.margins import judge_many  # noqa: PLC0415
-
+    margins = _margins()
     N = Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(workers, numba.config.NUMBA_NUM_THREADS)))
-    try:
-        judge_many(Q, robot.twist_rotations, robot.params, tips, ends, worst)
-    finally:
-        numba.set_num_threads(threads)
+    with margins.numba_threads(workers):
+        margins.judge_many(Q, robot.twist_rotations, robot.params, tips, ends, worst)
     return tips, ends, worst
-
-
-_WORST_MARGIN = []
 
 
 def _compiled_worst_margin():
     """:func:`hretr_bench.margins.worst_margin`, imported on first use (it loads numba)."""
-    if not _WORST_MARGIN:
-        from hretr_bench.margins import worst_margin  # noqa: PLC0415 - the model has no numba
+    return _margins().worst_margin
 
-        _WORST_MARGIN.append(worst_margin)
-    return _WORST_MARGIN[0]
+
+@cache
+def _margins():
+    """The compiled judge's module, imported on first use: the model imports no numba."""
+    from hretr_bench import margins  # noqa: PLC0415
+
+    return margins
 
 
 def judge_batch(

@@ -33,6 +33,7 @@ import numpy as np
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
+from hretr_bench.margins import numba_threads
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
@@ -461,9 +462,8 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
             batch.q0, positions, normals, arrays, config, batch.chain, Q, iterations, codes
         )
     else:
-        threads = numba.get_num_threads()
-        numba.set_num_threads(workers)
-        try:  # a few chunks per thread, so that a slow run of targets does not hold one back
+        # a few chunks per thread, so that a slow run of targets does not hold one back
+        with numba_threads(workers):
             _kernel.fabrik_batch_parallel(
                 batch.q0,
                 positions,
@@ -475,8 +475,6 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
                 codes,
                 min(N, 4 * workers),
             )
-        finally:
-            numba.set_num_threads(threads)
     return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])
 
 
