@@ -40,8 +40,9 @@ class Experiment:
         quick: Keyword sizes of the quick run (seconds; no figures).
         timing: Its numbers are timings: ``reproduce --quick`` leaves it out (its quick
             version still runs with ``run NAME --quick``), and the golden test ignores it.
-        on_demand: It depends on optional extras (the peers): ``reproduce`` leaves it out,
-            so that a machine without them cannot overwrite its results; ``run NAME`` runs it.
+        on_demand: ``reproduce`` leaves it out and ``run NAME`` (or its own command) runs
+            it: it depends on optional extras (the peers), so that a machine without them
+            cannot overwrite its results, or it runs on a Dask cluster (the sweeps).
     """
 
     name: str
@@ -115,6 +116,21 @@ EXPERIMENTS: dict[str, Experiment] = {
             timing=True,
             on_demand=True,
         ),
+        Experiment(
+            "sweep",
+            "workspace maps on Dask: every solver over the workspace, both leg-frame models",
+            full={},
+            quick={"targets": 32, "solvers": ("fabrik", "dls"), "task_size": 8},
+            on_demand=True,
+        ),
+        Experiment(
+            "sweep_scaling",
+            "the sweep's throughput against Dask workers and task size",
+            full={},
+            quick={"targets": 32, "task_sizes": (8,), "workers": (1,)},
+            timing=True,
+            on_demand=True,
+        ),
     )
 }
 
@@ -165,6 +181,8 @@ def _run_one(
 ) -> list[Path]:
     module = experiment.load()
     bar.set(experiment.name)
+    if "out_dir" in inspect.signature(module.run).parameters:  # it keeps data of its own
+        size = {"out_dir": out} | size
     tables = module.run(progress=bar.step, **size)
     paths = write_tables(
         tables,
@@ -185,7 +203,8 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
     replace entries of the size (e.g. ``repeats=0`` for table3).
     """
     experiment = get(name)
-    known = set(inspect.signature(experiment.load().run).parameters) - {"progress", "robot"}
+    known = set(inspect.signature(experiment.load().run).parameters)
+    known -= {"progress", "robot", "out_dir", "stream"}
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"{name}: unknown size(s) {unknown}; known: {sorted(known)}")

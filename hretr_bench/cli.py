@@ -184,6 +184,29 @@ def _cmd_perf(args, robot: Robot) -> int:
     return _report(experiments.run("perf", args.out, quick=args.quick))
 
 
+def _cmd_sweep(args, robot: Robot) -> int:
+    if args.serial and args.scheduler is not None:
+        raise UsageError("--serial runs in this process; it cannot take --scheduler too")
+    if args.workers is not None and (args.workers < 1 or args.scheduler is not None):
+        raise UsageError(
+            "--workers sizes the embedded cluster: a whole number >= 1, without --scheduler"
+        )
+    given = {
+        "targets": args.targets,
+        "modules": args.modules,
+        "solvers": args.solvers,
+        "leg_frames": args.sweep_leg_frames,
+        "eps_mm": args.eps_mm,
+        "starts": args.starts,
+        "task_size": args.task_size,
+        "workers": args.workers,
+        "scheduler": "serial" if args.serial else args.scheduler,
+    }
+    sizes = {k: v for k, v in given.items() if v is not None}
+    _writable(args.out)
+    return _report(experiments.run("sweep", args.out, quick=args.quick, **sizes))
+
+
 def _cmd_urdf(args, robot: Robot) -> int:
     try:
         path = robot.to_urdf(args.path)
@@ -267,6 +290,37 @@ def build_parser() -> argparse.ArgumentParser:
     outputs(p)
     p.add_argument("--repeats", type=int, help="timed solves per case (default: the size's)")
     p.set_defaults(run=_cmd_table3)
+
+    p = _subparser(
+        sub,
+        "sweep",
+        help="the workspace maps: every solver over a grid of targets, on Dask",
+        description="Solve a grid of workspace targets with every solver, robot, tolerance "
+        "and start, as Dask tasks (an embedded LocalCluster by default), one Parquet "
+        "partition per task under OUT/sweep/; a rerun resumes. Writes the workspace maps "
+        "and tables into OUT. On a cluster: start `dask scheduler`, then `dask worker "
+        "ADDRESS` on each machine (this package installed), and pass --scheduler ADDRESS.",
+    )
+    p.add_argument("--targets", type=int, help="targets per robot (default 768)")
+    p.add_argument(
+        "--modules", type=int, nargs="+", help="trunk lengths (6: the paper's robot; default 6)"
+    )
+    p.add_argument("--solvers", nargs="+", help="solver names (default: the four of ours)")
+    p.add_argument(
+        "--leg-frames",
+        dest="sweep_leg_frames",
+        nargs="+",
+        choices=LEG_FRAMES,
+        help="leg-frame models (default: both)",
+    )
+    p.add_argument("--eps-mm", type=float, nargs="+", help="position tolerances [mm] (0.1)")
+    p.add_argument("--starts", nargs="+", choices=("straight", "random"), help="starts (straight)")
+    p.add_argument("--task-size", type=int, help="targets per task and partition (64)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
+    p.add_argument("--workers", type=int, help="processes of the embedded cluster (all cores)")
+    p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
+    outputs(p)
+    p.set_defaults(run=_cmd_sweep)
 
     p = _subparser(sub, "urdf", help="write the robot as a URDF file")
     p.add_argument("path")

@@ -63,8 +63,9 @@ LAYERS = {
     "records": 1,  # target, problem, result, and the package's face (hretr_bench/__init__)
     "solvers": 2,
     "entry points": 3,
-    "experiments": 4,
-    "cli": 5,
+    "sweeps": 4,  # hretr_bench/sweep.py: tasks of the entry points on Dask
+    "experiments": 5,
+    "cli": 6,
 }
 RECORDS = {"target", "problem", "result", "__init__"}
 
@@ -79,7 +80,7 @@ def _module_of(path: Path) -> str:
     return ".".join(parts)
 
 
-def _layer(module: str) -> int:
+def _layer(module: str) -> int:  # noqa: PLR0911 - one return per layer
     parts = module.split(".")
     if len(parts) == 1:
         return LAYERS["records"]  # the package's face
@@ -91,6 +92,8 @@ def _layer(module: str) -> int:
         return LAYERS["entry points"]
     if parts[1] == "cli":
         return LAYERS["cli"]
+    if parts[1] == "sweep":
+        return LAYERS["sweeps"]
     return LAYERS["records"] if parts[1] in RECORDS else LAYERS["model"]
 
 
