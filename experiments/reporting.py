@@ -106,7 +106,7 @@ COLUMNS = {
     "in_reach_rate": "fraction of targets within the geometric reach (no limit; normal given)",
     "time_per_target_s": "a sweep's task time per target: solve, judging, task set-up [s]",
     "wall_time_s": "wall time of a whole run [s]",
-    "start_time_s": "time to start or reach a Dask cluster [s]",
+    "start_time_s": "time to start or reach a Dask cluster and warm its workers up [s]",
     "efficiency": "parallel efficiency: busy time over wall time times workers",
     "task_size": "targets per sweep task (one Parquet partition)",
     "bytes_per_row": "a sweep dataset's Parquet size on disk per row [bytes]",

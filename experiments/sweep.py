@@ -360,7 +360,8 @@ def report(tables: dict, info: dict) -> str:
         lines += [
             f"This run: {int(costs.n_targets.sum())} solves on {int(c0.workers)} workers in "
             f"{c0.wall_time_s:.1f} s ({c0.throughput_per_s:.0f} solves/s), after "
-            f"{c0.start_time_s:.1f} s to start the cluster; parallel efficiency "
+            f"{c0.start_time_s:.1f} s to start the cluster and warm its workers up; parallel "
+            "efficiency "
             f"{100 * c0.efficiency:.0f} % (the tasks' time over the wall time times the "
             "workers).",
             "",

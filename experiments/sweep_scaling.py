@@ -1,11 +1,11 @@
 """The sweep's throughput against the number of Dask workers and the task size.
 
-The same sweep (the workspace grid, chain leg frames, FABRIK and DLS) run afresh into a
+The same sweep (the workspace grid, chain leg frames, FABRIK, DLS and IPOPT) run afresh into a
 temporary folder, in this process (``case = serial``) and on an embedded ``LocalCluster``
 of each worker count (``case = local-cluster``), for each task size. One row per run in
-``sweep_scaling.csv``: its solves per second of wall time (the cluster's start excluded and
-listed), and its parallel efficiency (the tasks' own time over the wall time times the
-workers).
+``sweep_scaling.csv``: its solves per second of wall time (the cluster's start and the
+workers' warm-up excluded and listed), and its parallel efficiency (the tasks' own time over
+the wall time times the workers).
 """
 
 from __future__ import annotations
@@ -22,17 +22,17 @@ from hretr_bench.sweep import SweepSpec, run_sweep
 
 TITLE = "Sweep throughput against Dask workers and task size"
 FLOAT_FORMAT = "%.6g"
-SOLVERS = ("fabrik", "dls")
-TASK_SIZES = (16, 64, 256)
+SOLVERS = ("fabrik", "dls", "ipopt")
+TASK_SIZES = (8, 32, 128)
 WORKERS = (1, 2)
 
 
-def steps(targets=512, solvers=SOLVERS, task_sizes=TASK_SIZES, workers=WORKERS) -> int:
+def steps(targets=256, solvers=SOLVERS, task_sizes=TASK_SIZES, workers=WORKERS) -> int:
     return len(task_sizes) * (len(workers) + 1)
 
 
 def run(
-    targets: int = 512,
+    targets: int = 256,
     solvers=SOLVERS,
     task_sizes=TASK_SIZES,
     workers=WORKERS,
@@ -89,7 +89,8 @@ def report(tables: dict, info: dict) -> str:
         "The workspace sweep (chain leg frames, "
         f"{int(df.n_targets.iloc[0])} solves per run), run afresh each time. Throughput is "
         "solves per second of wall time from the first task submitted to the last "
-        "partition written; the cluster's start is listed apart. Efficiency is the tasks' "
+        "partition written; the cluster's start and the workers' warm-up (compiled code "
+        "loaded, IPOPT's NLP built) are listed apart. Efficiency is the tasks' "
         "own time over the wall time times the workers. Regenerate with `hretr-bench run "
         "sweep_scaling`.",
         "",

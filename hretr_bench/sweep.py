@@ -413,7 +413,8 @@ class SweepRun:
         n_tasks: Tasks in the spec. n_run: Tasks run by this call (the others were
             already written). workers: Workers the tasks ran on (1 in this process).
         wall_s: Wall time from the first task submitted to the last partition written [s].
-        start_s: Time to start or reach the cluster [s].
+        start_s: Time to start or reach the cluster and warm its workers up
+            (:func:`warm_up`) [s].
         compute_s: The tasks' own run times, summed [s].
         dashboard: Dask's dashboard address, when there is one.
         task_seconds: The tasks' run times summed per solver [s] (tasks run now only).
@@ -430,6 +431,23 @@ class SweepRun:
     dashboard: str | None = None
     task_seconds: dict = field(default_factory=dict)
     task_targets: dict = field(default_factory=dict)
+
+
+def warm_up(spec: SweepSpec) -> None:
+    """Load what the spec's tasks use, in this process: each solver's compiled code (or
+    IPOPT's NLP) for each robot, by one short solve of its first target. A sweep runs it on
+    every worker before its clock starts, so that its wall time is the tasks' own."""
+    from hretr_bench.api import solve  # noqa: PLC0415
+
+    for n_modules in spec.modules:
+        for model in spec.leg_frames:
+            robot = sweep_robot(int(n_modules), model)
+            _, P, N = _targets(spec, int(n_modules), model)
+            for solver in spec.solvers:
+                options = SOLVER_OPTIONS.get(solver, {})
+                solve(robot, (P[0], N[0]), solver=solver, max_iter=3, **options)
+                run_task(Task(spec, int(n_modules), model, solver, spec.eps_mm[0],
+                              spec.starts[0], 0, 1))  # fmt: skip
 
 
 def _timed_task(task: Task) -> tuple[pd.DataFrame, float]:
@@ -517,6 +535,10 @@ def run_sweep(
         client, cluster = connect(scheduler, workers)
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
         dashboard = client.dashboard_link if _has_dashboard(client, cluster is not None) else None
+    if scheduler == "serial":
+        warm_up(spec)
+    else:
+        client.run(warm_up, spec)  # on every worker at once
     start_s = time.perf_counter() - start
     folder.mkdir(exist_ok=True)
     (folder / "spec.json").write_text(
