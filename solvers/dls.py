@@ -8,9 +8,11 @@ weighted by a length (the last link by default) so that both parts are in metres
 Each iteration solves ``(J^T J + lambda I) dq = J^T e`` with the error-dependent damping
 of Sugihara (2011), ``lambda = damping * ||e||^2 + damping_bias``, scaled up by 10 when a
 step does not reduce the error and back down when it does (the Levenberg-Marquardt trust
-rule). Steps are applied with ``pin.integrate``. Pinocchio runs once per iteration: one
-``computeJointJacobians`` pass gives the trial point's FK and, if it is accepted, its
-Jacobian; a rejected step keeps the accepted point's.
+rule). Steps are applied with ``pin.integrate``. The loop runs compiled
+(:mod:`hretr_bench.solvers._dls_kernel`, with the chain's FK and Jacobian written out);
+:func:`dls_reference` is the same loop on Pinocchio, which runs once per iteration there
+(one ``computeJointJacobians`` pass gives the trial point's FK and, if it is accepted, its
+Jacobian; a rejected step keeps the accepted point's). The tests hold the two equal.
 
 Limits: with constraints on, a step is projected module by module, from the base. Each
 module's limits (central U-joint cone, leg stroke, leg U joints, spherical joints) depend
@@ -128,8 +130,40 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     return q
 
 
+_STATUS = (Status.CONVERGED, Status.STALLED, Status.MAX_ITERATIONS)  # by kernel code
+
+
 def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
-    """Solve with Levenberg-Marquardt damped least squares (see the module docstring)."""
+    """Solve with Levenberg-Marquardt damped least squares (see the module docstring), in
+    the compiled loop (:mod:`hretr_bench.solvers._dls_kernel`); :func:`dls_reference` is
+    the same loop on Pinocchio, which the tests hold it equal to."""
+    from hretr_bench.solvers._dls_kernel import dls_kernel  # noqa: PLC0415 - numba on use
+
+    settings = DlsSettings.from_options(**options)
+    robot = problem.robot
+    target = problem.target
+    p_t = geo.iteration_target(target.position, robot.p1_m)
+    shift = geo.far_target_shift(target.position, robot.p1_m)
+    has_normal = target.normal is not None
+    n_t = target.normal if has_normal else np.zeros(3)
+    w = settings.normal_weight_m or float(robot.link_lengths_m[-1])
+    q = np.empty(robot.nq)
+    history = np.empty(problem.max_iter)
+    count, code = dls_kernel(
+        problem.q0, np.asarray(p_t, dtype=float), np.asarray(n_t, dtype=float), has_normal,
+        w, robot.twist_rotations, robot.link_lengths_m, robot.params, problem.constraints,
+        problem.tol_m, problem.normal_tol_rad, problem.max_iter, settings.damping,
+        settings.damping_bias, settings.max_step_rad, settings.stall_iterations,
+        settings.projection_rounds, q, history,
+    )  # fmt: skip
+    return SolverOutput(
+        q=q, iterations=count, history=history[:count] + shift, status=_STATUS[code]
+    )
+
+
+def dls_reference(problem: Problem, **options) -> SolverOutput:
+    """:func:`dls_solve_problem`'s loop in Python on Pinocchio's frame Jacobians: the
+    reference the compiled loop is tested against."""
     settings = DlsSettings.from_options(**options)
     robot = problem.robot
     task = _Task(problem, settings)

@@ -1,0 +1,169 @@
+"""The damped-least-squares loop, compiled (numba): :mod:`hretr_bench.solvers.dls`'s
+iteration with the chain's FK and Jacobian written out.
+
+The chain is the robot's own (``Robot.forward``): F_k = F_(k-1) Rz(twist_k) Ry(phi_y)
+Rx(phi_x), P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end
+normal z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k)
+and then the x axis of that frame turned by Ry(phi_y), so that a joint of axis a at P
+moves the tip by a x (P_n - P) and turns the normal by a (the world-aligned frame
+Jacobian Pinocchio gives). The limit projection is
+:func:`hretr_bench.solvers.limits.project_modules`, the same compiled function the Python
+loop calls. ``tests/test_dls.py`` holds the kernel equal to that loop (statuses, iterations
+and q to round-off).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from hretr_bench.solvers.limits import project_modules
+
+# The kernel's status codes (dls.py maps them to Status).
+CONVERGED, STALLED, MAX_ITERATIONS = 0, 1, 2
+
+
+@njit(cache=True)
+def _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T):
+    """Task error ``e`` (3 or 5) and Jacobian ``J`` at q, the normal basis ``T`` (2, 3);
+    returns (tip position error [m], normal error [rad])."""
+    n = twist_R.shape[0]
+    nq = 2 * n
+    F = np.eye(3)
+    G = np.empty((3, 3))
+    H = np.empty((3, 3))
+    P = np.zeros(3)
+    P[2] = d[0]
+    axes = np.empty((nq, 3))
+    points = np.empty((n, 3))
+    for k in range(n):
+        for i in range(3):  # G = F Rz(twist_k)
+            for j in range(3):
+                G[i, j] = F[i, 0] * twist_R[k, 0, j] + F[i, 1] * twist_R[k, 1, j]
+                G[i, j] += F[i, 2] * twist_R[k, 2, j]
+        cy, sy = math.cos(q[2 * k]), math.sin(q[2 * k])
+        cx, sx = math.cos(q[2 * k + 1]), math.sin(q[2 * k + 1])
+        for i in range(3):  # H = G Ry(phi_y), then F = H Rx(phi_x)
+            H[i, 0] = G[i, 0] * cy - G[i, 2] * sy
+            H[i, 1] = G[i, 1]
+            H[i, 2] = G[i, 0] * sy + G[i, 2] * cy
+        for i in range(3):
+            F[i, 0] = H[i, 0]
+            F[i, 1] = H[i, 1] * cx + H[i, 2] * sx
+            F[i, 2] = -H[i, 1] * sx + H[i, 2] * cx
+            axes[2 * k, i] = G[i, 1]
+            axes[2 * k + 1, i] = H[i, 0]
+            points[k, i] = P[i]
+        if k < n - 1:
+            for i in range(3):
+                P[i] += d[k + 1] * F[i, 2]
+    normal = F[:, 2]
+    for i in range(3):
+        e[i] = p_t[i] - P[i]
+    for j in range(nq):
+        a = axes[j]
+        r0 = P[0] - points[j // 2, 0]
+        r1 = P[1] - points[j // 2, 1]
+        r2 = P[2] - points[j // 2, 2]
+        J[0, j] = a[1] * r2 - a[2] * r1
+        J[1, j] = a[2] * r0 - a[0] * r2
+        J[2, j] = a[0] * r1 - a[1] * r0
+    pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    if not has_normal:
+        return pos_err, 0.0
+    # the rotation vector taking the normal onto the target's (dls._Task.errors)
+    ax0 = normal[1] * n_t[2] - normal[2] * n_t[1]
+    ax1 = normal[2] * n_t[0] - normal[0] * n_t[2]
+    ax2 = normal[0] * n_t[1] - normal[1] * n_t[0]
+    s = math.sqrt(ax0 * ax0 + ax1 * ax1 + ax2 * ax2)
+    angle = math.atan2(s, normal[0] * n_t[0] + normal[1] * n_t[1] + normal[2] * n_t[2])
+    # geometry.tangent_basis(normal)
+    if abs(normal[0]) < 0.9:
+        h0, h1, h2 = 1.0, 0.0, 0.0
+    else:
+        h0, h1, h2 = 0.0, 1.0, 0.0
+    t0 = normal[1] * h2 - normal[2] * h1
+    t1 = normal[2] * h0 - normal[0] * h2
+    t2 = normal[0] * h1 - normal[1] * h0
+    norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    T[0, 0], T[0, 1], T[0, 2] = t0 / norm, t1 / norm, t2 / norm
+    T[1, 0] = normal[1] * T[0, 2] - normal[2] * T[0, 1]
+    T[1, 1] = normal[2] * T[0, 0] - normal[0] * T[0, 2]
+    T[1, 2] = normal[0] * T[0, 1] - normal[1] * T[0, 0]
+    if s > 1e-15:
+        f = angle / s
+        r0, r1, r2 = ax0 * f, ax1 * f, ax2 * f
+    elif angle < 1.0:
+        r0, r1, r2 = 0.0, 0.0, 0.0
+    else:
+        r0, r1, r2 = T[0, 0] * angle, T[0, 1] * angle, T[0, 2] * angle
+    for i in range(2):
+        e[3 + i] = w * (T[i, 0] * r0 + T[i, 1] * r1 + T[i, 2] * r2)
+        for j in range(nq):
+            a = axes[j]
+            J[3 + i, j] = w * (T[i, 0] * a[0] + T[i, 1] * a[1] + T[i, 2] * a[2])
+    return pos_err, angle
+
+
+@njit(cache=True)
+def dls_kernel(
+    q0, p_t, n_t, has_normal, w, twist_R, d, params, constrained, tol, normal_tol, max_iter,
+    damping, damping_bias, max_step, stall_iterations, rounds, q_out, history,
+):  # fmt: skip
+    """The loop of ``dls.dls_solve_problem``; writes the answer to ``q_out`` and the tip
+    error of each iteration to ``history`` (max_iter,). Returns (iterations, status code)."""
+    nq = q0.shape[0]
+    m = 5 if has_normal else 3
+    q = q0.copy()
+    q_try = np.empty(nq)
+    if constrained:  # a start past a limit: its modules moved back to admissible
+        project_modules(q0, np.zeros(nq), twist_R, params, rounds, q)
+    e, e_try = np.empty(m), np.empty(m)
+    J, J_try = np.empty((m, nq)), np.empty((m, nq))
+    T, T_try = np.zeros((2, 3)), np.zeros((2, 3))
+    pos_err, n_err = _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
+    cost = e @ e
+    count = 0
+    status = MAX_ITERATIONS
+    scale, since_best = 1.0, 0
+    raw = np.empty(nq)
+    if pos_err <= tol and n_err <= normal_tol:
+        status = CONVERGED
+    else:
+        for _ in range(max_iter):
+            lam = scale * (damping * cost + damping_bias)
+            A = J.T @ J
+            for i in range(nq):
+                A[i, i] += lam
+            dq = np.linalg.solve(A, J.T @ e)
+            biggest = np.max(np.abs(dq))
+            if biggest > max_step:
+                dq *= max_step / biggest
+            for i in range(nq):
+                raw[i] = q[i] + dq[i]  # pin.integrate of revolute joints
+            if constrained:
+                project_modules(raw, q, twist_R, params, rounds, q_try)
+            else:
+                q_try[:] = raw
+            pos_try, n_try = _task(q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try)
+            cost_try = e_try @ e_try
+            if cost_try < cost:
+                q[:], e[:], J[:, :], T[:, :] = q_try, e_try, J_try, T_try
+                cost, pos_err, n_err = cost_try, pos_try, n_try
+                scale = max(scale / 10.0, 1.0)
+                since_best = 0
+            else:
+                scale *= 10.0
+                since_best += 1
+            history[count] = pos_err
+            count += 1
+            if pos_err <= tol and n_err <= normal_tol:
+                status = CONVERGED
+                break
+            if since_best >= stall_iterations:
+                status = STALLED
+                break
+    q_out[:] = q
+    return count, status
