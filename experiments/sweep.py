@@ -85,6 +85,7 @@ def run(
     scheduler: str | None = None,
     workers: int | None = None,
     out_dir="results",
+    fresh: bool = False,
     progress=None,
     stream=None,
 ) -> dict:
@@ -93,7 +94,7 @@ def run(
     ``scheduler``: None for an embedded ``LocalCluster`` of ``workers`` processes,
     ``"serial"`` for this process, or a scheduler's address. The dataset goes to
     ``out_dir/sweep/<spec key>/``; the dashboard's address, when there is one, to ``stream``
-    (stderr by default).
+    (stderr by default). ``fresh`` reruns every task, even those already written.
     """
     spec = _spec(
         targets=targets, modules=modules, solvers=solvers, leg_frames=leg_frames,
@@ -115,7 +116,7 @@ def run(
 
     done = run_sweep(
         spec, data_dir, scheduler=scheduler, workers=workers, progress=progress,
-        on_start=on_start,
+        on_start=on_start, fresh=fresh,
     )  # fmt: skip
     df = read_dataset(spec, data_dir)
     costs = run_costs(df, done)

@@ -201,6 +201,7 @@ def _cmd_sweep(args, robot: Robot) -> int:
         "task_size": args.task_size,
         "workers": args.workers,
         "scheduler": "serial" if args.serial else args.scheduler,
+        "fresh": args.fresh or None,
     }
     sizes = {k: v for k, v in given.items() if v is not None}
     _writable(args.out)
@@ -319,6 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.add_argument("--workers", type=int, help="processes of the embedded cluster (all cores)")
     p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="rerun every task, even those already written (a rerun otherwise resumes)",
+    )
     outputs(p)
     p.set_defaults(run=_cmd_sweep)
 

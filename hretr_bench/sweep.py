@@ -20,8 +20,10 @@ answer).
 Each finished task's rows are written at once as ``part-<task>.parquet`` (atomically:
 written beside, then renamed), under ``DATA/<spec key>/``, so an interrupted sweep loses only
 the tasks in flight and a rerun of the same spec skips the partitions already there. The key
-is a digest of the spec and the package version: another spec never reads or overwrites
-these partitions. ``pandas.read_parquet`` reads the folder back.
+is a digest of the spec and of the code (the package version and the checkout's commit):
+another spec, or other code, never reads or overwrites these partitions (uncommitted
+changes do not change the key: pass ``fresh=True`` to recompute). ``pandas.read_parquet``
+reads the folder back.
 
 The workspace grid: target positions on a polar grid in vertical half-planes through the
 trunk's axis, P = P1 + (r cos a, r sin a, z), with r in [0, reach] and z in
@@ -89,6 +91,22 @@ def _version() -> str:
         return metadata.version("hretr-bench")
     except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare checkout
         return "unknown"
+
+
+@functools.cache
+def source_id() -> str:
+    """What code a sweep's rows come from: the package version, and the commit of the
+    checkout it runs from when there is one (an installed copy has none)."""
+    import subprocess  # noqa: PLC0415
+
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return f"{_version()}+{commit[:12]}" if commit else _version()
 
 
 @dataclass(frozen=True)
@@ -183,8 +201,9 @@ class SweepSpec:
         return n_r * n_z * len(self.azimuths_deg) * len(self.tilts_deg)
 
     def key(self) -> str:
-        """A digest of the spec and the package version: the dataset's folder name."""
-        text = json.dumps({"spec": asdict(self), "version": _version()}, sort_keys=True)
+        """A digest of the spec and of the code (:func:`source_id`): the dataset's folder
+        name. Another commit or version never resumes this one's partitions."""
+        text = json.dumps({"spec": asdict(self), "source": source_id()}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
     def tasks(self) -> list[Task]:
@@ -468,7 +487,7 @@ def _local_cluster(workers: int):
     )
 
 
-def _has_bokeh() -> bool:
+def _scheduler_has_bokeh() -> bool:  # runs on the scheduler
     import importlib.util  # noqa: PLC0415
 
     return importlib.util.find_spec("bokeh") is not None
@@ -509,6 +528,7 @@ def run_sweep(
     workers: int | None = None,
     progress: Callable[[str], None] | None = None,
     on_start: Callable[[int, str | None], None] | None = None,
+    fresh: bool = False,
 ) -> SweepRun:
     """Run every task of ``spec`` that has no partition under ``data_dir`` yet.
 
@@ -521,6 +541,8 @@ def run_sweep(
         progress: Called with each task's name as its partition is written.
         on_start: Called once with the number of tasks to run and the dashboard address
             (None without one), before the first is submitted.
+        fresh: Run every task, even those already written (each partition is replaced
+            when its task finishes, so an interrupted fresh run keeps the rest).
 
     Everything that can fail before the work (the folder, the scheduler) fails first, as
     :class:`SweepError`; nothing already written is removed.
@@ -534,7 +556,7 @@ def run_sweep(
     else:
         client, cluster = connect(scheduler, workers)
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
-        dashboard = client.dashboard_link if _has_dashboard(client, cluster is not None) else None
+        dashboard = client.dashboard_link if _has_dashboard(client) else None
     if scheduler == "serial":
         warm_up(spec)
     else:
@@ -542,10 +564,10 @@ def run_sweep(
     start_s = time.perf_counter() - start
     folder.mkdir(exist_ok=True)
     (folder / "spec.json").write_text(
-        json.dumps({"spec": spec.as_dict(), "version": _version()}, indent=1) + "\n"
+        json.dumps({"spec": spec.as_dict(), "source": source_id()}, indent=1) + "\n"
     )
     tasks = spec.tasks()
-    todo = [t for t in tasks if not partition_path(folder, t).exists()]
+    todo = [t for t in tasks if fresh or not partition_path(folder, t).exists()]
     if on_start is not None:
         on_start(len(todo), dashboard)
     seconds_by = dict.fromkeys(spec.solvers, 0.0)
@@ -588,11 +610,10 @@ def run_sweep(
     )  # fmt: skip
 
 
-def _has_dashboard(client, local: bool) -> bool:
-    """Whether the scheduler serves Dask's dashboard (a local one needs bokeh here)."""
-    if local and not _has_bokeh():
-        return False
+def _has_dashboard(client) -> bool:
+    """Whether the scheduler serves Dask's dashboard pages (its HTTP server needs bokeh)."""
     try:
-        return "dashboard" in client.scheduler_info().get("services", {})
-    except Exception:  # noqa: BLE001 - an old scheduler without the field
+        served = "dashboard" in client.scheduler_info().get("services", {})
+        return served and bool(client.run_on_scheduler(_scheduler_has_bokeh))
+    except Exception:  # noqa: BLE001 - an old or restricted scheduler: no address shown
         return False

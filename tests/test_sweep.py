@@ -67,8 +67,11 @@ def test_tasks_cover_every_target_once_per_combination():
         assert sorted(ids) == list(range(spec.n_targets))
 
 
-def test_spec_key_follows_the_spec():
+def test_spec_key_follows_the_spec_and_the_code(monkeypatch):
     assert small().key() == small().key()
+    key = small().key()
+    monkeypatch.setattr(sw, "source_id", lambda: "0.0.0+other")
+    assert small().key() != key
     assert small().key() != small(task_size=4).key()
     assert small().key() != small(eps_mm=(0.01,)).key()
 
@@ -157,6 +160,12 @@ def test_a_rerun_skips_what_is_written_and_reads_back_the_same(tmp_path):
     again = sw.run_sweep(spec, tmp_path, scheduler="serial")
     assert first.n_run == len(spec.tasks()) and again.n_run == 0
     pd.testing.assert_frame_equal(sw.read_dataset(spec, tmp_path), before)
+    redo = sw.run_sweep(spec, tmp_path, scheduler="serial", fresh=True)
+    assert redo.n_run == len(spec.tasks())
+    pd.testing.assert_frame_equal(
+        without_time(sw.read_dataset(spec, tmp_path)), without_time(before)
+    )
+    before = sw.read_dataset(spec, tmp_path)
     # another spec lives in a folder of its own and leaves this one alone
     other = small(task_size=4)
     sw.run_sweep(other, tmp_path, scheduler="serial")
