@@ -31,6 +31,9 @@ RUNS = (
     ("fabrik", "fabrik", {}),
     ("fabrik-reference", "fabrik", {"backend": "reference"}),
     ("ipopt", "ipopt", TIMING_OPTIONS["ipopt"]),
+    # IPOPT with its functions compiled by CasADi's JIT; labelled `ipopt-vm` where no C
+    # compiler ran it (the SX virtual machine instead)
+    ("ipopt-jit", "ipopt", TIMING_OPTIONS["ipopt"] | {"jit": True}),
     ("dls", "dls", {}),
     ("fabrik-plus", "fabrik-plus", {}),
 )
@@ -59,6 +62,13 @@ def _process_times(repeats: int) -> np.ndarray:
     return out
 
 
+def _ran(label: str, res) -> str:
+    """The label of what ran: ``ipopt-jit`` becomes ``ipopt-vm`` where the JIT fell back."""
+    if label == "ipopt-jit" and not res.info.get("jit", False):
+        return "ipopt-vm"
+    return label
+
+
 def steps(**_) -> int:
     return 1
 
@@ -78,7 +88,7 @@ def run(
     """Time every solver; one row per (case, run) with median and p95 [s]."""
     robot = Robot.paper() if robot is None else robot
     rows = []
-    solver_of = {label: name for label, name, _ in RUNS}
+    solver_of = {label: name for label, name, _ in RUNS} | {"ipopt-vm": "ipopt"}
 
     def add(case, label, times, **extra):
         rows.append(
@@ -99,16 +109,17 @@ def run(
         problem = Problem.make(robot, table3, tol_m)
         fn = solvers.get(name).solve
         res = solve(robot, table3, solver=name, tol=tol_m, **options)
+        ran = _ran(label, res)
         add(
             "table3 solver call",
-            label,
+            ran,
             _times(lambda fn=fn, p=problem, o=options: fn(p, **o), reps),
             median_iterations=res.iterations,
             status=str(res.status),
         )
         add(
             "table3 solve()",
-            label,
+            ran,
             _times(lambda n=name, o=options: solve(robot, table3, solver=n, tol=tol_m, **o), reps),
             median_iterations=res.iterations,
             status=str(res.status),
@@ -123,7 +134,8 @@ def run(
     ):
         for label, name, options in RUNS:
             count = n_targets // 10 if label == "fabrik-reference" else n_targets
-            solve(robot, targets[0], solver=name, tol=tol_m, **options)  # warm-up and build
+            first = solve(robot, targets[0], solver=name, tol=tol_m, **options)  # warm-up
+            ran = _ran(label, first)
             times, its, ok = [], [], 0
             for t, q0 in zip(targets[:count], starts[:count], strict=True):
                 start = time.perf_counter()
@@ -133,7 +145,7 @@ def run(
                 ok += res.converged
             add(
                 case,
-                label,
+                ran,
                 np.array(times),
                 median_iterations=float(np.median(its)),
                 success_rate=ok / count,
@@ -189,7 +201,7 @@ def run(
     tp, tn = circle_path(trajectory_points)
     path_case = f"trajectory 1 ({trajectory_points} points)"
     for label, name, options in RUNS:
-        if label == "fabrik-reference":
+        if label in ("fabrik-reference", "ipopt-jit"):  # too slow; the same as ipopt's
             continue
 
         def path(name=name, options=options):
@@ -300,6 +312,19 @@ def _ratios(df: pd.DataFrame) -> list[str]:
             f"- {case}: {other} takes {_median(df, case, other) / fabrik:.1f} times FABRIK's "
             "median."
         )
+    for compiled in ("ipopt-jit", "ipopt-vm"):  # which one ran, as the run says
+        for c in (case, "random targets solve(), warm start"):
+            if ((df["case"] == c) & (df["run"] == compiled)).any():
+                how = (
+                    "its functions compiled by CasADi's JIT"
+                    if compiled == "ipopt-jit"
+                    else "the JIT asked for, but no C compiler ran it (the SX virtual machine)"
+                )
+                lines.append(
+                    f"- {c}: IPOPT with {how} takes "
+                    f"{_median(df, c, compiled) / _median(df, c, 'ipopt'):.2f} times IPOPT's "
+                    "median on the virtual machine."
+                )
     call, whole = (
         _median(df, "table3 solver call", "fabrik"),
         _median(df, "table3 solve()", "fabrik"),

@@ -32,7 +32,11 @@ per (robot, settings, tolerance, iteration cap, target kind) and reused.
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import math
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -59,6 +63,16 @@ _STATUS = {
     "Restoration_Failed": Status.STALLED,
     "Infeasible_Problem_Detected": Status.FAILED,
 }
+
+
+def c_compiler() -> str | None:
+    """The C compiler CasADi's JIT would use (``cc``, ``gcc`` or ``clang`` on PATH), or
+    None."""
+    for name in ("cc", "gcc", "clang"):
+        path = shutil.which(name)
+        if path is not None:
+            return path
+    return None
 
 
 def check_available() -> None:
@@ -93,6 +107,13 @@ class IpoptSettings:
             warm-start options (:data:`WARM_START_OPTIONS`: the start taken as it is, with
             a small initial barrier): 100 random targets from nearby starts, median 6.1 ->
             3.5 ms, 6 -> 4 iterations, all solved either way. ``ipopt_options`` override them.
+        jit: Compile the NLP's functions (constraints, their Jacobian, the Hessian) with
+            CasADi's JIT through the C compiler on PATH (``cc``, ``gcc`` or ``clang``, at
+            -O2), instead of CasADi's SX virtual machine. Without a compiler, or if the
+            compilation fails, the virtual machine runs; ``info["jit"]`` says which ran and
+            ``info["jit_fallback"]`` why. Off by default: the function evaluations are 8 %
+            of an IPOPT call here (the JIT brings them to 2-3 %), and compiling adds 4-5 s to
+            each build; the rest is IPOPT's own (``results/README.md``, "Performance").
     """
 
     optimality_tol: float = 1e-8
@@ -104,6 +125,7 @@ class IpoptSettings:
     ipopt_options: tuple = ()
     retry_from_straight: bool = True
     warm_start: bool = True
+    jit: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -117,6 +139,7 @@ class IpoptSettings:
         retry = as_flag("retry_from_straight", self.retry_from_straight)
         object.__setattr__(self, "retry_from_straight", retry)
         object.__setattr__(self, "warm_start", as_flag("warm_start", self.warm_start))
+        object.__setattr__(self, "jit", as_flag("jit", self.jit))
         extra = self.ipopt_options
         try:
             pairs = tuple(sorted(dict(extra).items()))
@@ -263,6 +286,8 @@ class _Built:
     n_eq: int
     build_time_s: float
     callback: object
+    jit: bool = False  # the NLP's functions were compiled (else CasADi's SX VM runs them)
+    jit_fallback: str = ""  # why a requested JIT did not run
 
 
 class _History(ca.Callback):
@@ -382,7 +407,35 @@ def _build(
     if settings.record_history:
         callback = _History(nq, len(lbg), params.numel())
         opts["iteration_callback"] = callback
-    solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
+    jit, fallback = False, ""
+    if settings.jit:
+        compiler = c_compiler()
+        if compiler is None:
+            fallback = "no C compiler (cc, gcc or clang) on PATH"
+        else:
+            jit_opts = {
+                "jit": True,
+                "compiler": "shell",
+                "jit_cleanup": False,  # the folder goes at exit, files and all
+                "jit_options": {
+                    "compiler": compiler,
+                    "flags": ["-O2"],
+                    "verbose": False,
+                    "cleanup": False,
+                },
+            }
+            # CasADi writes the generated C into the working directory: build in a
+            # folder of its own (removed at exit), so that no file lands in the user's.
+            folder = tempfile.mkdtemp(prefix="hretr-ipopt-jit-")
+            atexit.register(shutil.rmtree, folder, True)
+            try:
+                with contextlib.chdir(folder):
+                    solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, {**opts, **jit_opts})
+                jit = True
+            except RuntimeError as exc:  # the compiler failed: the VM instead
+                fallback = f"{compiler} failed: {str(exc).splitlines()[-1][:200]}"
+    if not jit:
+        solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
     return _Built(
         solver=solver,
         lbg=np.array(lbg),
@@ -392,6 +445,8 @@ def _build(
         n_eq=n_eq,
         build_time_s=time.perf_counter() - start,
         callback=callback,
+        jit=jit,
+        jit_fallback=fallback,
     )
 
 
@@ -447,7 +502,9 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     return_status = stats.get("return_status", "unknown")
     iterations = int(stats.get("iter_count", 0))
     eval_time = _eval_time(stats)
-    info = {"warm_start_options": warm}
+    info = {"warm_start_options": warm, "jit": built.jit}
+    if built.jit_fallback:
+        info["jit_fallback"] = built.jit_fallback
     if (
         settings.retry_from_straight
         and _STATUS.get(return_status) is not Status.CONVERGED

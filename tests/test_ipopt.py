@@ -5,6 +5,7 @@ ca = pytest.importorskip("casadi")
 
 from hretr_bench import Robot, Status, Target, paper, solve  # noqa: E402
 from hretr_bench.solvers import ipopt  # noqa: E402
+from hretr_bench.targets import random_targets  # noqa: E402
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 
@@ -102,3 +103,31 @@ def test_iteration_cap_is_ipopts(robot):
     res = solve(robot, TABLE3, solver="ipopt", tol=1e-9, max_iter=3)
     assert res.iterations <= 3 and res.status is Status.MAX_ITERATIONS
     assert res.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
+
+
+# ---------------------------------------------------------------------- the JIT
+def _targets_for_jit():
+    q, P, N = random_targets(Robot.paper(), 4, 21)
+    return [TABLE3, *(Target(p, n) for p, n in zip(P, N, strict=True))]
+
+
+@pytest.mark.skipif(ipopt.c_compiler() is None, reason="no C compiler for CasADi's JIT")
+def test_the_jit_gives_the_virtual_machines_answers(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may land in the working directory
+    jit, vm = Robot.paper(), Robot.paper()
+    for target in _targets_for_jit():
+        a = solve(jit, target, solver="ipopt", tol=1e-7, jit=True)
+        b = solve(vm, target, solver="ipopt", tol=1e-7)
+        assert a.info["jit"] is True and b.info["jit"] is False
+        assert a.status == b.status and a.iterations == b.iterations
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("compiler", "why"), [(None, "no C compiler"), ("/bin/false", "failed")])
+def test_the_jit_falls_back_to_the_virtual_machine(monkeypatch, compiler, why):
+    monkeypatch.setattr(ipopt, "c_compiler", lambda: compiler)
+    res = solve(Robot.paper(), TABLE3, solver="ipopt", tol=1e-7, jit=True)
+    ref = solve(Robot.paper(), TABLE3, solver="ipopt", tol=1e-7)
+    assert res.info["jit"] is False and why in res.info["jit_fallback"]
+    assert res.status == ref.status and np.array_equal(res.q, ref.q)
