@@ -256,16 +256,19 @@ def _module_constraints(module, phi_y, phi_x, R):
         exprs.append(length)  # Eq. (14)
         lower.append(module.leg_min_m)
         upper.append(module.leg_max_m)
-        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
+        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre), each
+        # two-sided limit as one row: |phi_x| = |asin(w_y)| <= max is w_y^2 <= sin^2 max,
+        # and |phi_y| = |atan2(w_x, w_z)| <= max is (w_x cos max)^2 <= (w_z sin max)^2
+        # where w_z > 0, which holds wherever the cone does (the leg's rise is at least
+        # d - r sin(theta_max) > 0). Two rows a leg instead of four: IPOPT's KKT system has
+        # 36 fewer rows, the same solutions (tested against the shared evaluator).
         w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
         exprs += [
-            sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
-            sin_u + w_u[1],  # phi_x <= max
-            w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
-            w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
+            sin_u**2 - w_u[1] ** 2,
+            (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2,
         ]
-        lower += [0.0] * 4
-        upper += [math.inf] * 4
+        lower += [0.0] * 2
+        upper += [math.inf] * 2
         # Eq. (24-25): socket axis, in the module's base frame
         socket = R @ ca.DM(
             [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
@@ -496,7 +499,7 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
         elapsed = time.perf_counter() - start
         stats = built.solver.stats()
         iterates = [] if built.callback is None else list(built.callback.iterates[1:])
-        return np.array(sol["x"]).ravel(), stats, elapsed, iterates
+        return np.array(sol["x"]).ravel(), stats, elapsed, _one_per_iteration(iterates, stats)
 
     q, stats, call_time, iterates = call(problem.q0, problem.q0, built)
     return_status = stats.get("return_status", "unknown")
@@ -534,6 +537,21 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
             **info,
         },
     )
+
+
+def _one_per_iteration(iterates: list, stats: dict) -> list:
+    """The callback's iterates, one per IPOPT iteration: entering its restoration phase,
+    IPOPT calls back once more with the iterate unchanged (a zero step), so such repeats are
+    dropped, oldest first, until the count is IPOPT's."""
+    count = int(stats.get("iter_count", len(iterates)))
+    out = list(iterates)
+    i = 1
+    while len(out) > count and i < len(out):
+        if np.array_equal(out[i], out[i - 1]):
+            del out[i]
+        else:
+            i += 1
+    return out
 
 
 def _eval_time(stats: dict) -> float:
