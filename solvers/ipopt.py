@@ -8,7 +8,7 @@ The NLP, for joint angles q (2n variables) and parameters (P_t, n_t, q0)::
                 n_t . n_n(q) >= 0                               (picks n_t, not -n_t)
                 per module: cos(phi_x) cos(phi_y) >= cos(theta_max)       (Eq. 15)
                             l_b <= ||leg_i|| <= l_b + l_r                 (Eq. 14)
-                            |phi_x,i|, |phi_y,i| <= leg_u_max             (Eq. 20-23)
+                            phi_x,i^2, phi_y,i^2 <= leg_u_max^2           (Eq. 20-23)
                             eta_i <= spherical_max                        (Eq. 24-25)
                 |q_j| <= theta_max                              (joint bounds)
 
@@ -21,7 +21,9 @@ Under the ``"chain"`` leg frames every mechanical constraint depends on its own 
 two angles only (a module's legs are fixed in its base frame), so each is written on
 (phi_y, phi_x); under ``"paper"`` on the rotation between its two leg frames built from the
 chain's platform normals. Both with unit leg directions, in units close to metres and
-radians. The inequalities are backed off by
+radians. Each leg U joint's two-sided limits are one row each, in squares of the leg
+direction's components: 13 rows a module, where each side apart would make 19. The
+inequalities are backed off by
 ``backoff`` so that IPOPT's admissible violation (``constr_viol_tol``) cannot make the
 shared evaluator see a broken limit.
 
