@@ -34,6 +34,8 @@ RUNS = (
     # IPOPT with its functions compiled by CasADi's JIT; labelled `ipopt-vm` where no C
     # compiler ran it (the SX virtual machine instead)
     ("ipopt-jit", "ipopt", TIMING_OPTIONS["ipopt"] | {"jit": True}),
+    # IPOPT with each leg U joint's two-sided limits as one row each
+    ("ipopt-paired", "ipopt", TIMING_OPTIONS["ipopt"] | {"u_joint_rows": "paired"}),
     ("dls", "dls", {}),
     ("fabrik-plus", "fabrik-plus", {}),
 )
@@ -325,6 +327,13 @@ def _ratios(df: pd.DataFrame) -> list[str]:
                     f"{_median(df, c, compiled) / _median(df, c, 'ipopt'):.2f} times IPOPT's "
                     "median on the virtual machine."
                 )
+    for c in (case, "random targets solve(), warm start"):
+        if ((df["case"] == c) & (df["run"] == "ipopt-paired")).any():
+            lines.append(
+                f'- {c}: IPOPT with its leg U-joint limits paired (`u_joint_rows="paired"`) '
+                f"takes {_median(df, c, 'ipopt-paired') / _median(df, c, 'ipopt'):.2f} times "
+                "IPOPT's median with a row for each side."
+            )
     call, whole = (
         _median(df, "table3 solver call", "fabrik"),
         _median(df, "table3 solve()", "fabrik"),

@@ -8,7 +8,7 @@ The NLP, for joint angles q (2n variables) and parameters (P_t, n_t, q0)::
                 n_t . n_n(q) >= 0                               (picks n_t, not -n_t)
                 per module: cos(phi_x) cos(phi_y) >= cos(theta_max)       (Eq. 15)
                             l_b <= ||leg_i|| <= l_b + l_r                 (Eq. 14)
-                            phi_x,i^2, phi_y,i^2 <= leg_u_max^2           (Eq. 20-23)
+                            |phi_x,i|, |phi_y,i| <= leg_u_max             (Eq. 20-23)
                             eta_i <= spherical_max                        (Eq. 24-25)
                 |q_j| <= theta_max                              (joint bounds)
 
@@ -21,8 +21,8 @@ Under the ``"chain"`` leg frames every mechanical constraint depends on its own 
 two angles only (a module's legs are fixed in its base frame), so each is written on
 (phi_y, phi_x); under ``"paper"`` on the rotation between its two leg frames built from the
 chain's platform normals. Both with unit leg directions, in units close to metres and
-radians. Each leg U joint's two-sided limits are one row each, in squares of the leg
-direction's components: 13 rows a module, where each side apart would make 19. The
+radians (``u_joint_rows="paired"`` writes each leg U joint's two-sided limits as one row
+each, in squares of the leg direction's components: 13 rows a module instead of 19). The
 inequalities are backed off by
 ``backoff`` so that IPOPT's admissible violation (``constr_viol_tol``) cannot make the
 shared evaluator see a broken limit.
@@ -65,6 +65,9 @@ _STATUS = {
     "Restoration_Failed": Status.STALLED,
     "Infeasible_Problem_Detected": Status.FAILED,
 }
+
+
+U_JOINT_ROWS = ("sides", "paired")  # IpoptSettings.u_joint_rows
 
 
 def c_compiler() -> str | None:
@@ -116,6 +119,15 @@ class IpoptSettings:
             ``info["jit_fallback"]`` why. Off by default: the function evaluations are 8 %
             of an IPOPT call here (the JIT brings them to 2-3 %), and compiling adds 4-5 s to
             each build; the rest is IPOPT's own (``results/README.md``, "Performance").
+        u_joint_rows: How each leg U joint's limits |phi_x|, |phi_y| <= max (Eq. 20-23) are
+            written: ``"sides"`` (default), a row for each side of each angle, 4 a leg;
+            ``"paired"``, one row for each angle, in squares of the leg direction's
+            components, 2 a leg (the same feasible set wherever the cone holds; 36 fewer
+            rows for the paper's robot). Measured on 150 random targets, back to back:
+            ``"paired"`` is 10-30 % faster (straight 9.0 -> 7.2 ms, nearby starts 3.1 -> 2.6
+            ms) with the same statuses, but on the workspace sweep it converges on 3 fewer
+            of the 384 targets with a vertical normal, and on trajectory 1 one warm start
+            on a limit takes 542 iterations. The default keeps the more robust form.
     """
 
     optimality_tol: float = 1e-8
@@ -128,6 +140,7 @@ class IpoptSettings:
     retry_from_straight: bool = True
     warm_start: bool = True
     jit: bool = False
+    u_joint_rows: str = "sides"
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -142,6 +155,7 @@ class IpoptSettings:
         object.__setattr__(self, "retry_from_straight", retry)
         object.__setattr__(self, "warm_start", as_flag("warm_start", self.warm_start))
         object.__setattr__(self, "jit", as_flag("jit", self.jit))
+        as_choice("u_joint_rows", self.u_joint_rows, U_JOINT_ROWS)
         extra = self.ipopt_options
         try:
             pairs = tuple(sorted(dict(extra).items()))
@@ -235,10 +249,11 @@ def relative_leg_rotations(robot, q) -> list:
     return out
 
 
-def _module_constraints(module, phi_y, phi_x, R):
+def _module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
     """One module's mechanical constraints as (expressions, lower bounds, upper bounds).
 
-    ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`).
+    ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`);
+    ``u_rows`` is :attr:`IpoptSettings.u_joint_rows`.
     """
     exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
     lower = [math.cos(module.theta_max_rad)]
@@ -258,19 +273,24 @@ def _module_constraints(module, phi_y, phi_x, R):
         exprs.append(length)  # Eq. (14)
         lower.append(module.leg_min_m)
         upper.append(module.leg_max_m)
-        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre), each
-        # two-sided limit as one row: |phi_x| = |asin(w_y)| <= max is w_y^2 <= sin^2 max,
-        # and |phi_y| = |atan2(w_x, w_z)| <= max is (w_x cos max)^2 <= (w_z sin max)^2
-        # where w_z > 0, which holds wherever the cone does (the leg's rise is at least
-        # d - r sin(theta_max) > 0). Two rows a leg instead of four: IPOPT's KKT system has
-        # 36 fewer rows, the same solutions (tested against the shared evaluator).
+        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
         w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
-        exprs += [
-            sin_u**2 - w_u[1] ** 2,
-            (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2,
-        ]
-        lower += [0.0] * 2
-        upper += [math.inf] * 2
+        if u_rows == "paired":
+            # each two-sided limit as one row: |phi_x| = |asin(w_y)| <= max is
+            # w_y^2 <= sin^2 max, and |phi_y| = |atan2(w_x, w_z)| <= max is
+            # (w_x cos max)^2 <= (w_z sin max)^2 where w_z > 0, which holds wherever the
+            # cone does (the leg's rise is at least d - r sin(theta_max) > 0)
+            exprs += [sin_u**2 - w_u[1] ** 2, (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2]
+        else:  # "sides": a row for each side of each angle
+            exprs += [
+                sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
+                sin_u + w_u[1],  # phi_x <= max
+                w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
+                w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
+            ]
+        rows = 2 if u_rows == "paired" else 4
+        lower += [0.0] * rows
+        upper += [math.inf] * rows
         # Eq. (24-25): socket axis, in the module's base frame
         socket = R @ ca.DM(
             [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
@@ -383,7 +403,9 @@ def _build(
     if constraints:
         rotations = relative_leg_rotations(robot, q)
         for k, m in enumerate(robot.modules):
-            exprs, lo, hi = _module_constraints(m, q[2 * k], q[2 * k + 1], rotations[k])
+            exprs, lo, hi = _module_constraints(
+                m, q[2 * k], q[2 * k + 1], rotations[k], settings.u_joint_rows
+            )
             g += exprs
             lbg += [v + settings.backoff for v in lo]
             ubg += [v - settings.backoff for v in hi]

@@ -28,14 +28,17 @@ def _module_worst(report, k: int) -> float:
     return min(float(np.min(m[k])) for m in report.margins.values())
 
 
+@pytest.mark.parametrize("u_rows", ipopt.U_JOINT_ROWS)
 @pytest.mark.parametrize("leg_frames", ["chain", "paper"])
-def test_symbolic_constraints_agree_with_the_shared_evaluator(leg_frames, rng):
+def test_symbolic_constraints_agree_with_the_shared_evaluator(leg_frames, u_rows, rng):
     robot = Robot.paper(leg_frames=leg_frames)
     q = ca.SX.sym("q", robot.nq)
     rotations = ipopt.relative_leg_rotations(robot, q)
     g, bounds = [], []
     for k, module in enumerate(robot.modules):
-        exprs, lo, hi = ipopt._module_constraints(module, q[2 * k], q[2 * k + 1], rotations[k])
+        exprs, lo, hi = ipopt._module_constraints(
+            module, q[2 * k], q[2 * k + 1], rotations[k], u_rows
+        )
         g.append(ca.Function(f"g{k}", [q], [ca.vertcat(*exprs)]))
         bounds.append((np.array(lo), np.array(hi)))
     agree = np.zeros(robot.n_modules)
@@ -131,3 +134,16 @@ def test_the_jit_falls_back_to_the_virtual_machine(monkeypatch, compiler, why):
     ref = solve(Robot.paper(), TABLE3, solver="ipopt", tol=1e-7)
     assert res.info["jit"] is False and why in res.info["jit_fallback"]
     assert res.status == ref.status and np.array_equal(res.q, ref.q)
+
+
+def test_paired_u_joint_rows_find_the_same_answers():
+    sides, paired = Robot.paper(), Robot.paper()
+    for i, target in enumerate(_targets_for_jit()):
+        a = solve(sides, target, solver="ipopt", tol=1e-7)
+        b = solve(paired, target, solver="ipopt", tol=1e-7, u_joint_rows="paired")
+        assert a.status == b.status == Status.CONVERGED
+        assert len(b.history) == b.iterations  # its restoration phase calls back once more
+        # the random targets: the same optimum, to IPOPT's tolerance; Table III (i = 0) from
+        # the straight start: another local optimum of the least motion for each form
+        if i > 0:
+            np.testing.assert_allclose(a.q, b.q, atol=1e-5)
