@@ -550,38 +550,34 @@ def run_sweep(
     folder = dataset_dir(spec, data_dir)
     check_writable(Path(data_dir))
     start = time.perf_counter()
-    if scheduler == "serial":
-        client = cluster = None
-        n_workers, dashboard = 1, None
-    else:
-        client, cluster = connect(scheduler, workers)
-        n_workers = len(client.scheduler_info().get("workers", {})) or 1
-        dashboard = client.dashboard_link if _has_dashboard(client) else None
-    if scheduler == "serial":
-        warm_up(spec)
-    else:
-        client.run(warm_up, spec)  # on every worker at once
-    start_s = time.perf_counter() - start
-    folder.mkdir(exist_ok=True)
-    (folder / "spec.json").write_text(
-        json.dumps({"spec": spec.as_dict(), "source": source_id()}, indent=1) + "\n"
-    )
-    tasks = spec.tasks()
-    todo = [t for t in tasks if fresh or not partition_path(folder, t).exists()]
-    if on_start is not None:
-        on_start(len(todo), dashboard)
-    seconds_by = dict.fromkeys(spec.solvers, 0.0)
-    targets_by = dict.fromkeys(spec.solvers, 0)
-
-    def done(task: Task, df: pd.DataFrame, seconds: float) -> None:
-        write_partition(df, partition_path(folder, task))
-        seconds_by[task.solver] += seconds
-        targets_by[task.solver] += len(df)
-        if progress is not None:
-            progress(f"{task.solver} {task.leg_frames} {task.first}")
-
-    wall = time.perf_counter()
+    client = cluster = None
     try:
+        if scheduler == "serial":
+            n_workers, dashboard = 1, None
+            warm_up(spec)
+        else:
+            client, cluster = connect(scheduler, workers)
+            n_workers, dashboard = _ready(client, spec, scheduler)
+        start_s = time.perf_counter() - start
+        folder.mkdir(exist_ok=True)
+        (folder / "spec.json").write_text(
+            json.dumps({"spec": spec.as_dict(), "source": source_id()}, indent=1) + "\n"
+        )
+        tasks = spec.tasks()
+        todo = [t for t in tasks if fresh or not partition_path(folder, t).exists()]
+        if on_start is not None:
+            on_start(len(todo), dashboard)
+        seconds_by = dict.fromkeys(spec.solvers, 0.0)
+        targets_by = dict.fromkeys(spec.solvers, 0)
+
+        def done(task: Task, df: pd.DataFrame, seconds: float) -> None:
+            write_partition(df, partition_path(folder, task))
+            seconds_by[task.solver] += seconds
+            targets_by[task.solver] += len(df)
+            if progress is not None:
+                progress(f"{task.solver} {task.leg_frames} {task.first}")
+
+        wall = time.perf_counter()
         if client is None:
             for task in todo:
                 done(task, *_timed_task(task))
@@ -608,6 +604,25 @@ def run_sweep(
         folder, len(tasks), len(todo), n_workers, wall_s, start_s, compute, dashboard,
         seconds_by, targets_by,
     )  # fmt: skip
+
+
+def _ready(client, spec: SweepSpec, scheduler: str | None) -> tuple[int, str | None]:
+    """Check that the cluster can run the sweep and warm its workers up; returns (workers,
+    dashboard address or None). ``SweepError`` for a cluster without workers, or whose
+    workers cannot run a task (this package missing there, say)."""
+    where = "the embedded cluster" if scheduler is None else f"the scheduler at {scheduler}"
+    n_workers = len(client.scheduler_info().get("workers", {}))
+    if n_workers == 0:
+        raise SweepError(f"{where} has no workers: start some with `dask worker ADDRESS`")
+    try:
+        client.run(warm_up, spec)  # on every worker at once
+    except Exception as exc:  # noqa: BLE001 - whatever a worker raised, named
+        raise SweepError(
+            f"the workers of {where} cannot run the sweep ({type(exc).__name__}: {exc}); "
+            "each needs hretr-bench installed, the same version as here"
+        ) from None
+    dashboard = client.dashboard_link if _has_dashboard(client) else None
+    return n_workers, dashboard
 
 
 def _has_dashboard(client) -> bool:

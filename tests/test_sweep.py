@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from distributed import LocalCluster
 
 from hretr_bench import sweep as sw
 from hretr_bench.api import solve, solve_batch
@@ -277,3 +278,18 @@ def test_cli_unwritable_out_keeps_what_is_there(capsys, tmp_path):
     code, _, err = cli(capsys, "--out", str(blocker / "results"))
     assert code == 2 and "cannot write" in err and err.count("\n") == 1
     assert blocker.read_text() == "kept"
+
+
+def test_a_cluster_without_workers_or_without_the_package_is_refused(tmp_path, monkeypatch):
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty:
+        with pytest.raises(sw.SweepError, match="has no workers"):
+            sw.run_sweep(small(), tmp_path, scheduler=empty.scheduler_address)
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=":0") as cluster:
+
+        def missing(spec):
+            raise ModuleNotFoundError("No module named 'hretr_bench'")
+
+        monkeypatch.setattr(sw, "warm_up", missing)
+        with pytest.raises(sw.SweepError, match="cannot run the sweep.*hretr_bench"):
+            sw.run_sweep(small(), tmp_path, scheduler=cluster.scheduler_address)
+    assert not list(tmp_path.rglob("*.parquet"))
