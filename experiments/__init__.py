@@ -151,6 +151,7 @@ class Progress:
         self.stream = sys.stderr if stream is None else stream
         self.start = time.perf_counter()
         self.label = ""
+        self.drawn = False
 
     def step(self, label: str | None = None) -> None:
         self.done += 1
@@ -162,7 +163,16 @@ class Progress:
         self.label = label
         self._draw()
 
+    def abandon(self) -> None:
+        """End the bar's line where it stands (the run failed), so that what is written
+        next, an error, starts a line of its own."""
+        if self.drawn and self.done < self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+        self.drawn = False
+
     def _draw(self) -> None:
+        self.drawn = True
         filled = int(self.width * min(self.done, self.total) / max(self.total, 1))
         bar = "#" * filled + "." * (self.width - filled)
         elapsed = time.perf_counter() - self.start
@@ -211,7 +221,11 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
     info = provenance()  # before any file changes the tree
     size = experiment.size(quick) | overrides
     bar = Progress(experiment.load().steps(**size), stream)
-    return _run_one(experiment, _out_dir(out_dir, quick), quick, info, bar, size)
+    try:
+        return _run_one(experiment, _out_dir(out_dir, quick), quick, info, bar, size)
+    except BaseException:
+        bar.abandon()
+        raise
 
 
 def reproduce(out_dir="results", quick: bool = False, stream=None) -> list[Path]:
@@ -224,6 +238,10 @@ def reproduce(out_dir="results", quick: bool = False, stream=None) -> list[Path]
     bar = Progress(total, stream)
     out = _out_dir(out_dir, quick)
     paths: list[Path] = []
-    for experiment in chosen:
-        paths += _run_one(experiment, out, quick, info, bar, experiment.size(quick))
+    try:
+        for experiment in chosen:
+            paths += _run_one(experiment, out, quick, info, bar, experiment.size(quick))
+    except BaseException:
+        bar.abandon()
+        raise
     return paths

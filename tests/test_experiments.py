@@ -199,3 +199,17 @@ def test_the_peers_experiment_runs_on_demand_only(tmp_path):
     for name in solvers.unavailable():
         if name in solvers.PEERS:
             assert f"`{name}`: " in text and "pip install" in text
+
+
+def test_a_failed_run_ends_its_progress_line(tmp_path, monkeypatch):
+    stream = io.StringIO()
+
+    def broken(**_):
+        raise ValueError("the run failed")
+
+    module = experiments.get("convergence").load()
+    monkeypatch.setattr(module, "run", broken)
+    with pytest.raises(ValueError, match="the run failed"):
+        experiments.run("convergence", tmp_path, quick=True, stream=stream)
+    text = stream.getvalue()
+    assert text.startswith("\r[") and text.endswith("\n")  # what follows starts a line

@@ -253,7 +253,10 @@ def test_cli_unreachable_scheduler_is_one_line_before_any_work(capsys, tmp_path,
     monkeypatch.setattr(sw, "CONNECT_TIMEOUT_S", 0.5)
     code, out, err = cli(capsys, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path))
     assert code == 2 and out == ""
-    assert err.count("\n") == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err
+    # the progress bar's line is ended, and the error is the one line after it
+    last = err.rstrip("\n").split("\n")[-1]
+    assert last.startswith("hretr-bench sweep: error: cannot reach the Dask scheduler at tcp://")
+    assert "Traceback" not in err
     assert not list(tmp_path.rglob("*.parquet")) and not list(tmp_path.rglob("*.csv"))
 
 
