@@ -334,40 +334,32 @@ def run_task(task: Task) -> pd.DataFrame:
     tol = task.eps_mm * 1e-3
     options = SOLVER_OPTIONS.get(task.solver, {})
     normal_tol = tol / float(robot.link_lengths_m[-1])
-    if solvers.get(task.solver).batch is not None:  # the compiled batch, one thread
+    # Each target through the one-target entry point: its own time, and the rows of a
+    # solver without a batch function.
+    status = np.empty(n, dtype=object)
+    iterations = np.empty(n, dtype=np.int64)
+    pos, nerr, worst, times = (np.empty(n) for _ in range(4))
+    for i in range(n):
+        res = solve(
+            robot, (P[i], N[i]), solver=task.solver, tol=tol, max_iter=spec.max_iter,
+            q0=Q0[i], **options,
+        )  # fmt: skip
+        status[i], iterations[i] = res.status.value, res.iterations
+        pos[i], nerr[i], worst[i], times[i] = (
+            res.position_error_m, res.normal_error_rad, res.worst_margin, res.time_s
+        )  # fmt: skip
+    if solvers.get(task.solver).batch is not None:  # the rows from the compiled batch
         b = solve_batch(
             robot, P, N, tol=tol, max_iter=spec.max_iter, q0=Q0, solver=task.solver,
             workers=1, **options,
         )  # fmt: skip
-        status, iterations = b.status.astype(str), b.iterations
+        for i in np.flatnonzero((b.status != status) | (b.iterations != iterations)):
+            raise RuntimeError(
+                f"{task.name}: target {task.first + i}: the batch and the one-target "
+                f"solve disagree ({b.status[i]} against {status[i]})"
+            )
+        status, iterations = b.status, b.iterations
         pos, nerr, worst = b.position_error_m, b.normal_error_rad, b.worst_margin
-        # Each target's own time, from the one-target entry point (the batch has one for
-        # all): the same answer, which is checked.
-        times = np.empty(n)
-        for i in range(n):
-            res = solve(
-                robot, (P[i], N[i]), solver=task.solver, tol=tol, max_iter=spec.max_iter,
-                q0=Q0[i], **options,
-            )  # fmt: skip
-            if res.status.value != status[i] or res.iterations != iterations[i]:
-                raise RuntimeError(
-                    f"{task.name}: target {task.first + i}: the batch and the one-target "
-                    f"solve disagree ({status[i]} against {res.status.value})"
-                )
-            times[i] = res.time_s
-    else:
-        status = np.empty(n, dtype=object)
-        iterations = np.empty(n, dtype=np.int64)
-        pos, nerr, worst, times = (np.empty(n) for _ in range(4))
-        for i in range(n):
-            res = solve(
-                robot, (P[i], N[i]), solver=task.solver, tol=tol, max_iter=spec.max_iter,
-                q0=Q0[i], **options,
-            )  # fmt: skip
-            status[i], iterations[i] = res.status.value, res.iterations
-            pos[i], nerr[i], worst[i], times[i] = (
-                res.position_error_m, res.normal_error_rad, res.worst_margin, res.time_s
-            )  # fmt: skip
     out = pd.DataFrame(
         {
             "n_modules": task.n_modules,
@@ -454,17 +446,11 @@ class SweepRun:
 
 def warm_up(spec: SweepSpec) -> None:
     """Load what the spec's tasks use, in this process: each solver's compiled code (or
-    IPOPT's NLP) for each robot, by one short solve of its first target. A sweep runs it on
+    IPOPT's NLP) for each robot, by a task of its first target. A sweep runs it on
     every worker before its clock starts, so that its wall time is the tasks' own."""
-    from hretr_bench.api import solve  # noqa: PLC0415
-
     for n_modules in spec.modules:
         for model in spec.leg_frames:
-            robot = sweep_robot(int(n_modules), model)
-            _, P, N = _targets(spec, int(n_modules), model)
             for solver in spec.solvers:
-                options = SOLVER_OPTIONS.get(solver, {})
-                solve(robot, (P[0], N[0]), solver=solver, max_iter=3, **options)
                 run_task(Task(spec, int(n_modules), model, solver, spec.eps_mm[0],
                               spec.starts[0], 0, 1))  # fmt: skip
 

@@ -280,17 +280,17 @@ def _module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
             # w_y^2 <= sin^2 max, and |phi_y| = |atan2(w_x, w_z)| <= max is
             # (w_x cos max)^2 <= (w_z sin max)^2 where w_z > 0, which holds wherever the
             # cone does (the leg's rise is at least d - r sin(theta_max) > 0)
-            exprs += [sin_u**2 - w_u[1] ** 2, (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2]
+            u_limits = [sin_u**2 - w_u[1] ** 2, (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2]
         else:  # "sides": a row for each side of each angle
-            exprs += [
+            u_limits = [
                 sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
                 sin_u + w_u[1],  # phi_x <= max
                 w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
                 w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
             ]
-        rows = 2 if u_rows == "paired" else 4
-        lower += [0.0] * rows
-        upper += [math.inf] * rows
+        exprs += u_limits
+        lower += [0.0] * len(u_limits)
+        upper += [math.inf] * len(u_limits)
         # Eq. (24-25): socket axis, in the module's base frame
         socket = R @ ca.DM(
             [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
