@@ -43,6 +43,33 @@ LEG_ANGLES_RAD = np.array([0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0])
 LEG_FRAMES = ("chain", "paper")
 
 
+def matmul(A, B) -> np.ndarray:
+    """``A @ B`` of small (stacked) matrices, (..., m, k) @ (..., k, p) or (..., m, k) @ (k,),
+    with the usual broadcasting, summed over k from 0 up in elementwise NumPy.
+
+    NumPy's ``@`` and ``np.dot`` hand float64 products to OpenBLAS, whose kernel (with or
+    without fused multiply-adds, summing in which order) is picked at run time by the CPU,
+    so the same product can differ in its last bits from one x86-64 machine to another.
+    The model's products go through here instead, so that targets, frames and margins are
+    the same bits on every CPU (README, "Reproducibility").
+    """
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    if B.ndim == 1:
+        out = A[..., 0] * B[0]
+        for j in range(1, B.shape[0]):
+            out = out + A[..., j] * B[j]
+        return out
+    out = A[..., :, 0, None] * B[..., 0, None, :]
+    for j in range(1, A.shape[-1]):
+        out = out + A[..., :, j, None] * B[..., j, None, :]
+    return out
+
+
+def dot3(a, b) -> float:
+    """a . b of two 3-vectors in floats, summed in order (no BLAS, :func:`matmul`)."""
+    return float(a[0]) * float(b[0]) + float(a[1]) * float(b[1]) + float(a[2]) * float(b[2])
+
+
 def rot_x(a: float) -> np.ndarray:
     """Rotation about x by ``a`` [rad], (3, 3)."""
     c, s = np.cos(a), np.sin(a)
@@ -112,9 +139,9 @@ def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarra
     F = np.empty((n, 3, 3))
     R = np.eye(3)
     for k in range(n):
-        R = R @ rot_z(twists_rad[k])
+        R = matmul(R, rot_z(twists_rad[k]))
         B[k] = R
-        R = R @ u_joint_rotation(q[2 * k], q[2 * k + 1])
+        R = matmul(R, u_joint_rotation(q[2 * k], q[2 * k + 1]))
         F[k] = R
     return B, F
 
@@ -130,9 +157,9 @@ def tips_and_normals(
     R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
     p = np.zeros((N, 3))
     for k in range(len(twists_rad)):
-        R = R @ rot_z(twists_rad[k])
+        R = matmul(R, rot_z(twists_rad[k]))
         p += link_lengths_m[k] * R[:, :, 2]
-        R = R @ ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1])
+        R = matmul(R, ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1]))
     return p, R[:, :, 2].copy()
 
 
@@ -164,12 +191,12 @@ def q_from_directions(
     q = np.empty(2 * n)
     R = np.eye(3)
     for k in range(n):
-        R = R @ rot_z(twists_rad[k])
-        v = R.T @ nexts[k]
-        v = v / np.linalg.norm(v)
+        R = matmul(R, rot_z(twists_rad[k]))
+        v = matmul(R.T, nexts[k])
+        v = v / math.sqrt(dot3(v, v))
         phi_y, phi_x = yx_angles_of_direction(v)
         q[2 * k], q[2 * k + 1] = phi_y, phi_x
-        R = R @ u_joint_rotation(phi_y, phi_x)
+        R = matmul(R, u_joint_rotation(phi_y, phi_x))
     return q
 
 
@@ -197,8 +224,8 @@ def leg_endpoints(
     frame ``B`` and moving frame ``F``.
     """
     u = np.stack([np.cos(leg_angles_rad), np.sin(leg_angles_rad), np.zeros(3)], axis=1)
-    b = P_base + r_base_m * (u @ B.T)
-    a = P_moving + r_moving_m * (u @ F.T)
+    b = P_base + r_base_m * matmul(u, B.T)
+    a = P_moving + r_moving_m * matmul(u, F.T)
     return b, a
 
 
@@ -216,9 +243,9 @@ def leg_u_angles(
     out = np.empty((3, 2))
     for i in range(3):
         w = a[i] - b[i]
-        w = w / np.linalg.norm(w)
-        R_u = B @ rot_z(leg_angles_rad[i] + np.pi)
-        phi_y, phi_x = yx_angles_of_direction(R_u.T @ w)
+        w = w / math.sqrt(dot3(w, w))
+        R_u = matmul(B, rot_z(leg_angles_rad[i] + np.pi))
+        phi_y, phi_x = yx_angles_of_direction(matmul(R_u.T, w))
         out[i] = phi_x, phi_y
     return out
 
@@ -239,7 +266,7 @@ def spherical_axes(F: np.ndarray, gamma0_rad: float, leg_angles_rad: np.ndarray 
         ],
         axis=1,
     )
-    return s @ F.T
+    return matmul(s, F.T)
 
 
 def spherical_angles(b: np.ndarray, a: np.ndarray, F: np.ndarray, gamma0_rad: float):
@@ -270,21 +297,21 @@ def module_leg_values(
 
 def moving_frame(B: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """Moving frame F = B Ry(phi_y) Rx(phi_x) whose z axis is the unit ``direction`` (world)."""
-    phi_y, phi_x = yx_angles_of_direction(B.T @ direction)
-    return B @ u_joint_rotation(phi_y, phi_x)
+    phi_y, phi_x = yx_angles_of_direction(matmul(B.T, direction))
+    return matmul(B, u_joint_rotation(phi_y, phi_x))
 
 
 def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
     """``R`` turned by the smallest rotation that takes its z axis onto unit ``z_new``."""
     z = R[:, 2]
     axis = np.cross(z, z_new)
-    s = np.linalg.norm(axis)
-    c = float(np.dot(z, z_new))
+    s = math.sqrt(dot3(axis, axis))
+    c = dot3(z, z_new)
     if s < 1e-15:
-        return R if c > 0 else R @ rot_x(np.pi)
+        return R if c > 0 else matmul(R, rot_x(np.pi))
     k = axis / s
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return (np.eye(3) + s * K + (1.0 - c) * (K @ K)) @ R
+    return matmul(np.eye(3) + s * K + (1.0 - c) * matmul(K, K), R)
 
 
 def cross3(a, b) -> np.ndarray:
@@ -313,7 +340,7 @@ def tangent_basis(n: np.ndarray) -> np.ndarray:
     """Two orthonormal vectors spanning the plane normal to unit ``n``, (2, 3)."""
     helper = (1.0, 0.0, 0.0) if abs(n[0]) < 0.9 else (0.0, 1.0, 0.0)
     t1 = cross3(n, helper)
-    t1 /= math.sqrt(float(t1 @ t1))
+    t1 /= math.sqrt(dot3(t1, t1))
     return np.stack([t1, cross3(n, t1)])
 
 
@@ -355,7 +382,7 @@ def leg_values_of_rotation(link_length_m, r_base_m, r_moving_m, gamma0_rad, R):
     )
     beta = LEG_ANGLES_RAD
     u = np.stack([np.cos(beta), np.sin(beta), np.zeros(3)], axis=1)  # (3 legs, 3)
-    Ru = np.einsum("nij,lj->nli", R, u)  # the moving attachment directions
+    Ru = matmul(u, np.swapaxes(R, -1, -2))  # the moving attachment directions
     leg = r_m[:, None, None] * Ru - r_b[:, None, None] * u[None]
     leg[..., 2] += d[:, None]
     lengths = np.linalg.norm(leg, axis=2)
@@ -392,7 +419,7 @@ def chain_normals(Q, twists_rad) -> np.ndarray:
     R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
     out[:, 0] = (0.0, 0.0, 1.0)
     for k in range(n):
-        R = R @ rot_z(twists_rad[k]) @ ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1])
+        R = matmul(matmul(R, rot_z(twists_rad[k])), ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1]))
         out[:, k + 1] = R[:, :, 2]
     return out
 
@@ -410,19 +437,19 @@ def paper_leg_frames(normals, twists_rad) -> tuple[np.ndarray, np.ndarray]:
     """
     A = normal_frames(normals)
     Rz = np.stack([rot_z(t) for t in cumulative_twists(twists_rad)])
-    return A[..., :-1, :, :] @ Rz, A[..., 1:, :, :] @ Rz
+    return matmul(A[..., :-1, :, :], Rz), matmul(A[..., 1:, :, :], Rz)
 
 
 def paper_relative_rotations(n_base, n_moving, tau_rad) -> np.ndarray:
     """``Rz(-tau) A(n_base)^T A(n_moving) Rz(tau)``: the ``"paper"`` model's moving leg
     frame relative to its base leg frame, broadcast over (..., 3) normals and (...) twists."""
-    G = np.swapaxes(normal_frames(n_base), -1, -2) @ normal_frames(n_moving)
+    G = matmul(np.swapaxes(normal_frames(n_base), -1, -2), normal_frames(n_moving))
     tau = np.asarray(tau_rad, dtype=float)
     c, s = np.cos(tau), np.sin(tau)
     Rz = np.zeros((*tau.shape, 3, 3))
     Rz[..., 0, 0], Rz[..., 0, 1], Rz[..., 1, 0], Rz[..., 1, 1] = c, -s, s, c
     Rz[..., 2, 2] = 1.0
-    return np.swapaxes(Rz, -1, -2) @ G @ Rz
+    return matmul(matmul(np.swapaxes(Rz, -1, -2), G), Rz)
 
 
 def relative_leg_rotations(Q, twists_rad, leg_frames: str = "chain") -> np.ndarray:
@@ -444,7 +471,7 @@ def paper_module_angles(normals, twists_rad) -> np.ndarray:
     """The paper's per-module (phi_x, phi_y) [rad] from platform normals (..., n+1, 3):
     ``n_k = B_k Ry(phi_y) Rx(phi_x) e_z`` in the ``"paper"`` base frame ``B_k``, (..., n, 2)."""
     B, _ = paper_leg_frames(normals, twists_rad)
-    v = np.einsum("...ji,...j->...i", B, np.asarray(normals)[..., 1:, :])
+    v = matmul(np.swapaxes(B, -1, -2), np.asarray(normals)[..., 1:, :, None])[..., 0]
     phi_y = np.arctan2(v[..., 0], v[..., 2])
     phi_x = -np.arcsin(np.clip(v[..., 1], -1.0, 1.0))
     return np.stack([phi_x, phi_y], axis=-1)
@@ -458,8 +485,8 @@ def normals_from_paper_angles(angles, twists_rad) -> np.ndarray:
     normals = np.empty((len(twists_rad) + 1, 3))
     normals[0] = (0.0, 0.0, 1.0)
     for k in range(len(twists_rad)):
-        B = normal_frames(normals[k]) @ rot_z(tau[k])
-        normals[k + 1] = B @ ry_rx(angles[k, 1], angles[k, 0])[:, 2]
+        B = matmul(normal_frames(normals[k]), rot_z(tau[k]))
+        normals[k + 1] = matmul(B, ry_rx(angles[k, 1], angles[k, 0])[:, 2])
     return normals
 
 

@@ -114,6 +114,23 @@ def judge_many(Q, twist_R, params, tips, normals, worst):
         worst[i] = tip_normal_margin(Q[i], twist_R, params, tips[i], normals[i])
 
 
+@njit(cache=True, inline="always")
+def _mul_nn(A, B, out):
+    """out = A B of 3x3 matrices, each entry summed in index order (numba's ``@`` would call
+    BLAS, whose rounding depends on the CPU)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@njit(cache=True, inline="always")
+def _mul_tn(A, B, out):
+    """out = A^T B of 3x3 matrices, in index order as :func:`_mul_nn`."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
+
+
 @njit(cache=True)
 def tip_normal_margin(q, twist_R, params, tip, normal):
     """The worst margin of q (:func:`worst_margin`); its tip P_n and end normal, by the
@@ -124,6 +141,7 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
     B = np.empty((3, 3))
     U = np.empty((3, 3))
     M = np.empty((3, 3))
+    G, H = np.empty((3, 3)), np.empty((3, 3))
     worst = math.inf
     for k in range(n):
         p = params[k]
@@ -153,7 +171,9 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
         A_m = np.array(m).reshape(3, 3)
         c, s = p[COS_TAU], p[SIN_TAU]
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        M[:, :] = Rz.T @ (A_b.T @ A_m) @ Rz
+        _mul_tn(A_b, A_m, G)  # G = A_b^T A_m, then M = Rz^T G Rz
+        _mul_nn(G, Rz, H)
+        _mul_tn(Rz, H, M)
         worst = min(worst, _module_worst(p, M))
     for i in range(3):
         normal[i] = R[i, 2]

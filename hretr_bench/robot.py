@@ -449,7 +449,7 @@ class Robot:
         R = geo.relative_leg_rotations(self.validate_q(q), self.twists_rad, self.leg_frames)[0]
         z = R[:, :, 2]
         U = geo.ry_rx(np.arctan2(z[:, 0], z[:, 2]), -np.arcsin(np.clip(z[:, 1], -1.0, 1.0)))
-        spin = np.swapaxes(U, -1, -2) @ R
+        spin = geo.matmul(np.swapaxes(U, -1, -2), R)
         return np.arctan2(spin[:, 1, 0], spin[:, 0, 0])
 
     def points_geometric(self, q) -> np.ndarray:
@@ -468,7 +468,7 @@ class Robot:
             self.model, self.data, q, self.end_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
         normal = self.data.oMf[self.end_frame_id].rotation[:, 2]
-        J_normal = -pin.skew(normal) @ J[3:]
+        J_normal = -geo.matmul(pin.skew(normal), J[3:])
         return np.vstack([J[:3], J_normal])
 
     # ------------------------------------------------------------------ conversions
@@ -535,7 +535,7 @@ class Robot:
             normal = dirs[-1]
         else:
             normal = as_vector("end_normal", end_normal, 3)
-            norm = np.linalg.norm(normal)
+            norm = math.sqrt(geo.dot3(normal, normal))
             if norm < 1e-12:
                 raise ValueError("end_normal must be non-zero")
             normal = normal / norm

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from hretr_bench import geometry as geo
 from hretr_bench.validation import as_vector
 
 
@@ -28,7 +30,7 @@ class Target:
         n = None
         if normal is not None:
             n = as_vector("target normal", normal, 3)
-            norm = float(np.linalg.norm(n))
+            norm = math.sqrt(geo.dot3(n, n))  # no BLAS: the same bits on every CPU
             if norm < 1e-12:
                 raise ValueError("target normal must be non-zero")
             n = n / norm

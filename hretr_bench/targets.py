@@ -114,7 +114,7 @@ def _paper_configurations_by_module(robot: Robot, count: int, rng, scale: float)
         while pending.size:
             cand = rng.uniform(-bound, bound, (pending.size, 2))
             turn = geo.ry_rx(cand[:, 0], cand[:, 1])
-            moving = np.einsum("nij,nj->ni", base[pending], turn[:, :, 2])
+            moving = geo.matmul(base[pending], turn[:, :, 2:3])[:, :, 0]
             R = geo.paper_relative_rotations(base[pending][:, :, 2], moving, taus[k])
             theta = np.arccos(np.clip(turn[:, 2, 2], -1.0, 1.0))
             ok = worst_margins_of_rotation(module, R, theta) >= 0.0
@@ -122,7 +122,7 @@ def _paper_configurations_by_module(robot: Robot, count: int, rng, scale: float)
             pending = pending[~ok]
         if k + 1 < robot.n_modules:
             turn = geo.ry_rx(out[:, 2 * k], out[:, 2 * k + 1])
-            base = base @ turn @ geo.rot_z(robot.twists_rad[k + 1])
+            base = geo.matmul(geo.matmul(base, turn), geo.rot_z(robot.twists_rad[k + 1]))
     return out
 
 

@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
+from hretr_bench.solvers._linalg import damped_normal_solve, dot
 from hretr_bench.solvers.limits import project_modules
 
 # The kernel's status codes (dls.py maps them to Status).
@@ -124,31 +125,37 @@ def dls_kernel(
     J, J_try = np.empty((m, nq)), np.empty((m, nq))
     T, T_try = np.zeros((2, 3)), np.zeros((2, 3))
     pos_err, n_err = _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
-    cost = e @ e
+    cost = dot(e, e)
     count = 0
     status = MAX_ITERATIONS
     scale, since_best = 1.0, 0
-    raw = np.empty(nq)
+    raw, dq, A = np.empty(nq), np.empty(nq), np.empty((nq, nq))
+    pos_try, n_try = pos_err, n_err
     if pos_err <= tol and n_err <= normal_tol:
         status = CONVERGED
     else:
         for _ in range(max_iter):
             lam = scale * (damping * cost + damping_bias)
-            A = J.T @ J
-            for i in range(nq):
-                A[i, i] += lam
-            dq = np.linalg.solve(A, J.T @ e)
-            biggest = np.max(np.abs(dq))
-            if biggest > max_step:
-                dq *= max_step / biggest
-            for i in range(nq):
-                raw[i] = q[i] + dq[i]  # pin.integrate of revolute joints
-            if constrained:
-                project_modules(raw, q, twist_R, params, rounds, q_try)
-            else:
-                q_try[:] = raw
-            pos_try, n_try = _task(q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try)
-            cost_try = e_try @ e_try
+            # (J^T J + lam I) dq = J^T e, factorised in a fixed order (no BLAS: _linalg)
+            cost_try = math.inf  # a failed factorisation is a rejected step
+            if damped_normal_solve(J, e, lam, A, dq):
+                biggest = 0.0
+                for i in range(nq):
+                    biggest = max(biggest, abs(dq[i]))
+                if biggest > max_step:
+                    f = max_step / biggest
+                    for i in range(nq):
+                        dq[i] *= f
+                for i in range(nq):
+                    raw[i] = q[i] + dq[i]  # pin.integrate of revolute joints
+                if constrained:
+                    project_modules(raw, q, twist_R, params, rounds, q_try)
+                else:
+                    q_try[:] = raw
+                pos_try, n_try = _task(
+                    q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try
+                )
+                cost_try = dot(e_try, e_try)
             if cost_try < cost:
                 q[:], e[:], J[:, :], T[:, :] = q_try, e_try, J_try, T_try
                 cost, pos_err, n_err = cost_try, pos_try, n_try

@@ -117,24 +117,25 @@ def _collinear(robot, q0: np.ndarray, target: np.ndarray) -> bool:
     axis = B[0][:, 2]
     if np.max(np.linalg.norm(np.cross(B[:, :, 2], axis), axis=1)) > 1e-12:
         return False
-    return float(np.linalg.norm(np.cross(target - robot.p1_m, axis))) < 1e-12
+    off = geo.cross3(target - robot.p1_m, axis)
+    return math.sqrt(geo.dot3(off, off)) < 1e-12
 
 
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    n = math.sqrt(float(v @ v))
+    n = math.sqrt(geo.dot3(v, v))
     return v / n if n > 1e-14 else fallback
 
 
 def _bend_axis(fixed: np.ndarray, candidate: np.ndarray) -> np.ndarray:
     """Unit rotation axis h = fixed x candidate (Eq. 17, 19); any normal if they are parallel."""
     h = np.cross(fixed, candidate)
-    n = math.sqrt(float(h @ h))
+    n = math.sqrt(geo.dot3(h, h))
     if n > 1e-14:
         return h / n
     # Parallel or opposite: pick a deterministic axis normal to `fixed`.
     helper = np.array([1.0, 0.0, 0.0]) if abs(fixed[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     h = np.cross(fixed, helper)
-    return h / math.sqrt(float(h @ h))
+    return h / math.sqrt(geo.dot3(h, h))
 
 
 def _rotate(fixed: np.ndarray, h: np.ndarray, theta: float) -> np.ndarray:
@@ -143,7 +144,8 @@ def _rotate(fixed: np.ndarray, h: np.ndarray, theta: float) -> np.ndarray:
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return math.atan2(math.sqrt(float(np.cross(a, b) @ np.cross(a, b))), float(a @ b))
+    c = geo.cross3(a, b)
+    return math.atan2(math.sqrt(geo.dot3(c, c)), geo.dot3(a, b))
 
 
 class _Chain:
@@ -176,7 +178,8 @@ class _Chain:
         m = self.robot.modules[k]
         if self.robot.leg_frames == "paper":  # the frames of the two normals alone
             spin = geo.rot_z(self.tau[k])
-            B, F = geo.normal_frames(B[:, 2]) @ spin, geo.normal_frames(moving_dir) @ spin
+            B = geo.matmul(geo.normal_frames(B[:, 2]), spin)
+            F = geo.matmul(geo.normal_frames(moving_dir), spin)
         else:
             F = geo.moving_frame(B, moving_dir)
         values = geo.module_leg_values(
@@ -270,9 +273,9 @@ class _Chain:
 
             u = self._limit(k, fixed, u, frame_of)
             P[j] = P[j - 1] + d[j - 1] * u
-            phi_y, phi_x = geo.yx_angles_of_direction(B.T @ u)
+            phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, u))
             q[2 * k], q[2 * k + 1] = phi_y, phi_x
-            B = B @ geo.u_joint_rotation(phi_y, phi_x) @ self.twist_R[k + 1]
+            B = geo.matmul(geo.matmul(B, geo.u_joint_rotation(phi_y, phi_x)), self.twist_R[k + 1])
         # The last module turns link n into the virtual link n+1, the end normal: towards
         # the target normal under the same rules as every link (straight if none is asked).
         self.B[n - 1] = B
@@ -286,12 +289,12 @@ class _Chain:
 
             end = self._limit(n - 1, B[:, 2], self.normal, frame_of)
         self.end_normal = end
-        phi_y, phi_x = geo.yx_angles_of_direction(B.T @ end)
+        phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, end))
         q[2 * n - 2], q[2 * n - 1] = phi_y, phi_x
 
     def error(self) -> float:
         e = self.P[self.n] - self.target
-        return math.sqrt(float(e @ e))
+        return math.sqrt(geo.dot3(e, e))
 
     def normal_error(self) -> float:
         """Angle between the end normal of the last backward pass and the target's [rad]."""

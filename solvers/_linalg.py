@@ -1,0 +1,71 @@
+"""Small dense linear algebra for the compiled solver loops, in a fixed order (numba).
+
+The loops call no BLAS or LAPACK: numba's ``@`` and ``np.linalg`` go through the OpenBLAS
+that SciPy ships, whose kernel (and so the rounding of a dot product or a factorisation)
+is chosen at run time by the CPU, which made the committed DLS numbers differ from one
+x86-64 machine to another. Every sum here runs index by index, in the order written, with
+no fast-math flag, so the compiled code rounds exactly as the same function run by the
+Python interpreter does (``tests/test_bitwise.py`` holds them equal, bit for bit).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def dot(a, b):
+    """sum_i a[i] b[i], summed from i = 0 up."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def damped_normal_solve(J, e, lam, A, dq):
+    """dq = (J^T J + lam I)^-1 J^T e for J (m, n), e (m,), lam > 0, by Cholesky.
+
+    ``A`` (n, n) is scratch: its lower triangle receives the Cholesky factor L of
+    J^T J + lam I (symmetric positive definite for lam > 0), and ``dq`` (n,) first J^T e,
+    then L^-1 J^T e, then the answer. Returns False, with ``dq`` undefined, if a pivot is
+    not positive (lam too small for round-off, or not finite values).
+    """
+    m, n = J.shape
+    for i in range(n):  # dq = J^T e, A's lower triangle = J^T J + lam I
+        s = 0.0
+        for r in range(m):
+            s += J[r, i] * e[r]
+        dq[i] = s
+        for j in range(i + 1):
+            s = 0.0
+            for r in range(m):
+                s += J[r, i] * J[r, j]
+            A[i, j] = s
+        A[i, i] += lam
+    for j in range(n):  # A = L L^T, column by column
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 0.0:
+            return False
+        pivot = math.sqrt(s)
+        A[j, j] = pivot
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / pivot
+    for i in range(n):  # L y = J^T e
+        s = dq[i]
+        for k in range(i):
+            s -= A[i, k] * dq[k]
+        dq[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):  # L^T dq = y
+        s = dq[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * dq[k]
+        dq[i] = s / A[i, i]
+    return True
