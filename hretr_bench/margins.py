@@ -13,12 +13,10 @@ Imported on first use by the judge, so that importing the model does not load nu
 
 from __future__ import annotations
 
-import contextlib
 import math
 
-import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hretr_bench.geometry import LEG_ANGLES_RAD
 from hretr_bench.parameters import (
@@ -36,19 +34,6 @@ from hretr_bench.parameters import (
     U_MAX,
     D,
 )
-
-
-@contextlib.contextmanager
-def numba_threads(count: int):
-    """Run the block on ``count`` of numba's threads (within its pool), then restore the
-    count it had: the one place the batch's worker count is applied."""
-    before = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
-
 
 _COS_BETA = np.cos(LEG_ANGLES_RAD)
 _SIN_BETA = np.sin(LEG_ANGLES_RAD)
@@ -105,12 +90,13 @@ def worst_margin(q, twist_R, params):
     return tip_normal_margin(q, twist_R, params, tip, normal)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def judge_many(Q, twist_R, params, tips, normals, worst):
     """For each row of Q (N, 2n): its tip, end normal (the point chain of
     ``Robot.forward_many``) and worst margin, into ``tips``, ``normals`` (N, 3) and ``worst``
-    (N,); rows in parallel (numba's threads), each computed exactly as alone."""
-    for i in prange(Q.shape[0]):
+    (N,). Releases the GIL: the judge runs chunks of rows on threads
+    (:func:`hretr_bench.threads.run_chunks`), each row computed exactly as alone."""
+    for i in range(Q.shape[0]):
         worst[i] = tip_normal_margin(Q[i], twist_R, params, tips[i], normals[i])
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport
 from hretr_bench.geometry import angle_between
+from hretr_bench.threads import run_chunks
 
 
 class Status(enum.StrEnum):
@@ -238,8 +239,12 @@ def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
     margins = _margins()
     N = Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
-    with margins.numba_threads(workers):
-        margins.judge_many(Q, robot.twist_rotations, robot.params, tips, ends, worst)
+    twist_R, params = robot.twist_rotations, robot.params
+
+    def judge(lo: int, hi: int) -> None:
+        margins.judge_many(Q[lo:hi], twist_R, params, tips[lo:hi], ends[lo:hi], worst[lo:hi])
+
+    run_chunks(judge, N, workers, min_per_thread=256)  # 2-5 us a row
     return tips, ends, worst
 
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hretr_bench.parameters import (
     COS_FAST,
@@ -472,7 +472,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     return iterations, status, history
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iterations, codes):
     """:func:`fabrik_kernel` over N targets in order; with ``chain`` each target after the
     first starts from the previous answer (a path), otherwise from its row of ``q0s``.
@@ -487,25 +487,3 @@ def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iteratio
         )
         iterations[i] = it
         codes[i] = code
-
-
-@njit(cache=True, parallel=True)
-def fabrik_batch_parallel(
-    q0s, positions, normals, arrays, config, q_out, iterations, codes, chunks
-):
-    """:func:`fabrik_batch` without ``chain``, its targets split into ``chunks`` contiguous
-    runs solved in parallel (numba's threads, as many as ``numba.set_num_threads`` allows).
-    Each target is solved exactly as alone, so the answers do not depend on the split."""
-    N = positions.shape[0]
-    n = arrays[0].shape[0]
-    for c in prange(chunks):
-        lo = (c * N) // chunks
-        hi = ((c + 1) * N) // chunks
-        history = np.empty(min(config[3], HISTORY_START))
-        workspace = _workspace(n)
-        for i in range(lo, hi):
-            it, code, history = fabrik_kernel(
-                q0s[i], positions[i], normals[i], arrays, config, q_out[i], history, workspace
-            )
-            iterations[i] = it
-            codes[i] = code

@@ -28,15 +28,14 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-import numba
 import numpy as np
 
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
-from hretr_bench.margins import numba_threads
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
+from hretr_bench.threads import machine_cores, run_chunks
 from hretr_bench.validation import as_choice, as_count, as_flag, as_positive
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
@@ -445,7 +444,8 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
 
     Args:
         batch: The validated batch.
-        workers: Threads to spread the targets over (numba's); None: every core this
+        workers: Threads to spread the targets over (at most the machine's cores; the
+            kernel releases the GIL, :mod:`hretr_bench.threads`); None: every core this
             process may use. A path (``batch.chain``) is solved in order on one. The answers
             are the same whatever the count: each target is solved exactly as alone.
         **options: Fields of :class:`FabrikSettings` (``refine`` is not compiled and is
@@ -460,36 +460,28 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
     iterations = np.empty(N, dtype=np.int64)
     codes = np.empty(N, dtype=np.int64)
     positions = np.ascontiguousarray(geo.iteration_target(batch.positions, batch.robot.p1_m))
-    if batch.chain or workers == 1 or N < 2:
+    q0 = batch.q0
+
+    def solve(lo: int, hi: int) -> None:  # the compiled loop, without the GIL
         _kernel.fabrik_batch(
-            batch.q0, positions, normals, arrays, config, batch.chain, Q, iterations, codes
-        )
+            q0[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, batch.chain,
+            Q[lo:hi], iterations[lo:hi], codes[lo:hi],
+        )  # fmt: skip
+
+    if batch.chain:  # a path: in order, each target from the previous answer
+        solve(0, N)
     else:
-        # a few chunks per thread, so that a slow run of targets does not hold one back
-        with numba_threads(workers):
-            _kernel.fabrik_batch_parallel(
-                batch.q0,
-                positions,
-                normals,
-                arrays,
-                config,
-                Q,
-                iterations,
-                codes,
-                min(N, 4 * workers),
-            )
+        run_chunks(solve, N, workers, min_per_thread=8)  # tens of us a target
     return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])
 
 
 def _workers(workers) -> int:
-    """``workers`` as a thread count within numba's pool; None: every available core."""
-    limit = numba.config.NUMBA_NUM_THREADS
+    """``workers`` as a thread count, at most the machine's cores; None: every core this
+    process may use."""
+    limit = machine_cores()
     if workers is None:
         return max(1, min(available_cores(), limit))
     workers = as_count("workers", workers)
     if workers > limit:
-        raise ValueError(
-            f"workers must be at most {limit} (numba's thread pool, NUMBA_NUM_THREADS), "
-            f"got {workers}"
-        )
+        raise ValueError(f"workers must be at most {limit} (this machine's cores), got {workers}")
     return workers
