@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
 from hretr_bench.geometry import LEG_ANGLES_RAD
 from hretr_bench.parameters import (
     COS_GAMMA0,

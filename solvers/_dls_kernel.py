@@ -19,6 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
+import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
 from hretr_bench.solvers._linalg import damped_normal_solve, dot
 from hretr_bench.solvers.limits import project_modules
 

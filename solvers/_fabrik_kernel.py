@@ -44,6 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
+import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
 from hretr_bench.parameters import (
     COS_FAST,
     COS_THETA_MAX,

@@ -14,6 +14,8 @@ import math
 
 from numba import njit
 
+import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
+
 
 @njit(cache=True, inline="always")
 def dot(a, b):

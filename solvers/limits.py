@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
 from hretr_bench.geometry import LEG_ANGLES_RAD
 from hretr_bench.margins import normal_frame
 from hretr_bench.parameters import (

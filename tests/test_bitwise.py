@@ -116,11 +116,19 @@ def answers(tmp_path_factory):
         ),
     }
     probe(str(tmp / "here.npz"))
+    logs = {}
     for name, child in children.items():
-        log, _ = child.communicate(timeout=900)
-        assert child.returncode == 0, f"{name} probe failed:\n{log}"
+        logs[name], _ = child.communicate(timeout=900)
+        assert child.returncode == 0, f"{name} probe failed:\n{logs[name]}"
+    # the same again from the generic cache the first run filled: loaded, not compiled
+    again = _run_probe(
+        tmp, "generic-cached", NUMBA_CPU_NAME="generic", NUMBA_CACHE_DIR=str(tmp / "cache")
+    )
+    logs["generic-cached"], _ = again.communicate(timeout=900)
+    assert again.returncode == 0, logs["generic-cached"]
     out = {name: dict(np.load(tmp / f"{name}.npz")) for name in ("here", *children)}
     out["offences"] = json.loads((tmp / "generic.json").read_text())
+    out["logs"] = logs
     return out
 
 
@@ -148,3 +156,12 @@ def test_the_probe_is_sensitive(answers):
     # long enough for one rounding to matter: Table III, paper frames, 1e-13 m
     local = answers["here"]["paper/local"]
     assert local[0, 12] > 100
+
+
+def test_a_first_compile_says_so_once_and_a_cache_load_does_not(answers):
+    from hretr_bench.jit import NOTICE  # noqa: PLC0415
+
+    logs = answers["logs"]
+    assert logs["generic"].count(NOTICE) == 1  # an empty cache: every kernel compiled
+    assert NOTICE not in logs["generic-cached"]
+    assert NOTICE not in logs["interpreted"]

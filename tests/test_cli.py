@@ -12,12 +12,14 @@ import pytest
 
 from hretr_bench import Robot, paper
 from hretr_bench.cli import main
+from hretr_bench.jit import NOTICE
 
 
 def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
-    return code, out, err
+    # the one line said when this process first compiles the kernels (hretr_bench.jit)
+    return code, out, err.replace(NOTICE + "\n", "")
 
 
 def test_fk_json_straight(capsys):
