@@ -14,6 +14,7 @@ import pandas as pd
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.problem import default_normal_tol
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import (
@@ -159,6 +160,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
 def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
     df, s = tables["compare"], tables["compare_summary"]
     sizes = df.groupby("case", sort=False)["target_id"].nunique()
+    normal_tol = default_normal_tol(Robot.paper(), tol_m)
     lines = [markdown_header(TITLE, info)]
     lines += [
         f"`random`: {sizes.get('random', 0)} seeded targets, each the FK of random joint "
@@ -171,7 +173,7 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
         "normal turned by the last module: only the normal is off from the straight start. "
         "Those two from the straight start. Success: the "
         f"shared model confirms the tip within {tol_m * 1e3:g} mm, the normal within "
-        f"{tol_m / 0.2:g} rad and every limit. Times are each result's `time_s`: the "
+        f"{normal_tol:g} rad and every limit. Times are each result's `time_s`: the "
         "wall time of the solver call inside `solve`, without the framework's validation and "
         "judging (IPOPT's one-off build excluded, reported below). Regenerate with "
         "`hretr-bench run compare`. Every set under each leg-frame model (`leg_frames`: "

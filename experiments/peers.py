@@ -20,6 +20,7 @@ from hretr_bench import paper, solvers
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.problem import default_normal_tol
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
@@ -83,15 +84,12 @@ def run(
     for name in _solvers(solver_names):
         for case, i, target in cases:
             res = solve(robot, target, solver=name, tol=tol_m, max_iter=max_iter)
-            normal_tol = tol_m / float(robot.link_lengths_m[-1])
             rows.append(
                 {
                     "case": case,
                     "target_id": i,
                     "solver": name,
-                    "reached": bool(
-                        res.position_error_m <= tol_m and res.normal_error_rad <= normal_tol
-                    ),
+                    "reached": res.reached,
                     "converged": res.converged,
                     "status": str(res.status),
                     "iterations": res.iterations,
@@ -135,10 +133,11 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
     df, s = tables["peers"], tables["peers_summary"]
     n = int(df[df["case"] == "random"]["target_id"].nunique())
     lines = [markdown_header(TITLE, info)]
+    normal_tol = default_normal_tol(Robot.paper(), tol_m)
     lines += [
         f"{n} seeded reachable targets (seed {SEED}: FK of random admissible configurations, "
         "with their end normals) and the paper's Table III target, every solver from the "
-        f"straight start, tolerance {tol_m * 1e3:g} mm and {tol_m / 0.2:g} rad. `reached`: tip "
+        f"straight start, tolerance {tol_m * 1e3:g} mm and {normal_tol:g} rad. `reached`: tip "
         "and normal within tolerance by the shared FK; `converged`: reached with every "
         "mechanism limit holding (`Robot.check`). Times are each result's `time_s`, the "
         "library call inside `solve` with the adapter around it, without the framework's "

@@ -33,11 +33,16 @@ def available_cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
+def default_normal_tol(robot: Robot, tol_m: float) -> float:
+    """The normal tolerance a problem gets when none is given [rad]: ``tol / d_n``, the
+    normal error that moves a point one last-link length away by ``tol``."""
+    return tol_m / float(robot.link_lengths_m[-1])
+
+
 def _settings(robot, tol, max_iter, constraints, normal_tol) -> tuple[float, int, bool, float]:
     """The settings every problem shares, validated: (tol_m, max_iter, constraints, normal_tol).
 
-    ``normal_tol`` defaults to ``tol / d_n``: the normal error that would move a point one
-    last-link length away by ``tol``.
+    ``normal_tol`` defaults to :func:`default_normal_tol`.
     """
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a hretr_bench.Robot, got {type(robot).__name__}")
@@ -45,7 +50,7 @@ def _settings(robot, tol, max_iter, constraints, normal_tol) -> tuple[float, int
     max_iter = as_count("max_iter", max_iter, MAX_ITER_CAP)
     constraints = as_flag("constraints", constraints)
     if normal_tol is None:
-        normal_tol = tol / float(robot.link_lengths_m[-1])
+        normal_tol = default_normal_tol(robot, tol)
     return tol, max_iter, constraints, as_positive("normal_tol", normal_tol)
 
 

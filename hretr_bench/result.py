@@ -105,6 +105,9 @@ class Result:
             target has no normal.
         worst_margin: Smallest margin of every limit (``Robot.check(q).worst_margin``,
             compiled: :mod:`hretr_bench.margins`) [rad or m]; < 0 where one breaks.
+        reached: The tip within the tolerance and the normal (if the target has one)
+            within the normal tolerance, limits aside (:func:`within_tolerance`): a
+            ``converged`` answer is reached, and so is an ``infeasible`` one.
         info: Solver-specific details.
         robot: The robot judged on (for :attr:`constraints`).
 
@@ -123,6 +126,7 @@ class Result:
     position_error_m: float
     normal_error_rad: float | None
     worst_margin: float
+    reached: bool
     info: dict = field(default_factory=dict)
     robot: object = field(default=None, repr=False, compare=False)
 
@@ -180,6 +184,8 @@ class BatchResult:
         iterations: (N,).
         position_error_m: (N,). normal_error_rad: (N,), NaN without normals.
         worst_margin: Smallest constraint margin of each answer, (N,).
+        reached: Each tip (and normal) within tolerance, limits aside, (N,) bools: the
+            rule of :attr:`Result.reached`.
         time_s: Wall time of the solver over all targets [s].
         solver: Registry name of the solver.
     """
@@ -190,6 +196,7 @@ class BatchResult:
     position_error_m: np.ndarray
     normal_error_rad: np.ndarray
     worst_margin: np.ndarray
+    reached: np.ndarray
     time_s: float
     solver: str = "fabrik"
 
@@ -199,6 +206,25 @@ class BatchResult:
 
     def __len__(self) -> int:
         return self.status.shape[0]
+
+
+def within_tolerance(problem, position_error_m, normal_error_rad):
+    """The one rule of "reached": the tip within ``problem.tol_m`` and the normal within
+    ``problem.normal_tol_rad`` (pass 0 for a target without a normal), for one answer or
+    for arrays of them (a :class:`~hretr_bench.problem.BatchProblem`'s)."""
+    return (position_error_m <= problem.tol_m) & (normal_error_rad <= problem.normal_tol_rad)
+
+
+def target_errors(problem, q: np.ndarray) -> tuple[float, float]:
+    """Tip error [m] and normal error [rad] of ``q`` for ``problem`` (0 without a normal),
+    by the point chain of :meth:`Robot.forward_many` (equal to Pinocchio's FK to round-off):
+    what a solver composing others checks before the judge sees its answer."""
+    tip, end = problem.robot.forward_many(np.asarray(q, dtype=float)[None, :])
+    e = tip[0] - problem.target.position
+    position = math.hypot(e[0], e[1], e[2])
+    if problem.target.normal is None:
+        return position, 0.0
+    return position, float(angle_between(end[0], problem.target.normal))
 
 
 def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
@@ -215,7 +241,7 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
     worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
-    reached = pos_err <= problem.tol_m and (n_err is None or n_err <= problem.normal_tol_rad)
+    reached = within_tolerance(problem, pos_err, 0.0 if n_err is None else n_err)
     feasible = worst >= -FEASIBLE_TOL
     status = decide_status(reached, feasible, problem.constraints, problem.unreachable, out.status)
     return Result(
@@ -229,6 +255,7 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
         position_error_m=pos_err,
         normal_error_rad=n_err,
         worst_margin=worst,
+        reached=bool(reached),
         info=dict(out.info),
         robot=robot,
     )
@@ -278,12 +305,12 @@ def judge_batch(
     pos_err = np.hypot(np.hypot(e[:, 0], e[:, 1]), e[:, 2])  # no overflow for far targets
     if batch.normals is None:
         n_err = np.full(len(batch), np.nan)
-        normal_ok = True
+        reached = within_tolerance(batch, pos_err, np.zeros(len(batch)))
     else:
         n_err = angle_between(ends, batch.normals)
-        normal_ok = n_err <= batch.normal_tol_rad
+        reached = within_tolerance(batch, pos_err, n_err)
     status = decide_status(
-        (pos_err <= batch.tol_m) & normal_ok,
+        reached,
         margins >= -FEASIBLE_TOL,
         batch.constraints,
         batch.unreachable,
@@ -296,6 +323,7 @@ def judge_batch(
         position_error_m=pos_err,
         normal_error_rad=n_err,
         worst_margin=margins,
+        reached=reached,
         time_s=float(time_s),
         solver=solver,
     )

@@ -333,18 +333,18 @@ def run_task(task: Task) -> pd.DataFrame:
         Q0 = np.zeros((n, robot.nq))
     tol = task.eps_mm * 1e-3
     options = SOLVER_OPTIONS.get(task.solver, {})
-    normal_tol = tol / float(robot.link_lengths_m[-1])
     # Each target through the one-target entry point: its own time, and the rows of a
     # solver without a batch function.
     status = np.empty(n, dtype=object)
     iterations = np.empty(n, dtype=np.int64)
+    reached = np.empty(n, dtype=bool)
     pos, nerr, worst, times = (np.empty(n) for _ in range(4))
     for i in range(n):
         res = solve(
             robot, (P[i], N[i]), solver=task.solver, tol=tol, max_iter=spec.max_iter,
             q0=Q0[i], **options,
         )  # fmt: skip
-        status[i], iterations[i] = res.status.value, res.iterations
+        status[i], iterations[i], reached[i] = res.status.value, res.iterations, res.reached
         pos[i], nerr[i], worst[i], times[i] = (
             res.position_error_m, res.normal_error_rad, res.worst_margin, res.time_s
         )  # fmt: skip
@@ -358,7 +358,7 @@ def run_task(task: Task) -> pd.DataFrame:
                 f"{task.name}: target {task.first + i}: the batch and the one-target "
                 f"solve disagree ({b.status[i]} against {status[i]})"
             )
-        status, iterations = b.status, b.iterations
+        status, iterations, reached = b.status, b.iterations, b.reached
         pos, nerr, worst = b.position_error_m, b.normal_error_rad, b.worst_margin
     out = pd.DataFrame(
         {
@@ -374,7 +374,7 @@ def run_task(task: Task) -> pd.DataFrame:
             "target_z_m": g.target_z_m.to_numpy(),
             "status": np.asarray(status, dtype=str),
             "converged": np.asarray(status, dtype=str) == "converged",
-            "reached": (pos <= tol) & (nerr <= normal_tol),
+            "reached": reached,
             "iterations": np.asarray(iterations, dtype=np.int64),
             "position_error_m": pos,
             "normal_error_rad": nerr,

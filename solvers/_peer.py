@@ -28,7 +28,7 @@ import pinocchio as pin
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import leg_margins
 from hretr_bench.problem import Problem
-from hretr_bench.result import SolverOutput, Status
+from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
 
 END_FRAME = "end"  # the URDF's last link, at P_n with the end normal as its z axis
 BASE_FRAME = "base"
@@ -70,19 +70,12 @@ def aim(problem: Problem) -> np.ndarray:
     return problem.target.position if distance <= far else robot.p1_m + offset * (far / distance)
 
 
-def errors(problem: Problem, q: np.ndarray) -> tuple[float, float]:
-    """Tip error [m] and normal error [rad] of q by the shared FK (0 without a normal)."""
-    tip, end = problem.robot.forward_many(q[None, :])
-    e = tip[0] - problem.target.position
-    position = math.hypot(e[0], e[1], e[2])
-    if problem.target.normal is None:
-        return position, 0.0
-    return position, geo.angle_between(end[0], problem.target.normal)
+errors = target_errors  # tip error [m] and normal error [rad] of q, by the shared FK
 
 
 def reached(problem: Problem, q: np.ndarray) -> bool:
-    position, normal = errors(problem, q)
-    return position <= problem.tol_m and normal <= problem.normal_tol_rad
+    """The judge's rule (:func:`hretr_bench.result.within_tolerance`) on q's errors."""
+    return bool(within_tolerance(problem, *target_errors(problem, q)))
 
 
 def starts(problem: Problem, restarts: int, seed: int):

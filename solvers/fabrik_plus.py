@@ -33,9 +33,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hretr_bench.geometry import angle_between
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, Status
+from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
 from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem
 from hretr_bench.targets import random_configurations_by_module
@@ -86,25 +85,13 @@ class FabrikPlusSettings:
 _DEFAULT_SETTINGS = FabrikPlusSettings()
 
 
-def _errors(problem: Problem, q: np.ndarray) -> tuple[float, float]:
-    """Tip error [m] and normal error [rad] of q (0 without a target normal)."""
-    robot, target = problem.robot, problem.target
-    tip, end = robot.forward_many(q[None, :])
-    e = tip[0] - target.position
-    pos = math.hypot(e[0], e[1], e[2])
-    if target.normal is None:
-        return pos, 0.0
-    return pos, angle_between(end[0], target.normal)  # atan2: exact for tiny angles
-
-
 def _reached(problem: Problem, out: SolverOutput) -> bool:
-    pos, normal = _errors(problem, out.q)
-    return pos <= problem.tol_m and normal <= problem.normal_tol_rad
+    return bool(within_tolerance(problem, *target_errors(problem, out.q)))
 
 
 def _score(problem: Problem, q: np.ndarray) -> float:
     """How far q is from the target, normal error weighted by the last link [m]."""
-    pos, normal = _errors(problem, q)
+    pos, normal = target_errors(problem, q)
     return pos + float(problem.robot.link_lengths_m[-1]) * normal
 
 
@@ -163,7 +150,7 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
     # Crawling (at the cap) or stuck with the tip in place (a normal to turn): a Newton-type
     # finish from FABRIK's answer. Stuck far away: restarts near the start first, whose
     # answers stay close to it (a smooth path), and the finish after them.
-    near_tip = _errors(problem, first.q)[0] <= settings.finish_radius_m
+    near_tip = target_errors(problem, first.q)[0] <= settings.finish_radius_m
     finish_first = first.status is Status.MAX_ITERATIONS or near_tip
     plan = [("dls", dls_solve_problem, first.q)] if finish_first else []
     plan += [

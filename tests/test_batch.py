@@ -32,14 +32,17 @@ def test_batch_equals_solve_one_by_one(any_robot):
         assert batch.iterations[i] == one.iterations
         np.testing.assert_allclose(batch.q[i], one.q, atol=1e-12)
         assert batch.position_error_m[i] == pytest.approx(one.position_error_m, abs=1e-12)
+        assert batch.reached[i] == one.reached == (one.status.value in ("converged", "infeasible"))
         statuses.add(one.status.value)
     assert {"converged", "stalled", "unreachable"} <= statuses
+    assert batch.reached.dtype == bool and batch.reached.sum() >= batch.converged.sum() > 0
 
 
 def test_position_only_and_shared_start(robot):
     _, positions, _ = random_targets(robot, 5, seed=5)
     batch = solve_batch(robot, positions, tol=1e-8, q0=robot.q_home())
     assert batch.converged.all() and np.isnan(batch.normal_error_rad).all()
+    assert batch.reached.all()  # no normal asked: the tip alone decides
 
 
 def test_settings_as_lists_are_the_same_settings(robot):

@@ -8,6 +8,7 @@ import pytest
 
 from hretr_bench import Robot, Status, Target, solve, solve_batch, solvers
 from hretr_bench.cli import main
+from hretr_bench.problem import default_normal_tol
 from hretr_bench.validation import MAX_ITER_CAP
 
 TABLE3 = ([0.4, 0.4, 0.9], [0.0, 0.0, 1.0])
@@ -122,7 +123,7 @@ def test_a_one_module_trunk_turns_its_normal_in_place(name):
     target = Target([0.0, 0.0, 0.2], [math.sin(tilt), 0.0, math.cos(tilt)])
     res = solve(robot, target, solver=name, tol=1e-8)
     assert res.status is Status.CONVERGED and res.iterations >= 1, res.info
-    assert res.normal_error_rad <= 1e-8 / 0.2
+    assert res.normal_error_rad <= default_normal_tol(robot, 1e-8)
 
 
 @pytest.mark.parametrize("backend", ["compiled", "reference"])

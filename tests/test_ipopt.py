@@ -4,6 +4,7 @@ import pytest
 ca = pytest.importorskip("casadi")
 
 from hretr_bench import Robot, Status, Target, paper, solve  # noqa: E402
+from hretr_bench.problem import default_normal_tol  # noqa: E402
 from hretr_bench.solvers import ipopt  # noqa: E402
 from hretr_bench.targets import random_targets  # noqa: E402
 
@@ -59,7 +60,7 @@ def test_table3_target(robot, eps):
     res = solve(robot, TABLE3, solver="ipopt", tol=eps)
     assert res.status is Status.CONVERGED, res.info
     assert res.position_error_m <= eps and robot.check(res.q).ok
-    assert res.normal_error_rad <= eps / 0.2
+    assert res.normal_error_rad <= default_normal_tol(robot, eps)
     assert res.info["ipopt_status"] == "Solve_Succeeded"
     assert len(res.history) == res.iterations
 

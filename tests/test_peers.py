@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from hretr_bench import Status, Target, paper, solve, solvers
+from hretr_bench.problem import default_normal_tol
 from hretr_bench.solvers import _peer
 from hretr_bench.targets import random_targets
 
@@ -77,7 +78,9 @@ def test_a_peer_is_judged_by_the_shared_model(robot, name):
     for p, n in zip(positions, normals, strict=True):
         res = solve(robot, Target(p, n), solver=name, tol=1e-6)
         assert res.solver == name and res.q.shape == (robot.nq,)
-        on_target = res.position_error_m <= 1e-6 and res.normal_error_rad <= 1e-6 / 0.2
+        normal_tol = default_normal_tol(robot, 1e-6)
+        on_target = res.position_error_m <= 1e-6 and res.normal_error_rad <= normal_tol
+        assert res.reached == on_target
         reached += on_target
         # the framework's verdict, never the library's: converged only with every limit
         if res.converged:

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from hretr_bench import Robot, Status, Target, solve, solve_batch
 from hretr_bench.cli import main
+from hretr_bench.problem import default_normal_tol
 
 ROBOT = Robot.paper()
 BOUNDED = settings(
@@ -55,7 +56,8 @@ def test_every_status_agrees_with_the_shared_model(p, n, tol, max_iter, constrai
     points, end = ROBOT.forward(res.q)
     error = math.hypot(*(points[-1] - np.asarray(p, dtype=float)))
     assert res.position_error_m == pytest.approx(error, rel=1e-9, abs=1e-15)
-    reached = error <= tol and (n is None or res.normal_error_rad <= tol / 0.2)
+    reached = error <= tol and (n is None or res.normal_error_rad <= default_normal_tol(ROBOT, tol))
+    assert res.reached == reached  # the judge's one rule, against its definition
     feasible = ROBOT.check(res.q).ok
     if res.status is Status.CONVERGED:  # never unless the model confirms it
         assert reached and (feasible or not constraints)

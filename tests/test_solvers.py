@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from hretr_bench import Status, Target, paper, solve, solve_batch, solvers
+from hretr_bench.problem import default_normal_tol
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -27,7 +28,8 @@ def test_table3_target(any_robot, name):
     robot = any_robot
     res = solve(robot, TABLE3, solver=name, tol=1e-6, max_iter=1000)
     assert res.status is Status.CONVERGED and res.solver == name
-    assert res.position_error_m <= 1e-6 and res.normal_error_rad <= 1e-6 / 0.2
+    assert res.position_error_m <= 1e-6 and res.normal_error_rad <= default_normal_tol(robot, 1e-6)
+    assert res.reached
     assert robot.check(res.q).ok and res.constraints_ok
     assert res.q.shape == (robot.nq,) and len(res.history) == res.iterations >= 1
     # the points are Pinocchio's FK of the answer, not the solver's own

@@ -136,8 +136,7 @@ def test_a_task_equals_the_entry_points_it_stands_for():
             assert r.status == res.status.value and r.iterations == res.iterations
             assert r.converged == res.converged
             assert r.position_error_m == pytest.approx(res.position_error_m, abs=1e-12)
-            reached = res.position_error_m <= tol and res.normal_error_rad <= tol / 0.2
-            assert r.reached == reached
+            assert r.reached == res.reached  # the judge's rule, not a copy of it
 
 
 # ---------------------------------------------------------------------- where it runs
