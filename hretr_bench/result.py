@@ -88,7 +88,13 @@ def decide_status(reached, feasible, constraints: bool, unreachable, own):
     return np.where(reached, judged, own)
 
 
-@dataclass(frozen=True)
+def _time_text(seconds: float) -> str:
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.3g} us"
+    return f"{seconds * 1e3:.3g} ms" if seconds < 1.0 else f"{seconds:.3g} s"
+
+
+@dataclass(frozen=True, repr=False)
 class Result:
     """A judged solve.
 
@@ -152,6 +158,39 @@ class Result:
         if self.robot is None:
             raise ValueError("this Result was made without its robot: no constraint report")
         return self.robot.check(self.q)
+
+    def __repr__(self) -> str:
+        """One line: the solver, status, iterations, errors, worst margin and time (the
+        arrays stay attributes)."""
+        normal = (
+            "" if self.normal_error_rad is None
+            else f", normal {math.degrees(self.normal_error_rad):.3g} deg"
+        )  # fmt: skip
+        return (
+            f"<Result {self.solver}: {self.status.value}, {self.iterations} iterations, "
+            f"tip {self.position_error_m * 1e3:.3g} mm{normal}, worst margin "
+            f"{self.worst_margin:.3g}, {_time_text(self.time_s)}>"
+        )
+
+    def summary(self) -> str:
+        """A few readable lines: what :func:`repr` says, spelt out, and which limit is
+        closest or broken (the full report is :attr:`constraints`)."""
+        lines = [
+            f"{self.solver}: {self.status.value} after {self.iterations} iterations "
+            f"in {_time_text(self.time_s)}",
+            f"tip error {self.position_error_m * 1e3:.3g} mm"
+            + (
+                ""
+                if self.normal_error_rad is None
+                else f", normal error {math.degrees(self.normal_error_rad):.3g} deg"
+            )
+            + (", within tolerance" if self.reached else ", outside the tolerance"),
+        ]
+        if self.robot is not None:
+            lines.append(f"limits: {self.constraints.summary()}")
+        else:
+            lines.append(f"limits: worst margin {self.worst_margin:.3g}")
+        return "\n".join(lines)
 
     def as_dict(self) -> dict:
         """JSON-able summary (SI units; ``q`` in radians in the robot's order)."""

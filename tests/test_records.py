@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hretr_bench import BatchProblem, Problem, Target, solvers
+from hretr_bench import BatchProblem, Problem, Robot, Target, solve, solvers
 from hretr_bench.result import BatchOutput, SolverOutput, Status, judge, judge_batch
 
 
@@ -127,3 +127,19 @@ def test_unknown_solver_lists_the_available_ones():
     assert isinstance(err.value, ValueError)
     for name in solvers.available():
         assert name in str(err.value)
+
+
+def test_a_result_prints_as_one_line_and_summarises_in_a_few():
+    robot = Robot.paper()
+    res = solve(robot, Target([0.4, 0.4, 0.9], [0, 0, 1]), tol=1e-6)
+    line = repr(res)
+    assert str(res) == line and "\n" not in line and len(line) < 160
+    assert line.startswith("<Result fabrik: converged, ") and f"{res.iterations} iterations" in line
+    assert "[" not in line  # no array is dumped: q, the normal and the history stay attributes
+    assert f"tip {res.position_error_m * 1e3:.3g} mm" in line and "deg" in line
+    summary = res.summary().splitlines()
+    assert len(summary) == 3 and "within tolerance" in summary[1]
+    assert summary[2] == f"limits: {res.constraints.summary()}"
+    missed = solve(robot, Target([3.0, 0.4, 0.9]), tol=1e-6)  # position only, out of reach
+    assert "unreachable" in repr(missed) and "deg" not in repr(missed)
+    assert "outside the tolerance" in missed.summary()
