@@ -25,6 +25,7 @@ from pathlib import Path
 
 from hretr_bench import paper
 from hretr_bench.experiments.reporting import provenance, write_tables
+from hretr_bench.validation import InputError
 
 _FULL_EPS = paper.TABLE3_EPS_MM
 
@@ -140,7 +141,7 @@ def get(name: str) -> Experiment:
     try:
         return EXPERIMENTS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
+        raise InputError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None
 
 
 class Progress:
@@ -217,7 +218,7 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
     known -= {"progress", "robot", "out_dir", "stream"}
     unknown = sorted(set(overrides) - known)
     if unknown:
-        raise ValueError(f"{name}: unknown size(s) {unknown}; known: {sorted(known)}")
+        raise InputError(f"{name}: unknown size(s) {unknown}; known: {sorted(known)}")
     info = provenance()  # before any file changes the tree
     size = experiment.size(quick) | overrides
     bar = Progress(experiment.load().steps(**size), stream)

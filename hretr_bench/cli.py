@@ -20,7 +20,7 @@ from hretr_bench import experiments
 from hretr_bench.api import solve
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
-from hretr_bench.validation import MAX_ITER_CAP, as_count, as_positive
+from hretr_bench.validation import MAX_ITER_CAP, InputError, as_count, as_positive
 
 
 class UsageError(Exception):
@@ -341,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     robot = Robot.paper(leg_frames=getattr(args, "leg_frames", "chain"))
     try:
         return args.run(args, robot)
-    except (UsageError, ValueError) as exc:
+    except (UsageError, InputError) as exc:  # bad input; any other exception is a bug
         print(f"hretr-bench {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (`| head`): stop quietly

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hretr_bench.validation import InputError
+
 DOI = "10.1017/S026357472200039X"
 
 # Section 4: target position [m] and end normal (vertical, the robot's own axis).
@@ -125,5 +127,5 @@ def table3_q(robot, eps_mm: float = 1e-10) -> np.ndarray:
         eps_mm: Which epsilon column of Table III (:data:`TABLE3_COLUMNS`).
     """
     if eps_mm not in TABLE3_COLUMNS:
-        raise ValueError(f"eps_mm must be one of {tuple(TABLE3_COLUMNS)}, got {eps_mm!r}")
+        raise InputError(f"eps_mm must be one of {tuple(TABLE3_COLUMNS)}, got {eps_mm!r}")
     return robot.q_from_points(TABLE3_COLUMNS[eps_mm][1], TABLE3_NORMAL)

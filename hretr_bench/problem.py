@@ -16,6 +16,7 @@ from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.validation import (
     MAX_ITER_CAP,
+    InputError,
     as_count,
     as_flag,
     as_positive,
@@ -45,7 +46,7 @@ def _settings(robot, tol, max_iter, constraints, normal_tol) -> tuple[float, int
     ``normal_tol`` defaults to :func:`default_normal_tol`.
     """
     if not isinstance(robot, Robot):
-        raise ValueError(f"robot must be a hretr_bench.Robot, got {type(robot).__name__}")
+        raise InputError(f"robot must be a hretr_bench.Robot, got {type(robot).__name__}")
     tol = as_positive("tol", tol)
     max_iter = as_count("max_iter", max_iter, MAX_ITER_CAP)
     constraints = as_flag("constraints", constraints)
@@ -205,5 +206,5 @@ def settings_from_options(cls, solver: str, options: dict):
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(options) - known)
     if unknown:
-        raise ValueError(f"{solver}: unknown option(s) {unknown}; known: {sorted(known)}")
+        raise InputError(f"{solver}: unknown option(s) {unknown}; known: {sorted(known)}")
     return cls(**options)

@@ -19,6 +19,7 @@ import numpy as np
 from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport
 from hretr_bench.geometry import angle_between
 from hretr_bench.threads import run_chunks
+from hretr_bench.validation import InputError
 
 
 class Status(enum.StrEnum):
@@ -149,14 +150,14 @@ class Result:
     def points(self) -> np.ndarray:
         """Centres P0..Pn from Pinocchio FK [m], (n+1, 3), computed on first use."""
         if self.robot is None:
-            raise ValueError("this Result was made without its robot: no centres")
+            raise InputError("this Result was made without its robot: no centres")
         return self.robot.forward(self.q)[0]
 
     @cached_property
     def constraints(self) -> ConstraintReport:
         """The shared evaluator's report for ``q`` (``Robot.check``), built on first use."""
         if self.robot is None:
-            raise ValueError("this Result was made without its robot: no constraint report")
+            raise InputError("this Result was made without its robot: no constraint report")
         return self.robot.check(self.q)
 
     def __repr__(self) -> str:

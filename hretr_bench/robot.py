@@ -29,6 +29,7 @@ from hretr_bench.constraints import (
 )
 from hretr_bench.urdf import urdf_string
 from hretr_bench.validation import (
+    InputError,
     as_choice,
     as_count,
     as_finite,
@@ -91,23 +92,23 @@ class Module:
         as_in_range("gamma0_rad", self.gamma0_rad, -math.pi / 2, math.pi / 2)
         home = self.home_leg_length_m
         if self.sleeve_m > home:
-            raise ValueError(
+            raise InputError(
                 f"sleeve_m = {self.sleeve_m} m is longer than the leg in the straight "
                 f"configuration ({home:.6g} m): the module could not stand straight"
             )
         if self.sleeve_m + self.rod_m < home:
-            raise ValueError(
+            raise InputError(
                 f"rod_m = {self.rod_m} m is too short: sleeve_m + rod_m = "
                 f"{self.sleeve_m + self.rod_m:.6g} m is less than the straight leg ({home:.6g} m)"
             )
         tilt = self.home_leg_tilt_rad
         if abs(tilt) > self.leg_u_max_rad:
-            raise ValueError(
+            raise InputError(
                 f"leg_u_max_rad = {self.leg_u_max_rad} rad is below the legs' tilt in the "
                 f"straight configuration ({tilt:.6g} rad)"
             )
         if abs(tilt - self.gamma0_rad) > self.spherical_max_rad:
-            raise ValueError(
+            raise InputError(
                 f"spherical_max_rad = {self.spherical_max_rad} rad is below the spherical "
                 f"angle in the straight configuration ({abs(tilt - self.gamma0_rad):.6g} rad)"
             )
@@ -154,10 +155,10 @@ class Robot:
         self.leg_frames = as_choice("leg_frames", leg_frames, geo.LEG_FRAMES)
         modules = tuple(modules)
         if not modules:
-            raise ValueError("modules: a robot needs at least one module")
+            raise InputError("modules: a robot needs at least one module")
         for k, m in enumerate(modules):
             if not isinstance(m, Module):
-                raise ValueError(f"modules[{k}] is {type(m).__name__}, not a Module")
+                raise InputError(f"modules[{k}] is {type(m).__name__}, not a Module")
         self.modules = modules
         self.n_modules = len(modules)
         self.nq = 2 * self.n_modules
@@ -495,9 +496,9 @@ class Robot:
         convention = as_choice("convention", convention, ANGLE_CONVENTIONS)
         angles = np.asarray(angles, dtype=float)
         if angles.shape != (self.n_modules, 2):
-            raise ValueError(f"angles must have shape ({self.n_modules}, 2), got {angles.shape}")
+            raise InputError(f"angles must have shape ({self.n_modules}, 2), got {angles.shape}")
         if not np.all(np.isfinite(angles)):
-            raise ValueError("angles contain NaN or inf")
+            raise InputError("angles contain NaN or inf")
         if convention == "paper":
             normals = geo.normals_from_paper_angles(angles, self.twists_rad)
             return geo.q_from_directions(normals[:-1], normals[-1], self.twists_rad)
@@ -520,24 +521,24 @@ class Robot:
         n = self.n_modules
         P = np.asarray(points, dtype=float)
         if P.shape != (n + 1, 3):
-            raise ValueError(f"points must have shape ({n + 1}, 3), got {P.shape}")
+            raise InputError(f"points must have shape ({n + 1}, 3), got {P.shape}")
         if not np.all(np.isfinite(P)):
-            raise ValueError("points contain NaN or inf")
+            raise InputError("points contain NaN or inf")
         dirs = np.diff(P, axis=0)
         lengths = np.linalg.norm(dirs, axis=1)
         if np.any(lengths < 1e-12):
             k = int(np.argmin(lengths))
-            raise ValueError(f"points P{k} and P{k + 1} coincide: link {k + 1} has no direction")
+            raise InputError(f"points P{k} and P{k + 1} coincide: link {k + 1} has no direction")
         dirs = dirs / lengths[:, None]
         if not np.allclose(P[0], 0.0, atol=1e-9) or not np.allclose(dirs[0], [0, 0, 1], atol=1e-9):
-            raise ValueError("points: P0 must be the origin and P1 lie on +z (link 1 is fixed)")
+            raise InputError("points: P0 must be the origin and P1 lie on +z (link 1 is fixed)")
         if end_normal is None:
             normal = dirs[-1]
         else:
             normal = as_vector("end_normal", end_normal, 3)
             norm = math.sqrt(geo.dot3(normal, normal))
             if norm < 1e-12:
-                raise ValueError("end_normal must be non-zero")
+                raise InputError("end_normal must be non-zero")
             normal = normal / norm
         return geo.q_from_directions(dirs, normal, self.twists_rad)
 
@@ -616,7 +617,7 @@ class Robot:
         normal, and this raises ``ValueError``: use :meth:`check` on a whole configuration.
         """
         if self.leg_frames != "chain":
-            raise ValueError(
+            raise InputError(
                 "module_worst_margin: under leg_frames='paper' a module's limits depend on "
                 "its base normal too; use check(q)"
             )
@@ -651,7 +652,7 @@ class Robot:
 def _refuse_unknown(where: str, unknown: dict, factory) -> None:
     if unknown:
         known = [p for p in inspect.signature(factory).parameters if p != "unknown"]
-        raise ValueError(f"{where}: unknown option(s) {sorted(unknown)}; known: {known}")
+        raise InputError(f"{where}: unknown option(s) {sorted(unknown)}; known: {known}")
 
 
 def _read_only(arr: np.ndarray) -> np.ndarray:

@@ -52,6 +52,7 @@ import pandas as pd
 
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
+from hretr_bench.validation import InputError
 
 STARTS = ("straight", "random")
 CONNECT_TIMEOUT_S = 10.0  # how long to try a scheduler's address before giving up [s]
@@ -82,7 +83,7 @@ COLUMNS = (
 KEY = ("n_modules", "leg_frames", "solver", "eps_mm", "start", "target_id")
 
 
-class SweepError(ValueError):
+class SweepError(InputError):
     """A sweep that cannot start: bad spec, unreachable scheduler, unwritable folder."""
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hretr_bench import geometry as geo
-from hretr_bench.validation import as_vector
+from hretr_bench.validation import InputError, as_vector
 
 
 @dataclass(frozen=True, init=False)
@@ -32,7 +32,7 @@ class Target:
             n = as_vector("target normal", normal, 3)
             norm = math.sqrt(geo.dot3(n, n))  # no BLAS: the same bits on every CPU
             if norm < 1e-12:
-                raise ValueError("target normal must be non-zero")
+                raise InputError("target normal must be non-zero")
             n = n / norm
             n.setflags(write=False)
         object.__setattr__(self, "position", p)

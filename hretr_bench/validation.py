@@ -1,6 +1,7 @@
 """Input checks shared by the model, the records, the entry points and the command line.
 
-Each returns the value in its canonical form or raises ``ValueError`` naming the argument.
+Each returns the value in its canonical form or raises :class:`InputError` (a
+``ValueError``) naming the argument.
 """
 
 from __future__ import annotations
@@ -10,6 +11,13 @@ from numbers import Real
 
 import numpy as np
 
+
+class InputError(ValueError):
+    """Bad input to the public API or the command line: raised before any work, its message
+    naming the argument. A ``ValueError``, as documented; the command line reports it in one
+    line on stderr with exit status 2, while any other exception is a bug and shows as one."""
+
+
 # The largest iteration cap any solver takes: IPOPT counts iterations in a C int.
 MAX_ITER_CAP = 2**31 - 1
 
@@ -18,13 +26,13 @@ def _float_array(name: str, value, expected: str) -> np.ndarray:
     """``value`` as a float array, refusing strings and complex values; ``expected`` says what
     ``name`` must be, for the message."""
     if isinstance(value, (str, bytes)):
-        raise ValueError(f"{name} must be {expected}, got a string")
+        raise InputError(f"{name} must be {expected}, got a string")
     if np.iscomplexobj(value):
-        raise ValueError(f"{name} must be real numbers, got complex values")
+        raise InputError(f"{name} must be real numbers, got complex values")
     try:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {expected}, got {value!r}") from None
+        raise InputError(f"{name} must be {expected}, got {value!r}") from None
 
 
 def as_vector(name: str, value, size: int) -> np.ndarray:
@@ -39,10 +47,10 @@ def as_vector(name: str, value, size: int) -> np.ndarray:
         return value
     arr = _float_array(name, value, f"{size} numbers")
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        raise InputError(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = [i for i in range(size) if not math.isfinite(arr[i])]
-        raise ValueError(f"{name} contains NaN or inf at index {bad}")
+        raise InputError(f"{name} contains NaN or inf at index {bad}")
     return arr
 
 
@@ -54,12 +62,12 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
     arr = _float_array(name, value, f"an array of shape (N, {width})")
     if arr.ndim != 2 or arr.shape[1] != width or (count is not None and arr.shape[0] != count):
         want = f"({'N' if count is None else count}, {width})"
-        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+        raise InputError(f"{name} must have shape {want}, got {arr.shape}")
     if arr.shape[0] == 0:
-        raise ValueError(f"{name} is empty: give at least one row of {width} numbers")
+        raise InputError(f"{name} is empty: give at least one row of {width} numbers")
     if not np.all(np.isfinite(arr)):
         rows = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[:5].tolist()
-        raise ValueError(f"{name} contains NaN or inf (rows {rows})")
+        raise InputError(f"{name} contains NaN or inf (rows {rows})")
     return np.ascontiguousarray(arr)
 
 
@@ -68,17 +76,17 @@ def unit_rows(name: str, rows: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(rows, axis=1)
     zero = norms < 1e-12
     if np.any(zero):
-        raise ValueError(f"{name} must be non-zero (rows {np.flatnonzero(zero)[:5].tolist()})")
+        raise InputError(f"{name} must be non-zero (rows {np.flatnonzero(zero)[:5].tolist()})")
     return rows / norms[:, None]
 
 
 def as_finite(name: str, value) -> float:
     """``value`` as a finite float, or ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise ValueError(f"{name} must be a number, got {value!r}")
+        raise InputError(f"{name} must be a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
+        raise InputError(f"{name} must be finite, got {value}")
     return value
 
 
@@ -86,7 +94,7 @@ def as_non_negative(name: str, value) -> float:
     """``value`` as a finite float >= 0, or ``ValueError`` naming ``name``."""
     value = as_finite(name, value)
     if value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+        raise InputError(f"{name} must be a finite number >= 0, got {value}")
     return value
 
 
@@ -94,7 +102,7 @@ def as_positive(name: str, value) -> float:
     """``value`` as a finite positive float, or ``ValueError`` naming ``name``."""
     value = as_finite(name, value)
     if value <= 0:
-        raise ValueError(f"{name} must be a finite positive number, got {value}")
+        raise InputError(f"{name} must be a finite positive number, got {value}")
     return value
 
 
@@ -102,30 +110,30 @@ def as_in_range(name: str, value, low: float, high: float) -> float:
     """``value`` as a finite float in (low, high], or ``ValueError`` naming ``name``."""
     value = as_finite(name, value)
     if not low < value <= high:
-        raise ValueError(f"{name} = {value} is outside ({low:.6g}, {high:.6g}]")
+        raise InputError(f"{name} = {value} is outside ({low:.6g}, {high:.6g}]")
     return value
 
 
 def as_count(name: str, value, maximum: int | None = None) -> int:
     """``value`` as an integer in [1, maximum], or ``ValueError`` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+        raise InputError(f"{name} must be an integer, got {value!r}")
     if value < 1:
-        raise ValueError(f"{name} must be at least 1, got {value}")
+        raise InputError(f"{name} must be at least 1, got {value}")
     if maximum is not None and value > maximum:
-        raise ValueError(f"{name} must be at most {maximum:,}, got {value:,}")
+        raise InputError(f"{name} must be at most {maximum:,}, got {value:,}")
     return int(value)
 
 
 def as_choice(name: str, value, choices) -> str:
     """``value`` if it is one of ``choices`` (strings), or ``ValueError`` listing them."""
     if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+        raise InputError(f"{name} must be one of {tuple(choices)}, got {value!r}")
     return value
 
 
 def as_flag(name: str, value) -> bool:
     """``value`` as a bool (``True``/``False`` or NumPy's), or ``ValueError`` naming ``name``."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
+        raise InputError(f"{name} must be True or False, got {value!r}")
     return bool(value)

@@ -25,13 +25,13 @@ import numpy as np
 
 from hretr_bench.problem import BatchProblem, Problem
 from hretr_bench.result import BatchOutput, SolverOutput, Status
-from hretr_bench.validation import as_count
+from hretr_bench.validation import InputError, as_count
 
 SolveFunction = Callable[..., SolverOutput]
 BatchFunction = Callable[..., BatchOutput]
 
 
-class UnknownSolverError(ValueError):
+class UnknownSolverError(InputError):
     """Raised for a solver name that is not registered or not available; the message lists
     the available ones, or says what to install."""
 
@@ -119,7 +119,7 @@ def register(name: str, solve: SolveFunction, batch: BatchFunction | None = None
     """Add a solver under ``name``: ``solve(problem, **options) -> SolverOutput`` and,
     optionally, ``batch(batch_problem, **options) -> BatchOutput``."""
     if not isinstance(name, str) or not name:
-        raise ValueError(f"a solver name must be a non-empty string, got {name!r}")
+        raise InputError(f"a solver name must be a non-empty string, got {name!r}")
     _REGISTRY[name] = Solver(name, solve, batch)
     _MISSING.pop(name, None)
 

@@ -29,6 +29,7 @@ from hretr_bench import geometry as geo
 from hretr_bench.constraints import leg_margins
 from hretr_bench.problem import Problem
 from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
+from hretr_bench.validation import InputError
 
 END_FRAME = "end"  # the URDF's last link, at P_n with the end normal as its z axis
 BASE_FRAME = "base"
@@ -90,7 +91,7 @@ def starts(problem: Problem, restarts: int, seed: int):
 def as_restarts(value) -> int:
     """``value`` as a count of restarts (an integer >= 0), or ``ValueError`` naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ValueError(f"restarts must be an integer >= 0, got {value!r}")
+        raise InputError(f"restarts must be an integer >= 0, got {value!r}")
     return int(value)
 
 

@@ -36,7 +36,7 @@ from hretr_bench.problem import BatchProblem, Problem, available_cores, settings
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
 from hretr_bench.threads import machine_cores, run_chunks
-from hretr_bench.validation import as_choice, as_count, as_flag, as_positive
+from hretr_bench.validation import InputError, as_choice, as_count, as_flag, as_positive
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -81,10 +81,10 @@ class FabrikSettings:
     def __post_init__(self) -> None:
         rules = self.leg_rules
         if isinstance(rules, str) or not isinstance(rules, (tuple, list)):
-            raise ValueError(f"leg_rules must be a sequence of names, got {rules!r}")
+            raise InputError(f"leg_rules must be a sequence of names, got {rules!r}")
         unknown = [r for r in rules if not isinstance(r, str) or r not in LEG_KINDS]
         if unknown:
-            raise ValueError(f"leg_rules: unknown {unknown}; known: {LEG_KINDS}")
+            raise InputError(f"leg_rules: unknown {unknown}; known: {LEG_KINDS}")
         object.__setattr__(self, "leg_rules", tuple(rules))  # hashable: cached on
         as_choice("backend", self.backend, ("compiled", "reference"))
         as_choice("variant", self.variant, VARIANTS)
@@ -412,7 +412,7 @@ _ZERO3.setflags(write=False)
 def _compiled_settings(options: dict, where: str) -> FabrikSettings:
     settings = FabrikSettings.from_options(**options)
     if settings.refine:
-        raise ValueError(f"{where}: refine=True is not compiled; use solve() per target")
+        raise InputError(f"{where}: refine=True is not compiled; use solve() per target")
     return settings
 
 
@@ -483,5 +483,5 @@ def _workers(workers) -> int:
         return max(1, min(available_cores(), limit))
     workers = as_count("workers", workers)
     if workers > limit:
-        raise ValueError(f"workers must be at most {limit} (this machine's cores), got {workers}")
+        raise InputError(f"workers must be at most {limit} (this machine's cores), got {workers}")
     return workers

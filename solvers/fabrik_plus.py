@@ -38,7 +38,7 @@ from hretr_bench.result import SolverOutput, Status, target_errors, within_toler
 from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem
 from hretr_bench.targets import random_configurations_by_module
-from hretr_bench.validation import as_in_range, as_positive
+from hretr_bench.validation import InputError, as_in_range, as_positive
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class FabrikPlusSettings:
         for name in ("near_restarts", "far_restarts", "seed"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+                raise InputError(f"{name} must be an integer >= 0, got {value!r}")
         spread = as_positive("near_spread_rad", self.near_spread_rad)
         object.__setattr__(self, "near_spread_rad", spread)
         object.__setattr__(self, "far_scale", as_in_range("far_scale", self.far_scale, 0.0, 1.0))

@@ -48,7 +48,7 @@ import numpy as np
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
-from hretr_bench.validation import as_choice, as_flag, as_non_negative, as_positive
+from hretr_bench.validation import InputError, as_choice, as_flag, as_non_negative, as_positive
 
 # IPOPT's linear solvers (its `linear_solver` option); only MUMPS ships with CasADi's wheel,
 # the others need their libraries installed where IPOPT finds them.
@@ -160,12 +160,12 @@ class IpoptSettings:
         try:
             pairs = tuple(sorted(dict(extra).items()))
         except (TypeError, ValueError):
-            raise ValueError(
+            raise InputError(
                 f"ipopt_options must be a mapping of IPOPT option names to values, got {extra!r}"
             ) from None
         for name, value in pairs:
             if not isinstance(name, str) or not isinstance(value, (str, int, float)):
-                raise ValueError(f"ipopt_options: {name!r} = {value!r} is not a name and value")
+                raise InputError(f"ipopt_options: {name!r} = {value!r} is not a name and value")
         object.__setattr__(self, "ipopt_options", pairs)
 
     @classmethod

@@ -30,7 +30,7 @@ from pink.tasks import FrameTask
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_flag, as_positive
+from hretr_bench.validation import InputError, as_flag, as_positive
 
 INSTALL = 'pip install "hretr-bench[pink]"'
 
@@ -67,7 +67,7 @@ class PinkSettings:
         object.__setattr__(self, "dt", as_positive("dt", self.dt))
         damping = self.lm_damping
         if isinstance(damping, bool) or not isinstance(damping, (int, float)) or damping < 0:
-            raise ValueError(f"lm_damping must be a number >= 0, got {damping!r}")
+            raise InputError(f"lm_damping must be a number >= 0, got {damping!r}")
         object.__setattr__(self, "restarts", _peer.as_restarts(self.restarts))
         object.__setattr__(self, "seed", _peer.as_restarts(self.seed))
         object.__setattr__(
@@ -75,10 +75,10 @@ class PinkSettings:
         )
         gain = as_positive("limit_gain", self.limit_gain)
         if gain > 1.0:
-            raise ValueError(f"limit_gain must be in (0, 1], got {gain!r}")
+            raise InputError(f"limit_gain must be in (0, 1], got {gain!r}")
         object.__setattr__(self, "limit_gain", gain)
         if self.qp_solver is not None and not isinstance(self.qp_solver, str):
-            raise ValueError(f"qp_solver must be a qpsolvers name, got {self.qp_solver!r}")
+            raise InputError(f"qp_solver must be a qpsolvers name, got {self.qp_solver!r}")
 
 
 def _qp_solver(name: str | None) -> str:
@@ -86,7 +86,7 @@ def _qp_solver(name: str | None) -> str:
     if name is None:
         return "daqp" if "daqp" in solvers else solvers[0]
     if name not in solvers:
-        raise ValueError(f"qp_solver must be one of the installed {solvers}, got {name!r}")
+        raise InputError(f"qp_solver must be one of the installed {solvers}, got {name!r}")
     return name
 
 
@@ -168,5 +168,5 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
 def pink_limits_solve_problem(problem: Problem, **options) -> SolverOutput:
     """:func:`pink_solve_problem` with every mechanism limit given to pink."""
     if "mechanism_limits" in options:
-        raise ValueError("pink-limits: mechanism_limits is always True; use solver='pink'")
+        raise InputError("pink-limits: mechanism_limits is always True; use solver='pink'")
     return pink_solve_problem(problem, mechanism_limits=True, **options)

@@ -25,7 +25,7 @@ from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_count
+from hretr_bench.validation import InputError, as_count
 
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -46,7 +46,7 @@ class RtbSettings:
     def __post_init__(self) -> None:
         object.__setattr__(self, "searches", as_count("searches", self.searches))
         if self.method not in ("chan", "wampler", "sugihara"):
-            raise ValueError(
+            raise InputError(
                 f"method must be one of ('chan', 'wampler', 'sugihara'), got {self.method!r}"
             )
 

@@ -223,3 +223,19 @@ def test_unknown_leg_frames_is_a_usage_error(capsys):
     out, err = capsys.readouterr()
     assert exc.value.code == 2 and out == ""
     assert "invalid choice: 'physical'" in err and "'chain', 'paper'" in err
+
+
+def test_bad_input_exits_2_but_a_bug_shows_as_one(capsys, monkeypatch):
+    # validation's InputError (a ValueError): one line, exit 2
+    code, _, err = run(capsys, "solve", "--target", "0.4", "0.4", "0.9", "--tol-mm", "-1")
+    assert code == 2 and err.count("\n") == 1 and "tol" in err
+    # any other exception, a ValueError included, is not dressed up as a usage error
+    from hretr_bench import cli  # noqa: PLC0415
+
+    def broken(*args, **kwargs):
+        raise ValueError("an internal invariant broke")
+
+    monkeypatch.setattr(cli, "solve", broken)
+    with pytest.raises(ValueError, match="internal invariant"):
+        main(["solve", "--target", "0.4", "0.4", "0.9"])
+    assert capsys.readouterr().err == ""
