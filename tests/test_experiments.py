@@ -1,6 +1,7 @@
 """The registry, the column vocabulary and the package's layering hold."""
 
 import ast
+import inspect
 import io
 import subprocess
 import sys
@@ -20,10 +21,15 @@ RESULTS = ROOT / "results"
 def test_every_experiment_has_the_interface(name):
     experiment = experiments.get(name)
     module = experiment.load()
-    for attribute in ("TITLE", "steps", "run", "report"):
-        assert hasattr(module, attribute), f"{name} lacks {attribute}"
+    assert isinstance(module.TITLE, str) and module.TITLE.strip()
+    run = inspect.signature(module.run).parameters
+    assert list(inspect.signature(module.report).parameters)[:2] == ["tables", "info"]
     for quick in (True, False):
-        assert module.steps(**experiment.size(quick)) >= 1
+        size = experiment.size(quick)
+        # every setting the registry gives this size is one that run() and steps() take
+        assert set(size) <= set(run), f"{name}: run() does not take {set(size) - set(run)}"
+        steps = module.steps(**size)
+        assert isinstance(steps, int) and steps >= 1
 
 
 def test_unknown_experiment_lists_the_known_ones():

@@ -5,7 +5,12 @@ import pytest
 
 from hretr_bench import Problem, Robot, Status, Target, paper
 from hretr_bench import geometry as geo
-from hretr_bench.solvers._fabrik_kernel import _local_aligned
+from hretr_bench.solvers._fabrik_kernel import (
+    _local_aligned,
+    _local_unit,
+    _matmul_twist,
+    _turned_frame,
+)
 from hretr_bench.solvers.fabrik import fabrik_solve_problem
 from hretr_bench.targets import (
     circle_path,
@@ -121,6 +126,17 @@ def test_long_trunk_frames_stay_orthonormal():
         p = points[-1]
         problem = Problem.make(r, Target(p, normal), 1e-4, 200)
         fast = fabrik_solve_problem(problem)
+        # the backward pass's frame chain (Eq. 11-13), with the kernel's own steps, along
+        # the answer's links: each frame orthonormal to round-off, however far down
+        chain = r.forward(fast.q)[0]
+        R, turned, loc = r.twist_rotations[0].copy(), np.empty((3, 3)), np.empty(3)
+        for k in range(r.n_modules - 1):
+            u = (chain[k + 2] - chain[k + 1]) / r.link_lengths_m[k + 1]
+            _local_unit(R, u, loc)
+            _turned_frame(R, loc[0], loc[1], loc[2], turned)
+            _matmul_twist(turned, r.twist_rotations, k + 1, R)
+            np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-13)
+            np.testing.assert_allclose(R[:, 2], u, atol=1e-9)  # the frame follows the link
         assert np.all(np.isfinite(fast.q))
         assert fast.status in (Status.CONVERGED, Status.STALLED, Status.MAX_ITERATIONS)
         # the kernel's last tip error is the one Pinocchio sees for its answer

@@ -18,6 +18,7 @@ from hretr_bench.api import solve, solve_batch
 from hretr_bench.cli import main
 from hretr_bench.experiments import run as run_experiment
 from hretr_bench.experiments import sweep as experiment
+from hretr_bench.experiments.plotting import plt
 
 SMALL = {"solvers": ("fabrik", "dls"), "targets": 32, "task_size": 8, "leg_frames": ("chain",)}
 
@@ -69,8 +70,19 @@ def test_tasks_cover_every_target_once_per_combination():
 
 
 def test_spec_key_follows_the_spec_and_the_code(monkeypatch):
-    assert small().key() == small().key()
     key = small().key()
+    # the same spec in another process (another hash seed) has the same key: a rerun
+    # resumes into the same folder
+    code = "from tests.test_sweep import small; print(small().key())"
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}
+    other = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True,
+        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+    )  # fmt: skip
+    assert other.stdout.strip() == key
+    # any field of the grid makes another key
+    for change in ({"targets": 33}, {"seed": 1}, {"eps_mm": (0.01,)}, {"solvers": ("fabrik",)}):
+        assert small(**change).key() != key, change
     monkeypatch.setattr(sw, "source_id", lambda: "0.0.0+other")
     assert small().key() != key
     assert small().key() != small(task_size=4).key()
@@ -238,7 +250,12 @@ def test_the_maps_are_drawn(tmp_path):
     tables = experiment.run(**(SMALL | {"scheduler": "serial", "out_dir": tmp_path}))
     paths = experiment.figures(tables, tmp_path)
     assert [p.name for p in paths] == ["workspace_chain.png", "workspace_time_chain.png"]
-    assert all(p.stat().st_size > 10_000 for p in paths)
+    for path in paths:  # a picture of the maps, not an empty canvas
+        image = plt.imread(path)[..., :3]
+        assert image.shape[0] > 300 and image.shape[1] > 600
+        colours = np.unique((image * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+        assert len(colours) > 50
+        assert (image.min(axis=2) < 0.9).mean() > 0.05  # a good part of it is drawn on
 
 
 # ---------------------------------------------------------------------- the command line

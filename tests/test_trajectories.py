@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 
+from hretr_bench import Robot
 from hretr_bench.experiments import trajectories
 from tests.helpers import INFO
 
@@ -23,11 +24,19 @@ def test_every_table_holds_both_models():
     assert len(df) == 2 * 2 * 2 * 8  # models, trajectories, runs, points
     assert len(heights) == 2 * 2  # models, heights
     assert len(acts) == 2 * 2 * 2 * 8 * 18  # ... and 18 legs per point
-    # the same joint angles give each model's own legs
-    one = acts[(acts["run"] == "fabrik") & (acts["trajectory"] == 2) & (acts["point"] == 3)]
-    chain = one[one["leg_frames"] == "chain"]["length_m"].to_numpy()
-    ours = one[one["leg_frames"] == "paper"]["length_m"].to_numpy()
-    assert chain.shape == ours.shape == (18,)
+    # each model's answer, with that model's own legs: the lengths of Robot.leg_lengths under
+    # the row's leg frames, and not those of the other model
+    q_cols = [f"q{j}" for j in range(12)]
+    pick = {"run": "fabrik", "trajectory": 2, "point": 3}
+    for model, other in (("chain", "paper"), ("paper", "chain")):
+        rows = acts[(acts[list(pick)] == pd.Series(pick)).all(axis=1)]
+        rows = rows[rows["leg_frames"] == model].sort_values(["module", "leg"])
+        point = df[(df[list(pick)] == pd.Series(pick)).all(axis=1) & (df["leg_frames"] == model)]
+        q = point[q_cols].to_numpy()[0]
+        own = Robot.paper(leg_frames=model).leg_lengths(q).ravel()
+        np.testing.assert_allclose(rows["length_m"].to_numpy(), own, atol=1e-12)
+        elsewhere = Robot.paper(leg_frames=other).leg_lengths(q).ravel()
+        assert np.abs(own - elsewhere).max() > 1e-3  # the models differ here by millimetres
     # stroke margins are recomputable from the row
     margin = np.minimum(acts["length_m"] - acts["leg_min_m"], acts["leg_max_m"] - acts["length_m"])
     np.testing.assert_allclose(acts["stroke_margin_m"], margin, atol=1e-15)
