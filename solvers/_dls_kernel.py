@@ -15,16 +15,33 @@ and q to round-off).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
+from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._linalg import damped_normal_solve, dot
 from hretr_bench.solvers.limits import project_modules
 
-# The kernel's status codes (dls.py maps them to Status).
-CONVERGED, STALLED, MAX_ITERATIONS = 0, 1, 2
+# The settings the loop takes, by name (a named tuple: numba reads its fields by name).
+DlsConfig = namedtuple(
+    "DlsConfig",
+    (
+        "has_normal",  # bool: the target has a normal (a 5-D task, else 3-D)
+        "w",  # the normal rows' weight [m]
+        "constrained",  # project each step onto the limits
+        "tol",  # position tolerance [m]
+        "normal_tol",  # normal tolerance [rad]
+        "max_iter",  # iteration cap
+        "damping",  # weight of ||e||^2 in lambda [1/m^2]
+        "damping_bias",  # smallest lambda
+        "max_step",  # largest change of one joint in one step [rad]
+        "stall_iterations",  # rejected steps in a row before "stalled"
+        "rounds",  # refinements of the limit projection
+    ),
+)
 
 
 @njit(cache=True)
@@ -110,12 +127,15 @@ def _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T):
 
 
 @njit(cache=True)
-def dls_kernel(
-    q0, p_t, n_t, has_normal, w, twist_R, d, params, constrained, tol, normal_tol, max_iter,
-    damping, damping_bias, max_step, stall_iterations, rounds, q_out, history,
-):  # fmt: skip
-    """The loop of ``dls.dls_solve_problem``; writes the answer to ``q_out`` and the tip
-    error of each iteration to ``history`` (max_iter,). Returns (iterations, status code)."""
+def dls_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out, history):
+    """The loop of ``dls.dls_solve_problem`` with the settings ``config`` (a
+    :data:`DlsConfig`); writes the answer to ``q_out`` and the tip error of each iteration
+    to ``history`` (max_iter,). Returns (iterations, status code of
+    :mod:`hretr_bench.solvers._codes`)."""
+    has_normal, w, constrained = config.has_normal, config.w, config.constrained
+    tol, normal_tol, max_iter = config.tol, config.normal_tol, config.max_iter
+    damping, damping_bias, max_step = config.damping, config.damping_bias, config.max_step
+    stall_iterations, rounds = config.stall_iterations, config.rounds
     nq = q0.shape[0]
     m = 5 if has_normal else 3
     q = q0.copy()

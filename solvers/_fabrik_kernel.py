@@ -30,16 +30,18 @@ bullets took the Table III call from 79 to about 20 us; splitting the cone test 
 path).
 
 Inputs: the robot as ``arrays = (twist_R, params)`` (``Robot.twist_rotations``,
-``Robot.params``) and the run's settings as one tuple ``config`` (:data:`CONFIG_FIELDS`),
-both built in one place, :func:`solvers.fabrik.kernel_inputs`.
+``Robot.params``) and the run's settings as one named tuple ``config``
+(:data:`FabrikConfig`), both built in one place, :func:`solvers.fabrik.kernel_inputs`.
 
-Status codes: 0 converged, 1 max_iterations, 2 stalled. Reachability is not decided here:
+Status codes: those of :mod:`hretr_bench.solvers._codes`, shared with the DLS loop.
+Reachability is not decided here:
 the framework judges it (``Robot.beyond_reach``).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -54,12 +56,12 @@ from hretr_bench.parameters import (
     THETA_MAX,
     D,
 )
+from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers.limits import legs_fit, legs_fit_paper
 
-CONVERGED, MAX_ITERATIONS, STALLED = 0, 1, 2
 SYMMETRY_BREAK_RAD = 1e-3
 HISTORY_START = 64  # first length of the error-history buffer; it doubles as needed
-# The order of the settings tuple the kernels take.
+# The settings the kernels take, by name (a named tuple: numba reads its fields by name).
 CONFIG_FIELDS = (
     "has_normal",  # bool: the targets have normals
     "tol",  # position tolerance [m]
@@ -72,6 +74,7 @@ CONFIG_FIELDS = (
     "delta",  # the Delta-theta step [rad]
     "stall_iterations",  # iterations without progress before "stalled"
 )
+FabrikConfig = namedtuple("FabrikConfig", CONFIG_FIELDS)
 
 
 @njit(cache=True, inline="always")
@@ -302,18 +305,10 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
         its first ``iterations`` entries (``history`` itself unless it had to grow).
     """
     twist_R, params = arrays
-    (
-        has_normal,
-        tol,
-        normal_tol,
-        max_iter,
-        constrained,
-        legs_on,
-        legs_forward,
-        rules,
-        delta,
-        stall_iterations,
-    ) = config
+    has_normal, tol, normal_tol = config.has_normal, config.tol, config.normal_tol
+    max_iter, constrained, legs_on = config.max_iter, config.constrained, config.legs_on
+    legs_forward, rules, delta = config.legs_forward, config.rules, config.delta
+    stall_iterations = config.stall_iterations
     n = twist_R.shape[0]
     if workspace is None:
         Bs, L, P, old = _workspace(n)
@@ -479,7 +474,7 @@ def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iteratio
     first starts from the previous answer (a path), otherwise from its row of ``q0s``.
     ``normals`` is (N, 3) (ignored without normals); ``q_out`` (N, 2n), ``iterations`` and
     ``codes`` (N,) receive the answers."""
-    history = np.empty(min(config[3], HISTORY_START))
+    history = np.empty(min(config.max_iter, HISTORY_START))
     workspace = _workspace(arrays[0].shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]

@@ -130,14 +130,12 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     return q
 
 
-_STATUS = (Status.CONVERGED, Status.STALLED, Status.MAX_ITERATIONS)  # by kernel code
-
-
 def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with Levenberg-Marquardt damped least squares (see the module docstring), in
     the compiled loop (:mod:`hretr_bench.solvers._dls_kernel`); :func:`dls_reference` is
     the same loop on Pinocchio, which the tests hold it equal to."""
-    from hretr_bench.solvers._dls_kernel import dls_kernel  # noqa: PLC0415 - numba on use
+    from hretr_bench.solvers._codes import STATUS_OF_CODE  # noqa: PLC0415
+    from hretr_bench.solvers._dls_kernel import DlsConfig, dls_kernel  # noqa: PLC0415 - numba
 
     settings = DlsSettings.from_options(**options)
     robot = problem.robot
@@ -149,15 +147,25 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     w = settings.normal_weight_m or float(robot.link_lengths_m[-1])
     q = np.empty(robot.nq)
     history = np.empty(problem.max_iter)
+    config = DlsConfig(
+        has_normal=has_normal,
+        w=w,
+        constrained=problem.constraints,
+        tol=problem.tol_m,
+        normal_tol=problem.normal_tol_rad,
+        max_iter=problem.max_iter,
+        damping=settings.damping,
+        damping_bias=settings.damping_bias,
+        max_step=settings.max_step_rad,
+        stall_iterations=settings.stall_iterations,
+        rounds=settings.projection_rounds,
+    )
     count, code = dls_kernel(
-        problem.q0, np.asarray(p_t, dtype=float), np.asarray(n_t, dtype=float), has_normal,
-        w, robot.twist_rotations, robot.link_lengths_m, robot.params, problem.constraints,
-        problem.tol_m, problem.normal_tol_rad, problem.max_iter, settings.damping,
-        settings.damping_bias, settings.max_step_rad, settings.stall_iterations,
-        settings.projection_rounds, q, history,
+        problem.q0, np.asarray(p_t, dtype=float), np.asarray(n_t, dtype=float),
+        robot.twist_rotations, robot.link_lengths_m, robot.params, config, q, history,
     )  # fmt: skip
     return SolverOutput(
-        q=q, iterations=count, history=history[:count] + shift, status=_STATUS[code]
+        q=q, iterations=count, history=history[:count] + shift, status=STATUS_OF_CODE[code]
     )
 
 

@@ -35,6 +35,7 @@ from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
+from hretr_bench.solvers._codes import STATUS_OF_CODE, STATUS_VALUES
 from hretr_bench.threads import machine_cores, run_chunks
 from hretr_bench.validation import InputError, as_choice, as_count, as_flag, as_positive
 
@@ -364,11 +365,6 @@ def _output(chain: _Chain, history: list[float], status: Status, target) -> Solv
 
 
 # The compiled kernel's status codes, as statuses (index = code).
-_KERNEL_STATUS = np.empty(3, dtype="<U14")
-_KERNEL_STATUS[_kernel.CONVERGED] = Status.CONVERGED.value
-_KERNEL_STATUS[_kernel.MAX_ITERATIONS] = Status.MAX_ITERATIONS.value
-_KERNEL_STATUS[_kernel.STALLED] = Status.STALLED.value
-_CODE_STATUS = tuple(Status(value) for value in _KERNEL_STATUS)  # the same, as Status
 
 
 @lru_cache(maxsize=64)
@@ -382,7 +378,7 @@ def _rules(constraints: bool, settings: FabrikSettings) -> tuple:
 
 def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> tuple:
     """``(arrays, config)`` of the compiled kernel for a problem or a batch: the one place
-    its inputs are built (order: ``_fabrik_kernel.CONFIG_FIELDS``)."""
+    its inputs are built (``config`` a :data:`_fabrik_kernel.FabrikConfig`)."""
     robot = problem.robot
     has_normal = (
         problem.target.normal is not None
@@ -390,17 +386,17 @@ def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> 
         else problem.normals is not None
     )
     legs_on, legs_forward, rules = _rules(problem.constraints, settings)
-    config = (
-        has_normal,
-        problem.tol_m,
-        problem.normal_tol_rad,
-        problem.max_iter,
-        problem.constraints,
-        legs_on,
-        legs_forward,
-        rules,
-        settings.delta_theta_rad,
-        settings.stall_iterations,
+    config = _kernel.FabrikConfig(
+        has_normal=has_normal,
+        tol=problem.tol_m,
+        normal_tol=problem.normal_tol_rad,
+        max_iter=problem.max_iter,
+        constrained=problem.constraints,
+        legs_on=legs_on,
+        legs_forward=legs_forward,
+        rules=rules,
+        delta=settings.delta_theta_rad,
+        stall_iterations=settings.stall_iterations,
     )
     return (robot.twist_rotations, robot.params), config
 
@@ -434,7 +430,7 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
         q=q,
         iterations=int(iterations),
         history=history,
-        status=_CODE_STATUS[code],
+        status=STATUS_OF_CODE[code],
         info={"variant": settings.variant},
     )
 
@@ -472,7 +468,7 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
         solve(0, N)
     else:
         run_chunks(solve, N, workers, min_per_thread=8)  # tens of us a target
-    return BatchOutput(Q, iterations, _KERNEL_STATUS[codes])
+    return BatchOutput(Q, iterations, STATUS_VALUES[codes])
 
 
 def _workers(workers) -> int:
