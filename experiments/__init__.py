@@ -19,9 +19,10 @@ from __future__ import annotations
 import importlib
 import inspect
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from tqdm import tqdm
 
 from hretr_bench import paper
 from hretr_bench.experiments.reporting import provenance, write_tables
@@ -145,42 +146,33 @@ def get(name: str) -> Experiment:
 
 
 class Progress:
-    """A one-line text progress bar on a stream (stderr by default)."""
+    """A run's progress bar (tqdm's) on a stream, stderr by default.
 
-    def __init__(self, total: int, stream=None, width: int = 30) -> None:
-        self.total, self.done, self.width = total, 0, width
-        self.stream = sys.stderr if stream is None else stream
-        self.start = time.perf_counter()
-        self.label = ""
-        self.drawn = False
+    ``enabled=None`` draws it only where the stream is a terminal, so that a CI log or a
+    file gets no carriage-return updates; ``--no-progress`` turns it off at the command line.
+    """
+
+    def __init__(self, total: int, stream=None, enabled: bool | None = None) -> None:
+        stream = sys.stderr if stream is None else stream
+        if enabled is None:
+            enabled = bool(getattr(stream, "isatty", lambda: False)())
+        self._bar = tqdm(
+            total=total, file=stream, disable=not enabled, unit="step", leave=True,
+            dynamic_ncols=True, bar_format="{desc:<24} {bar} {n_fmt}/{total_fmt} {elapsed}",
+        )  # fmt: skip
 
     def step(self, label: str | None = None) -> None:
-        self.done += 1
         if label is not None:
-            self.label = label
-        self._draw()
+            self._bar.set_description_str(label, refresh=False)
+        self._bar.update(1)
 
     def set(self, label: str) -> None:
-        self.label = label
-        self._draw()
+        self._bar.set_description_str(label)
 
-    def abandon(self) -> None:
-        """End the bar's line where it stands (the run failed), so that what is written
-        next, an error, starts a line of its own."""
-        if self.drawn and self.done < self.total:
-            self.stream.write("\n")
-            self.stream.flush()
-        self.drawn = False
-
-    def _draw(self) -> None:
-        self.drawn = True
-        filled = int(self.width * min(self.done, self.total) / max(self.total, 1))
-        bar = "#" * filled + "." * (self.width - filled)
-        elapsed = time.perf_counter() - self.start
-        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:6.1f} s  {self.label:<32}")
-        if self.done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+    def close(self) -> None:
+        """End the bar's line (done, or the run failed), so that what is written next
+        starts a line of its own."""
+        self._bar.close()
 
 
 def _out_dir(out_dir, quick: bool) -> Path:
@@ -207,11 +199,19 @@ def _run_one(
     return paths
 
 
-def run(name: str, out_dir="results", quick: bool = False, stream=None, **overrides) -> list[Path]:
+def run(
+    name: str,
+    out_dir="results",
+    quick: bool = False,
+    stream=None,
+    progress: bool | None = None,
+    **overrides,
+) -> list[Path]:
     """Run one experiment at its full or quick size; returns the files written.
 
     The quick size writes into ``OUT/quick/``, as :func:`reproduce` does. ``overrides``
-    replace entries of the size (e.g. ``repeats=0`` for table3).
+    replace entries of the size (e.g. ``repeats=0`` for table3). ``progress``: draw the
+    progress bar on ``stream`` (None: where it is a terminal).
     """
     experiment = get(name)
     known = set(inspect.signature(experiment.load().run).parameters)
@@ -221,28 +221,28 @@ def run(name: str, out_dir="results", quick: bool = False, stream=None, **overri
         raise InputError(f"{name}: unknown size(s) {unknown}; known: {sorted(known)}")
     info = provenance()  # before any file changes the tree
     size = experiment.size(quick) | overrides
-    bar = Progress(experiment.load().steps(**size), stream)
+    bar = Progress(experiment.load().steps(**size), stream, progress)
     try:
         return _run_one(experiment, _out_dir(out_dir, quick), quick, info, bar, size)
-    except BaseException:
-        bar.abandon()
-        raise
+    finally:
+        bar.close()
 
 
-def reproduce(out_dir="results", quick: bool = False, stream=None) -> list[Path]:
+def reproduce(
+    out_dir="results", quick: bool = False, stream=None, progress: bool | None = None
+) -> list[Path]:
     """Run every experiment but the on-demand ones (``quick``: the quick sizes of the
-    non-timing ones) into
-    ``out_dir`` (``out_dir/quick`` when quick); returns the files written."""
+    non-timing ones) into ``out_dir`` (``out_dir/quick`` when quick); returns the files
+    written. ``progress`` as in :func:`run`."""
     chosen = [e for e in EXPERIMENTS.values() if not e.on_demand and not (quick and e.timing)]
     info = provenance()
     total = sum(e.load().steps(**e.size(quick)) for e in chosen)
-    bar = Progress(total, stream)
+    bar = Progress(total, stream, progress)
     out = _out_dir(out_dir, quick)
     paths: list[Path] = []
     try:
         for experiment in chosen:
             paths += _run_one(experiment, out, quick, info, bar, experiment.size(quick))
-    except BaseException:
-        bar.abandon()
-        raise
+    finally:
+        bar.close()
     return paths

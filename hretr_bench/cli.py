@@ -148,10 +148,15 @@ def _report(paths: list[Path]) -> int:
     return 0
 
 
+def _bar(args) -> bool | None:
+    """The progress bar: off with --no-progress, else where stderr is a terminal."""
+    return False if args.no_progress else None
+
+
 def _cmd_run(args, robot: Robot) -> int:
     experiments.get(args.name)  # an unknown name fails before the output folder is made
     _writable(args.out)
-    return _report(experiments.run(args.name, args.out, quick=args.quick))
+    return _report(experiments.run(args.name, args.out, quick=args.quick, progress=_bar(args)))
 
 
 def _cmd_table3(args, robot: Robot) -> int:
@@ -159,7 +164,9 @@ def _cmd_table3(args, robot: Robot) -> int:
         raise UsageError(f"--repeats must be 0 or more, got {args.repeats}")
     sizes = {} if args.repeats is None else {"repeats": args.repeats}
     _writable(args.out)
-    return _report(experiments.run("table3", args.out, quick=args.quick, **sizes))
+    return _report(
+        experiments.run("table3", args.out, quick=args.quick, progress=_bar(args), **sizes)
+    )
 
 
 def _writable(path: str) -> Path:
@@ -174,14 +181,14 @@ def _writable(path: str) -> Path:
 
 
 def _cmd_reproduce(args, robot: Robot) -> int:
-    paths = experiments.reproduce(_writable(args.out), quick=args.quick)
+    paths = experiments.reproduce(_writable(args.out), quick=args.quick, progress=_bar(args))
     print(f"wrote {len(paths)} files under {Path(args.out) / ('quick' if args.quick else '')}")
     return 0
 
 
 def _cmd_perf(args, robot: Robot) -> int:
     _writable(args.out)
-    return _report(experiments.run("perf", args.out, quick=args.quick))
+    return _report(experiments.run("perf", args.out, quick=args.quick, progress=_bar(args)))
 
 
 def _cmd_sweep(args, robot: Robot) -> int:
@@ -205,7 +212,9 @@ def _cmd_sweep(args, robot: Robot) -> int:
     }
     sizes = {k: v for k, v in given.items() if v is not None}
     _writable(args.out)
-    return _report(experiments.run("sweep", args.out, quick=args.quick, **sizes))
+    return _report(
+        experiments.run("sweep", args.out, quick=args.quick, progress=_bar(args), **sizes)
+    )
 
 
 def _cmd_urdf(args, robot: Robot) -> int:
@@ -272,6 +281,11 @@ def build_parser() -> argparse.ArgumentParser:
     def outputs(p):
         p.add_argument("--out", default="results", help="output folder (default: results)")
         p.add_argument("--quick", action="store_true", help="small version, into OUT/quick/")
+        p.add_argument(
+            "--no-progress",
+            action="store_true",
+            help="no progress bar (it is drawn only where stderr is a terminal anyway)",
+        )
 
     listing = "; ".join(f"{e.name}: {e.summary}" for e in experiments.EXPERIMENTS.values())
     p = _subparser(sub, "run", help="run one experiment and write its tables and figures")

@@ -216,6 +216,12 @@ def test_a_failed_run_ends_its_progress_line(tmp_path, monkeypatch):
     module = experiments.get("convergence").load()
     monkeypatch.setattr(module, "run", broken)
     with pytest.raises(ValueError, match="the run failed"):
-        experiments.run("convergence", tmp_path, quick=True, stream=stream)
+        experiments.run("convergence", tmp_path, quick=True, stream=stream, progress=True)
     text = stream.getvalue()
-    assert text.startswith("\r[") and text.endswith("\n")  # what follows starts a line
+    assert "convergence" in text and text.endswith("\n")  # what follows starts a line
+
+
+def test_no_progress_bar_off_a_terminal(tmp_path):
+    stream = io.StringIO()  # not a terminal: a CI log gets no carriage-return updates
+    experiments.run("convergence", tmp_path, quick=True, stream=stream)
+    assert stream.getvalue() == ""
