@@ -45,6 +45,9 @@ class Experiment:
         on_demand: ``reproduce`` leaves it out and ``run NAME`` (or its own command) runs
             it: it depends on optional extras (the peers), so that a machine without them
             cannot overwrite its results, or it runs on a Dask cluster (the sweeps).
+        module: Its module in ``experiments/``, when not named as the experiment: the
+            workspace maps are ``workspace.py``, apart from the engine they run on,
+            ``hretr_bench/sweep.py``.
     """
 
     name: str
@@ -53,10 +56,11 @@ class Experiment:
     quick: dict = field(default_factory=dict)
     timing: bool = False
     on_demand: bool = False
+    module: str | None = None
 
     def load(self):
         """The experiment's module."""
-        return importlib.import_module(f"{__name__}.{self.name}")
+        return importlib.import_module(f"{__name__}.{self.module or self.name}")
 
     def size(self, quick: bool) -> dict:
         return dict(self.quick if quick else self.full)
@@ -124,6 +128,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             full={},
             quick={"targets": 32, "solvers": ("fabrik", "dls"), "task_size": 8},
             on_demand=True,
+            module="workspace",
         ),
         Experiment(
             "sweep_scaling",

@@ -345,14 +345,22 @@ class Robot:
         """
         return 16.0 * self.n_modules * float(np.spacing(self.reach_m))
 
-    def beyond_reach(self, positions) -> np.ndarray | bool:
-        """Whether target positions lie beyond the reach (Eq. 6-7): ||P_t - P1|| > reach.
+    def beyond_reach(self, positions, normals=None) -> np.ndarray | bool:
+        """Whether targets lie beyond the reach (Eq. 6-7), decided here once for every
+        solver, the judge and the sweep, with :attr:`reach_allowance_m`.
 
-        Decided here once for every solver, with :attr:`reach_allowance_m`. ``positions`` is
-        (3,) (returns a bool) or (N, 3) (returns (N,) bools).
+        Without ``normals``: the position's reach, ||P_t - P1|| > d_2 + ... + d_n (the
+        judge's ``unreachable``). With ``normals`` (unit, like ``positions``): the pose's,
+        the last link laid along the normal, so that the links before it must reach its
+        base, ||P_t - d_n n_t - P1|| > d_2 + ... + d_(n-1). ``positions`` is (3,) (returns
+        a bool) or (N, 3) (returns (N,) bools).
         """
         limit = self._reach_limit_m
         offset = np.asarray(positions, dtype=float) - self.p1_m
+        if normals is not None:
+            last = float(self.link_lengths_m[-1])
+            offset = offset - last * np.asarray(normals, dtype=float)
+            limit = limit - last
         if offset.ndim == 1:
             return math.hypot(offset[0], offset[1], offset[2]) > limit
         return geo.norm3(offset) > limit

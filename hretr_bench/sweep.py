@@ -305,15 +305,6 @@ def _random_starts(spec: SweepSpec, n_modules: int, leg_frames: str) -> np.ndarr
     return random_configurations_by_module(robot, spec.n_targets, spec.seed + n_modules)
 
 
-def geometric_reach(robot: Robot, positions, normals) -> np.ndarray:
-    """Whether each target (position and end normal) is within the trunk's reach with no
-    limit: the last link fixed along the normal, the links before it must reach its base,
-    ||P_t - d_n n - P1|| <= sum of d_2 .. d_(n-1) (Eq. 6-7 with the normal given)."""
-    d = robot.link_lengths_m
-    base = np.asarray(positions, float) - d[-1] * np.asarray(normals, float) - robot.p1_m
-    return np.linalg.norm(base, axis=-1) <= d[1:-1].sum() + robot.reach_allowance_m
-
-
 def run_task(task: Task) -> pd.DataFrame:
     """Solve one task's targets and return its tidy rows (:data:`COLUMNS`).
 

@@ -17,7 +17,7 @@ from hretr_bench import sweep as sw
 from hretr_bench.api import solve, solve_batch
 from hretr_bench.cli import main
 from hretr_bench.experiments import run as run_experiment
-from hretr_bench.experiments import sweep as experiment
+from hretr_bench.experiments import workspace as experiment
 from hretr_bench.experiments.plotting import plt
 
 SMALL = {"solvers": ("fabrik", "dls"), "targets": 32, "task_size": 8, "leg_frames": ("chain",)}
@@ -89,7 +89,7 @@ def test_spec_key_follows_the_spec_and_the_code(monkeypatch):
     assert small().key() != small(eps_mm=(0.01,)).key()
 
 
-def test_geometric_reach_is_the_reach_of_the_links_before_the_last():
+def test_the_pose_reach_is_the_reach_of_the_links_before_the_last():
     robot = sw.sweep_robot(6, "chain")
     d = robot.link_lengths_m
     up = np.array([0.0, 0.0, 1.0])
@@ -97,10 +97,14 @@ def test_geometric_reach_is_the_reach_of_the_links_before_the_last():
     at = robot.p1_m + d[-1] * up  # the last link's base on the axis
     outside = at + np.array([inner * 1.001, 0, 0])
     inside = at + np.array([inner * 0.999, 0, 0])
-    assert sw.geometric_reach(robot, np.array([inside, outside]), np.array([up, up])).tolist() == [
-        True,
-        False,
-    ]
+    beyond = robot.beyond_reach(np.array([inside, outside]), np.array([up, up]))
+    assert beyond.tolist() == [False, True]
+    assert robot.beyond_reach(inside, up) is False  # one target: a bool
+    # the position alone is within reach either way: the normal is what rules it out
+    assert not robot.beyond_reach(np.array([inside, outside])).any()
+    # a configuration at full reach along its own normal lies on the pose's boundary
+    tip, normal = robot.forward(np.zeros(robot.nq))[0][-1], np.array([0.0, 0.0, 1.0])
+    assert not robot.beyond_reach(tip, normal)
 
 
 @pytest.mark.parametrize(

@@ -27,7 +27,6 @@ from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.sweep import (
     SweepSpec,
-    geometric_reach,
     grid_targets,
     read_dataset,
     run_sweep,
@@ -143,7 +142,8 @@ def workspace(df: pd.DataFrame, spec: SweepSpec) -> pd.DataFrame:
     for n, model in df[["n_modules", "leg_frames"]].drop_duplicates().itertuples(index=False):
         robot = sweep_robot(int(n), model)
         t = grid_targets(spec, robot)
-        inside = geometric_reach(robot, t[["px", "py", "pz"]], t[["nx", "ny", "nz"]])
+        P, N = t[["px", "py", "pz"]].to_numpy(), t[["nx", "ny", "nz"]].to_numpy()
+        inside = ~robot.beyond_reach(P, N)
         reach.append(
             pd.DataFrame(
                 {"n_modules": n, "leg_frames": model, "target_id": t.target_id, "in_reach": inside}
