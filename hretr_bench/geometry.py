@@ -51,7 +51,7 @@ def matmul(A, B) -> np.ndarray:
     without fused multiply-adds, summing in which order) is picked at run time by the CPU,
     so the same product can differ in its last bits from one x86-64 machine to another.
     The model's products go through here instead, so that targets, frames and margins are
-    the same bits on every CPU (README, "Reproducibility").
+    the same bits on every CPU (docs/reproducibility.md).
     """
     A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
     if B.ndim == 1:

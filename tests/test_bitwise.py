@@ -10,7 +10,7 @@ agree to the last bit. A BLAS call, a fused multiply-add or a reordered sum insi
 kernel breaks this: the DLS stall at 1e-13 m on Table III under the paper's frames runs
 about 200 iterations, over which one differing rounding grows into other iterations.
 
-OPENBLAS_CORETYPE is deliberately not set here (README, "Reproducibility").
+OPENBLAS_CORETYPE is deliberately not set here (docs/reproducibility.md).
 """
 
 from __future__ import annotations

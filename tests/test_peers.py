@@ -2,7 +2,7 @@
 when not, and judged by the shared model like every solver.
 
 Each peer's tests skip cleanly when its library is missing (``pytest.importorskip``); the
-pink adapter is the one CI installs (README, "Peers": ``pip install -e ".[test,pink]"``).
+pink adapter is the one CI installs (docs/peers.md: ``pip install -e ".[test,pink]"``).
 """
 
 import importlib.util
