@@ -9,7 +9,10 @@ Each iteration solves ``(J^T J + lambda I) dq = J^T e`` with the error-dependent
 of Sugihara (2011), ``lambda = damping * ||e||^2 + damping_bias``, scaled up by 10 when a
 step does not reduce the error and back down when it does (the Levenberg-Marquardt trust
 rule). Steps are applied with ``pin.integrate``. The loop runs compiled
-(:mod:`hretr_bench.solvers._dls_kernel`, with the chain's FK and Jacobian written out);
+(:mod:`hretr_bench.solvers._dls_kernel`, with the chain's FK and Jacobian written out, and
+the step factorised by a Cholesky of its own in a fixed order, :mod:`~hretr_bench.solvers.
+_linalg`, so that its rounding is the same on every CPU; a failed factorisation is a
+rejected step);
 :func:`dls_reference` is the same loop on Pinocchio, which runs once per iteration there
 (one ``computeJointJacobians`` pass gives the trial point's FK and, if it is accepted, its
 Jacobian; a rejected step keeps the accepted point's). The tests hold the two equal.
