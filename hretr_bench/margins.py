@@ -102,9 +102,9 @@ def judge_many(Q, twist_R, params, tips, normals, worst):
 
 
 @njit(cache=True, inline="always")
-def _mul_nn(A, B, out):
+def mul3(A, B, out):
     """out = A B of 3x3 matrices, each entry summed in index order (numba's ``@`` would call
-    BLAS, whose rounding depends on the CPU)."""
+    BLAS, whose rounding depends on the CPU); the FABRIK kernel's product too."""
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
@@ -112,7 +112,7 @@ def _mul_nn(A, B, out):
 
 @njit(cache=True, inline="always")
 def _mul_tn(A, B, out):
-    """out = A^T B of 3x3 matrices, in index order as :func:`_mul_nn`."""
+    """out = A^T B of 3x3 matrices, in index order as :func:`mul3`."""
     for i in range(3):
         for j in range(3):
             out[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
@@ -145,9 +145,7 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
             r0, r1 = R[i, 0], R[i, 1]
             B[i, 0], B[i, 1], B[i, 2] = r0 * c + r1 * s, r1 * c - r0 * s, R[i, 2]
             tip[i] += p[D] * B[i, 2]
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = B[i, 0] * U[0, j] + B[i, 1] * U[1, j] + B[i, 2] * U[2, j]
+        mul3(B, U, R)
         if p[PAPER_FRAMES] == 0.0:
             worst = min(worst, _module_worst(p, U))
             continue
@@ -159,7 +157,7 @@ def tip_normal_margin(q, twist_R, params, tip, normal):
         c, s = p[COS_TAU], p[SIN_TAU]
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         _mul_tn(A_b, A_m, G)  # G = A_b^T A_m, then M = Rz^T G Rz
-        _mul_nn(G, Rz, H)
+        mul3(G, Rz, H)
         _mul_tn(Rz, H, M)
         worst = min(worst, _module_worst(p, M))
     for i in range(3):

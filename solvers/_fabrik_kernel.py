@@ -47,6 +47,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
+from hretr_bench.margins import mul3
 from hretr_bench.parameters import (
     COS_FAST,
     COS_THETA_MAX,
@@ -107,13 +108,6 @@ def _turned_frame(B, lx, ly, lz, out):
         out[i, 0] = b0 * m00 + b2 * m20
         out[i, 1] = b0 * m01 + b1 * m11 + b2 * m21
         out[i, 2] = b0 * m02 + b1 * m12 + b2 * m22
-
-
-@njit(cache=True, inline="always")
-def _matmul(A, B, out):
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
 
 
 @njit(cache=True, inline="always")
@@ -324,10 +318,10 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
         Rl[:, :] = 0.0
         Rl[0, 0], Rl[1, 1], Rl[2, 2] = 1.0, 1.0, 1.0
         for k in range(n):
-            _matmul(Rl, twist_R[k], tmpR)
+            mul3(Rl, twist_R[k], tmpR)
             Bs[k] = tmpR
             _ry_rx(qs[2 * k], qs[2 * k + 1], rot)
-            _matmul(tmpR, rot, Rl)
+            mul3(tmpR, rot, Rl)
         P[0, :] = 0.0
         for k in range(n):
             dk = params[k, D]

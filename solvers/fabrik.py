@@ -143,11 +143,6 @@ def _rotate(fixed: np.ndarray, h: np.ndarray, theta: float) -> np.ndarray:
     return math.cos(theta) * fixed + math.sin(theta) * np.cross(h, fixed)
 
 
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    c = geo.cross3(a, b)
-    return math.atan2(math.sqrt(geo.dot3(c, c)), geo.dot3(a, b))
-
-
 class _Chain:
     """Work arrays and the two passes for one robot and settings."""
 
@@ -220,7 +215,7 @@ class _Chain:
         """
         if not self.constrained:
             return candidate
-        theta = _angle(fixed, candidate)
+        theta = geo.angle_between(fixed, candidate)
         h = _bend_axis(fixed, candidate)
         limited = min(theta, self.theta_max[k])  # the cone rule: rotate by theta_max about h
         if frame_of is not None:
@@ -300,7 +295,7 @@ class _Chain:
         """Angle between the end normal of the last backward pass and the target's [rad]."""
         if self.normal is None:
             return 0.0
-        return _angle(self.end_normal, self.normal)
+        return geo.angle_between(self.end_normal, self.normal)
 
 
 def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
