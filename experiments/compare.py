@@ -6,6 +6,7 @@ One tidy row per (target, solver, start) in ``compare.csv``; the summary
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import default_normal_tol
+from hretr_bench.result import FEASIBLE_TOL
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import (
@@ -25,7 +27,11 @@ from hretr_bench.targets import (
 )
 
 TITLE = "Cross-method benchmark on random reachable targets"
-SOLVERS = ("fabrik", "ipopt", "dls", "fabrik-plus")
+SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
+# Every solver is reported as a local method (``restarts`` 0) and under the framework's
+# restart policy with RESTARTS seeded admissible starts; one solve gives both, the first
+# attempt being the local method's answer (hretr_bench.restarts).
+RESTARTS = 8
 # The target sets beside the random one (each from the straight start): the stretched chain
 # on which FABRIK crawls, and a normal to turn with the tip already in place.
 HARD_SETS = {"near-full-reach": near_full_reach_targets, "normal-only": normal_only_targets}
@@ -109,15 +115,38 @@ def _solve_set(
                     tol=tol_m,
                     max_iter=max_iter,
                     q0=q0[i],
+                    restarts=RESTARTS,
                     **TIMING_OPTIONS.get(solver, {}),
                 )
+                key = {
+                    "leg_frames": model,
+                    "case": case,
+                    "target_id": i,
+                    "solver": solver,
+                    "start": start,
+                }
+                first = res.info["restarts"][0]
+                stages = res.info.get("stages")
                 rows.append(
-                    {
-                        "leg_frames": model,
-                        "case": case,
-                        "target_id": i,
-                        "solver": solver,
-                        "start": start,
+                    key
+                    | {
+                        "restarts": 0,
+                        "converged": first["status"] == "converged",
+                        "status": first["status"],
+                        "iterations": first["iterations"],
+                        "time_s": first["time_s"],
+                        "build_time_s": float(res.info.get("build_time_s", 0.0)),
+                        "position_error_m": first["position_error_m"],
+                        "normal_error_rad": first["normal_error_rad"],
+                        "worst_margin": first["worst_margin"],
+                        "constraints_ok": first["worst_margin"] >= -FEASIBLE_TOL,
+                        "stages": first["stages"],
+                    }
+                )
+                rows.append(
+                    key
+                    | {
+                        "restarts": RESTARTS,
                         "converged": res.converged,
                         "status": str(res.status),
                         "iterations": res.iterations,
@@ -127,15 +156,23 @@ def _solve_set(
                         "normal_error_rad": res.normal_error_rad,
                         "worst_margin": res.worst_margin,
                         "constraints_ok": res.constraints_ok,
+                        "stages": ">".join(s["stage"] for s in stages) if stages else "",
                     }
                 )
             if progress is not None:
                 progress()
 
 
+def _unaided(g: pd.DataFrame) -> float:
+    """The share converged without a hand-over to another solver (``sqp``'s ``dls-qp``
+    fallback, recorded in its stages)."""
+    handed = g["stages"].fillna("").str.contains(">dls-qp", regex=False)
+    return float((g["converged"] & ~handed).mean())
+
+
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Per (case, solver, start): success rate, time and iteration percentiles, errors."""
-    g = df.groupby(["leg_frames", "case", "solver", "start"], sort=False)
+    g = df.groupby(["leg_frames", "case", "solver", "start", "restarts"], sort=False)
 
     def q(col, p):
         return g[col].quantile(p)
@@ -144,6 +181,8 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         {
             "n_targets": g.size(),
             "success_rate": g["converged"].mean(),
+            # converged without handing the target to another solver (sqp's fallback)
+            "unaided_rate": g.apply(_unaided).astype(float),
             "median_time_s": q("time_s", 0.5),
             "p95_time_s": q("time_s", 0.95),
             "median_iterations": q("iterations", 0.5),
@@ -180,15 +219,24 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
         "`chain`, the physical U-joint chain; `paper`, the frames of the paper's Table III), "
         "each drawing its own admissible targets from the same seeds.",
         "",
-        "| leg frames | case | solver | start | success | median time [ms] | p95 time [ms] "
+        f"`restarts`: 0 is the solver alone; {RESTARTS} is the solver under the framework's "
+        f"restart policy (`solve(..., restarts={RESTARTS})`: where the answer from the start "
+        "is not judged converged, up to that many seeded admissible starts, drawn module by "
+        "module and the same for every solver, until one is), its time and iterations those "
+        "of every attempt. `unaided` is the share converged without handing the target to "
+        "another solver: `sqp` hands a target it does not reach to `dls-qp` and polishes the "
+        "answer (its stages), and `unaided` is its own rate.",
+        "",
+        "| leg frames | case | solver | start | restarts | success | unaided "
+        "| median time [ms] | p95 time [ms] "
         "| median iterations | p95 iterations | median tip error [m] | p95 tip error [m] "
         "| max tip error [m] | results breaking a limit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in s.iterrows():
         lines.append(
-            f"| {r.leg_frames} | {r.case} | {r.solver} | {r.start} "
-            f"| {100 * r.success_rate:.1f} % "
+            f"| {r.leg_frames} | {r.case} | {r.solver} | {r.start} | {r.restarts} "
+            f"| {100 * r.success_rate:.1f} % | {100 * r.unaided_rate:.1f} % "
             f"| {1e3 * r.median_time_s:.2f} | {1e3 * r.p95_time_s:.2f} "
             f"| {r.median_iterations:g} | {r.p95_iterations:g} "
             f"| {r.median_position_error_m:.2e} | {r.p95_position_error_m:.2e} "
@@ -202,12 +250,12 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
             + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in builds.items())
             + ".",
         ]
-    keys = ["leg_frames", "case", "solver", "start"]
+    keys = ["leg_frames", "case", "solver", "start", "restarts"]
     statuses = df.groupby(keys, sort=False)["status"].value_counts()
     lines += [
         "",
         "Statuses: "
-        + "; ".join(f"{m}/{a}/{b}/{c} {d}: {k}" for (m, a, b, c, d), k in statuses.items())
+        + "; ".join(f"{m}/{a}/{b}/{c}/r{r} {d}: {k}" for (m, a, b, c, r, d), k in statuses.items())
         + ".",
         "",
     ]
@@ -215,13 +263,15 @@ def report(tables: dict, info: dict, tol_m: float = TOL_M) -> str:
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:
-    """Box plots of time and tip error on the random set, and a success-rate bar chart of
-    every set, as PNG."""
+    """Box plots of time and tip error on the random set, a success-rate bar chart of every
+    set (the solvers alone), and the time-success front (with and without restarts), as
+    PNG."""
     every = tables["compare"]
+    paths = [pareto(tables["compare_summary"], out_dir)]
+    every = every[every["restarts"] == 0] if "restarts" in every else every
     df = every[every["leg_frames"] == "chain"] if "leg_frames" in every else every
     groups = list(df[df["case"] == "random"].groupby(["solver", "start"], sort=False))
     labels = [f"{a}\n{b}" for (a, b), _ in groups]
-    paths = []
     fig, axes = plt.subplots(1, 2, figsize=(13.5, 4.4))
     axes[0].boxplot([1e3 * g["time_s"].to_numpy() for _, g in groups], showfliers=True)
     axes[0].set_yscale("log")
@@ -242,6 +292,8 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
 
     df = every
     cases = list(df.groupby(["leg_frames", "case", "start"], sort=False).groups)
+    if not cases:
+        return paths
     solvers = list(dict.fromkeys(df["solver"]))
     width = 0.8 / len(solvers)
     fig, ax = plt.subplots(figsize=(4 + 1.6 * len(cases), 4))
@@ -272,3 +324,89 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
     return paths
+
+
+PAPER_METHOD = "fabrik"  # the paper's iteration, marked on the front
+
+
+def pareto(summary: pd.DataFrame, out_dir: Path) -> Path:
+    """The time-success front: one panel per target set and leg-frame model, each solver a
+    point at its median time (log scale, the whisker to its p95) and its share converged
+    with every limit holding; filled without restarts, open with them, the paper's method
+    starred. The installed peers' own run (``peers_summary.csv`` beside it, from ``hretr-bench
+    run peers``: their 1000 targets from the straight start, chain frames), where there is
+    one, on the random panels from the straight start."""
+    panels = list(summary.groupby(["leg_frames", "case", "start"], sort=False).groups)
+    cols = min(4, len(panels))
+    rows = math.ceil(len(panels) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    solvers = list(dict.fromkeys(summary["solver"]))
+    colour = {name: f"C{k}" for k, name in enumerate(solvers)}
+    peers = _peer_points(out_dir)
+    for ax, (model, case, start) in zip(axes.ravel(), panels, strict=False):
+        part = summary[
+            (summary["leg_frames"] == model)
+            & (summary["case"] == case)
+            & (summary["start"] == start)
+        ]
+        for r in part.itertuples():
+            x, x95, y = 1e3 * r.median_time_s, 1e3 * r.p95_time_s, 100 * r.success_rate
+            helped = r.restarts > 0
+            marker = "*" if r.solver == PAPER_METHOD else "o"
+            size = 140 if marker == "*" else 45
+            ax.plot([x, x95], [y, y], color=colour[r.solver], lw=1, alpha=0.6)
+            ax.scatter(
+                [x], [y], s=size, marker=marker, zorder=3,
+                facecolors="none" if helped else colour[r.solver],
+                edgecolors=colour[r.solver], linewidths=1.4,
+            )  # fmt: skip
+        if case == "random" and start == "straight" and model == "chain":
+            for name, (x, x95, y) in peers.items():
+                ax.plot([x, x95], [y, y], color="0.4", lw=1, alpha=0.6)
+                ax.scatter([x], [y], s=45, marker="s", color="0.4", zorder=3)
+                ax.annotate(name, (x, y), fontsize=6, xytext=(3, -8), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.set_ylim(-5, 105)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_title(f"{case}, {start} start, {model} frames", fontsize=9)
+        ax.set_xlabel("median time per solve [ms] (whisker: p95)", fontsize=8)
+        ax.set_ylabel("converged, every limit [%]", fontsize=8)
+    for ax in axes.ravel()[len(panels) :]:
+        ax.axis("off")
+    handles = [
+        plt.Line2D([], [], ls="", marker="*" if n == PAPER_METHOD else "o", color=colour[n],
+                   markersize=9 if n == PAPER_METHOD else 6, label=n)
+        for n in solvers
+    ]  # fmt: skip
+    handles += [
+        plt.Line2D([], [], ls="", marker="o", color="k", label="alone (restarts 0)"),
+        plt.Line2D([], [], ls="", marker="o", markerfacecolor="none", color="k",
+                   label=f"with {RESTARTS} restarts"),
+    ]  # fmt: skip
+    if peers:
+        handles.append(plt.Line2D([], [], ls="", marker="s", color="0.4", label="peers (own set)"))
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 10), fontsize=8)
+    fig.suptitle("Time against success: every solver alone and under the restart policy")
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    path = out_dir / "compare_pareto.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _peer_points(out_dir: Path) -> dict:
+    """The peers' (median ms, p95 ms, success %) on their random set, from the peers run's
+    summary in ``out_dir`` (none where it has not run)."""
+    from hretr_bench import solvers as registry  # noqa: PLC0415
+
+    path = Path(out_dir) / "peers_summary.csv"
+    if not path.exists():
+        return {}
+    s = pd.read_csv(path)
+    s = s[(s["case"] == "random") & s["solver"].isin(registry.PEERS)]
+    if "restarts" in s:
+        s = s[s["restarts"] == 0]
+    return {
+        r.solver: (1e3 * r.median_time_s, 1e3 * r.p95_time_s, 100 * r.success_rate)
+        for r in s.itertuples()
+    }

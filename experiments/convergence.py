@@ -23,7 +23,7 @@ from hretr_bench.targets import random_targets
 
 TITLE = "Convergence of every solver"
 FINEST_TOL_M = 1e-13  # the paper's 1e-10 mm
-SOLVERS = ("fabrik", "ipopt", "dls", "fabrik-plus")
+SOLVERS = ("fabrik", "ipopt", "sqp", "dls", "dls-qp", "fabrik-plus")
 
 
 def cases(robot: Robot, n_random: int = 3, seed: int = 7) -> dict[str, Target]:

@@ -32,17 +32,17 @@ SEED = 7
 # What each peer is told and what it cannot know, for the report.
 TOLD = {
     "pink": "5-D: FrameTask, position cost 1, orientation cost [1, 1, 0] in the end frame; "
-    "QP per step (daqp), the URDF's joint box; up to max_iter steps; 3 seeded restarts",
+    "QP per step (daqp), the URDF's joint box; up to max_iter steps",
     "pink-limits": "as `pink`, plus every mechanism limit (cone, leg strokes, leg U and "
     "spherical joints) as a pink limit linearised each step by finite differences",
     "ikpy": "5-D: orientation_mode='Z' (end z axis along the normal); scipy least squares "
-    "within the URDF's joint box; 3 seeded restarts",
+    "within the URDF's joint box",
     "trac-ik": "6-D pose: the normal with the start's end frame turned onto it (a reachable "
     "spin); epsilon = the tolerance, 5 ms timeout with TRAC-IK's own restarts",
     "rtb": "5-D: ik_LM with mask [1, 1, 1, 1, 1, 0] after turning the world so that the "
     "normal is world z; tol = tol^2 / 2 on its E; 4 searches (its own restarts)",
     "pybullet": "6-D pose as for TRAC-IK; calculateInverseKinematics (DLS), "
-    "residualThreshold = the tolerance, up to max_iter iterations; 3 seeded restarts",
+    "residualThreshold = the tolerance, up to max_iter iterations",
 }
 FULL = "the mechanism's bend cone, leg strokes, leg U joints and spherical joints"
 

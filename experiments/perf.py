@@ -37,6 +37,8 @@ RUNS = (
     # IPOPT with each leg U joint's two-sided limits as one row each
     ("ipopt-paired", "ipopt", TIMING_OPTIONS["ipopt"] | {"u_joint_rows": "paired"}),
     ("dls", "dls", {}),
+    ("dls-qp", "dls-qp", {}),
+    ("sqp", "sqp", {}),
     ("fabrik-plus", "fabrik-plus", {}),
 )
 
@@ -151,6 +153,8 @@ def run(
                 np.array(times),
                 median_iterations=float(np.median(its)),
                 success_rate=ok / count,
+                # a solve's time over its iterations, the median of the set
+                time_per_iteration_s=float(np.median(np.array(times) / np.maximum(its, 1))),
             )
 
     for name in solvers.peers():  # the outside libraries installed here, same targets
@@ -279,6 +283,10 @@ def report(tables: dict, info: dict) -> str:
         if (r["case"], r["run"]) in TARGETS:
             goal, text = TARGETS[(r["case"], r["run"])]
             note = f"goal {text}: {'met' if r['median_time_s'] <= goal else 'not met'}"
+        if not pd.isna(r.get("time_per_iteration_s", np.nan)) and pd.isna(
+            r.get("throughput_per_s", np.nan)
+        ):
+            note = (f"{_fmt(r['time_per_iteration_s'])} per iteration; " + note).rstrip("; ")
         if not pd.isna(r.get("throughput_per_s", np.nan)):
             per_it = r.get("time_per_iteration_s", np.nan)
             note = (
@@ -314,6 +322,19 @@ def _ratios(df: pd.DataFrame) -> list[str]:
             f"- {case}: {other} takes {_median(df, case, other) / fabrik:.1f} times FABRIK's "
             "median."
         )
+    for new in ("sqp", "dls-qp"):
+        for c in (case, "random targets solve(), warm start"):
+            rows = df[(df["case"] == c) & (df["run"] == new)]
+            if not len(rows):
+                continue
+            per_it = float(rows["time_per_iteration_s"].iloc[0])
+            ipopt = df[(df["case"] == c) & (df["run"] == "ipopt")]["time_per_iteration_s"]
+            lines.append(
+                f"- {c}: {new} takes {_median(df, c, new) / _median(df, c, 'fabrik'):.1f} times "
+                f"FABRIK's median and {_median(df, c, new) / _median(df, c, 'ipopt'):.2f} "
+                f"times IPOPT's; {_fmt(per_it)} per iteration (IPOPT "
+                f"{_fmt(float(ipopt.iloc[0]))})."
+            )
     for compiled in ("ipopt-jit", "ipopt-vm"):  # which one ran, as the run says
         for c in (case, "random targets solve(), warm start"):
             if ((df["case"] == c) & (df["run"] == compiled)).any():

@@ -24,7 +24,7 @@ from hretr_bench.targets import random_configurations_by_module
 
 TITLE = "Scaling with the number of modules"
 FLOAT_FORMAT = "%.6g"
-SOLVERS = ("fabrik", "ipopt", "dls", "fabrik-plus")
+SOLVERS = ("fabrik", "ipopt", "sqp", "dls", "dls-qp", "fabrik-plus")
 MODULES = (6, 12, 24, 48, 96)
 
 

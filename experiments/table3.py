@@ -83,7 +83,7 @@ def _time_solve(robot, target, tol, options, repeats: int) -> tuple[object, floa
 LEG_FRAMES = ("chain", "paper")
 # The solvers whose answers at the finest epsilon are compared, legs and angles, with the
 # paper's configuration under each leg-frame model.
-SOLVERS = ("fabrik", "fabrik-plus", "dls", "ipopt")
+SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 
 
 def _configuration_row(robot: Robot, q, k: int) -> dict:

@@ -31,15 +31,19 @@ REPORT_NAME = "table4"
 # paper prints none).
 DEFAULT_TILTS_RAD = {1: 0.0, 2: math.radians(30.0)}
 
-# (run label, solver, options) of each run. "fabrik-cone" is FABRIK with the cone rule only,
-# the reading whose iteration counts come closest to the paper's Table IV; its configurations
-# break leg limits, and the framework reports those points as infeasible.
+# (run label, solver, options) of each run; ``restarts`` in the options is the framework's
+# restart policy (``solve(..., restarts=N)``). Every solver runs as a local method (no
+# restarts) and with RESTARTS restarts. "fabrik-cone" is FABRIK with the cone rule only, the
+# reading whose iteration counts come closest to the paper's Table IV; "fabrik-stroke" has
+# the leg-stroke rule only (Eq. 14), the one leg limit the paper prints; the framework judges
+# their configurations by every limit and reports the points that break one as infeasible.
+RESTARTS = 8
+SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 DEFAULT_RUNS = (
-    ("fabrik", "fabrik", {}),
-    ("ipopt", "ipopt", {}),
-    ("dls", "dls", {}),
+    *((name, name, {}) for name in SOLVERS),
+    *((f"{name} +restarts", name, {"restarts": RESTARTS}) for name in SOLVERS),
     ("fabrik-cone", "fabrik", {"variant": "cone"}),
-    ("fabrik-plus", "fabrik-plus", {}),
+    ("fabrik-stroke", "fabrik", {"leg_rules": ("leg_length",)}),
 )
 
 
@@ -61,6 +65,13 @@ def steps(
     **_,
 ) -> int:
     return len(leg_frames) * (len(DEFAULT_TILTS_RAD) * len(runs) + len(heights_m)) * len(eps_mm)
+
+
+def _broken_limit(res) -> str:
+    """The kind of the limit the answer breaks most (``leg_u``, ...), '' if none."""
+    if res.constraints_ok:
+        return ""
+    return min(res.constraints.violations, key=lambda v: v.margin).kind
 
 
 def _path(robot, positions, normals, solver, options, eps, max_iter, n_points):
@@ -129,6 +140,7 @@ def run(
                                 "height_m": DEFAULT_HEIGHT_M,
                                 "run": label,
                                 "solver": solver,
+                                "restarts": int(options.get("restarts", 0)),
                                 "eps_mm": eps,
                                 "point": i,
                                 "status": str(res.status),
@@ -139,6 +151,7 @@ def run(
                                 "normal_error_rad": res.normal_error_rad,
                                 "worst_margin": res.worst_margin,
                                 "joint_step_rad": float(np.max(np.abs(res.q - q))),
+                                "broken_limit": _broken_limit(res),
                                 **{f"q{j}": v for j, v in enumerate(res.q)},
                             }
                         )
@@ -217,7 +230,8 @@ def actuators(df: pd.DataFrame, robot: Robot) -> pd.DataFrame:
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """Table IV per (trajectory, run, epsilon), with the paper's trajectory-1 numbers."""
-    g = df.groupby(["leg_frames", "trajectory", "run", "solver", "eps_mm"], sort=False)
+    keys = ["leg_frames", "trajectory", "run", "solver", "restarts", "eps_mm"]
+    g = df.groupby([k for k in keys if k in df], sort=False)
     out = g.agg(
         n_targets=("point", "size"),
         n_converged=("converged", "sum"),
@@ -226,6 +240,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
         max_joint_step_rad=("joint_step_rad", "max"),
         max_position_error_m=("position_error_m", "max"),
         min_worst_margin=("worst_margin", "min"),
+        broken_limits=("broken_limit", lambda k: " ".join(sorted(set(k) - {""}))),
     ).reset_index()
     paper_its = dict(zip(paper.TABLE3_EPS_MM, paper.TABLE4_ITERATIONS, strict=True))
     paper_time = dict(zip(paper.TABLE3_EPS_MM, paper.TABLE4_TIME_S, strict=True))
@@ -352,8 +367,8 @@ def report(tables: dict, info: dict) -> str:
         "",
         "| leg frames | trajectory | run | epsilon [mm] | converged points | iterations (paper) "
         "| time [s] (paper) | largest joint step [deg] | largest tip error [m] "
-        "| smallest margin |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| smallest margin | limits broken |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for _, r in s.iterrows():
         paper_its = (
@@ -365,7 +380,8 @@ def report(tables: dict, info: dict) -> str:
             f"| {r.n_converged} / {r.n_targets} "
             f"| {r.total_iterations}{paper_its} | {r.total_time_s:.3f}{paper_t} "
             f"| {math.degrees(r.max_joint_step_rad):.2f} "
-            f"| {r.max_position_error_m:.2e} | {r.min_worst_margin:.2e} |"
+            f"| {r.max_position_error_m:.2e} | {r.min_worst_margin:.2e} "
+            f"| {getattr(r, 'broken_limits', '') or '-'} |"
         )
     lines += [
         "",
@@ -373,7 +389,12 @@ def report(tables: dict, info: dict) -> str:
         "for legs); below -1e-12 (the evaluator's round-off allowance) a limit broke at some "
         "point. The largest joint step is the largest change of one joint between consecutive "
         "points: a measure of how smooth the motion is. `fabrik-cone` is FABRIK with the cone "
-        "rule only (no leg rules): its points that break a leg limit count as not converged.",
+        "rule only (no leg rules) and `fabrik-stroke` FABRIK with the leg-stroke rule only (the "
+        "one leg limit the paper prints, Eq. 14): their points that break a limit count as "
+        "not converged, and the last column names the kinds of limit broken. A run marked "
+        f"`+restarts` is the solver under the framework's restart policy ({RESTARTS} seeded "
+        "admissible starts, the same for every solver, tried where the warm start fails); the "
+        "others are the local methods alone.",
         "",
         *_height_section(tables.get("table4_height", pd.DataFrame())),
         *_actuator_section(tables.get("actuators", pd.DataFrame())),

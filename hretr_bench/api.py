@@ -8,6 +8,9 @@ with the shared model (:mod:`hretr_bench.result`).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
+
+import numpy as np
 
 from hretr_bench import solvers
 from hretr_bench.problem import (
@@ -17,7 +20,16 @@ from hretr_bench.problem import (
     Problem,
     available_cores,
 )
-from hretr_bench.result import BatchResult, Result, judge, judge_batch
+from hretr_bench.restarts import as_restarts, as_seed, with_restarts
+from hretr_bench.result import (
+    BatchOutput,
+    BatchResult,
+    Result,
+    SolverOutput,
+    Status,
+    judge,
+    judge_batch,
+)
 from hretr_bench.validation import as_count
 
 
@@ -30,6 +42,8 @@ def solve(
     q0=None,
     constraints: bool = True,
     normal_tol: float | None = None,
+    restarts: int = 0,
+    seed: int = 0,
     **options,
 ) -> Result:
     """Solve the inverse displacement of ``robot`` for ``target`` with a registered solver.
@@ -44,17 +58,22 @@ def solve(
         q0: Start configuration [rad], (2n,); the straight configuration if None.
         constraints: Enforce the mechanical limits (and judge the result by them).
         normal_tol: Normal tolerance [rad]; ``tol / d_n`` if None.
+        restarts: Where the answer from ``q0`` is not judged converged, solve again from up
+            to this many seeded admissible starts, the same for every solver, keeping the
+            first converged answer (:mod:`hretr_bench.restarts`; ``info["restarts"]`` lists
+            the attempts).
+        seed: Seed of those starts.
         **options: Solver-specific settings; unknown ones raise ``ValueError``.
 
     Returns:
         The :class:`~hretr_bench.result.Result`, judged by the shared FK and ``robot.check``.
     """
+    restarts, seed = as_restarts(restarts), as_seed(seed)
     function = solvers.get(solver)
     problem = Problem.make(robot, target, tol, max_iter, q0, constraints, normal_tol)
-    start = time.perf_counter()
-    out = function.solve(problem, **options)
-    elapsed = time.perf_counter() - start
-    return judge(problem, out, solver=solver, time_s=elapsed)
+
+    attempt = _attempt(function, solver, options)
+    return with_restarts(problem, attempt(problem), attempt, restarts, seed)
 
 
 def solve_batch(
@@ -69,6 +88,8 @@ def solve_batch(
     chain: bool = False,
     solver: str = "fabrik",
     workers: int | None = None,
+    restarts: int = 0,
+    seed: int = 0,
     **options,
 ) -> BatchResult:
     """Solve N targets; judged like :func:`solve`, target by target, vectorised.
@@ -90,15 +111,75 @@ def solve_batch(
         workers: Threads for FABRIK's compiled kernel (default: every core this process
             may use); the answers do not depend on it. A path (``chain``) runs on one, and
             solvers without a batch kernel solve one target at a time.
+        restarts: The restart policy of :func:`solve`, for each target not judged
+            converged: its restarts are solved one target at a time, after the batch (for a
+            path, before the next target, which starts from the answer kept).
+            ``BatchResult.restart`` says which attempt gave each answer (0: the start).
+        seed: Seed of the restarts' starts.
         **options: The solver's settings (for FABRIK, :class:`~hretr_bench.solvers.fabrik.
             FabrikSettings` fields; ``refine`` is not compiled and is refused here).
     """
+    restarts, seed = as_restarts(restarts), as_seed(seed)
     function = solvers.get(solver)
     batch = BatchProblem.make(
         robot, positions, normals, tol, max_iter, q0, constraints, normal_tol, chain
     )
+    threads = available_cores() if workers is None else as_count("workers", workers)
+    if restarts and chain:
+        return _path_with_restarts(function, batch, solver, threads, restarts, seed, options)
     start = time.perf_counter()
     out = function.solve_batch(batch, workers=workers, **options)
     elapsed = time.perf_counter() - start
-    threads = available_cores() if workers is None else as_count("workers", workers)
-    return judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
+    result = judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
+    if not restarts or result.converged.all():
+        return result
+    # the targets the batch missed, each through the one-target policy
+    Q, iterations, status = out.q.copy(), np.array(out.iterations), np.array(result.status)
+    restart = np.zeros(len(batch), dtype=np.int64)
+    start = time.perf_counter()
+    for i in np.flatnonzero(~result.converged):
+        problem = batch.problem(i)
+        first = judge(problem, _row(out, i), solver=solver, time_s=0.0)
+        kept = with_restarts(problem, first, _attempt(function, solver, options), restarts, seed)
+        Q[i], iterations[i], status[i] = kept.q, kept.iterations, kept.status.value
+        restart[i] = kept.info.get("restart", 0)
+    elapsed += time.perf_counter() - start
+    out = BatchOutput(Q, iterations, status)
+    result = judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
+    return replace(result, restart=restart)
+
+
+def _row(out: BatchOutput, i: int) -> SolverOutput:
+    return SolverOutput(out.q[i], int(out.iterations[i]), np.zeros(0), Status(out.status[i]))
+
+
+def _attempt(function, solver: str, options: dict):
+    """One judged solve of a problem by ``function``, timed: what the policy repeats."""
+
+    def attempt(problem: Problem) -> Result:
+        start = time.perf_counter()
+        out = function.solve(problem, **options)
+        return judge(problem, out, solver=solver, time_s=time.perf_counter() - start)
+
+    return attempt
+
+
+def _path_with_restarts(function, batch, solver, threads, restarts, seed, options):
+    """A path (``chain``) under the restart policy: target by target, each from the answer
+    kept for the one before."""
+    N = len(batch)
+    Q = np.empty((N, batch.robot.nq))
+    iterations = np.empty(N, dtype=np.int64)
+    status = np.empty(N, dtype=object)
+    restart = np.zeros(N, dtype=np.int64)
+    attempt = _attempt(function, solver, options)
+    start = time.perf_counter()
+    for i in range(N):
+        problem = batch.problem(i, Q[i - 1] if i > 0 else None)
+        kept = with_restarts(problem, attempt(problem), attempt, restarts, seed)
+        Q[i], iterations[i], status[i] = kept.q, kept.iterations, kept.status.value
+        restart[i] = kept.info.get("restart", 0)
+    elapsed = time.perf_counter() - start
+    out = BatchOutput(Q, iterations, status.astype(str))
+    result = judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
+    return replace(result, restart=restart)

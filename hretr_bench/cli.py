@@ -83,6 +83,12 @@ def _cmd_fk(args, robot: Robot) -> int:
     return 0
 
 
+def _count_or_zero(flag: str, value: int) -> int:
+    if value < 0:
+        raise InputError(f"{flag} must be an integer >= 0, got {value}")
+    return value
+
+
 def _cmd_solve(args, robot: Robot) -> int:
     position = _floats(args.target, "--target")
     normal = None if args.normal is None else _floats(args.normal, "--normal")
@@ -93,6 +99,8 @@ def _cmd_solve(args, robot: Robot) -> int:
         tol=as_positive("--tol-mm", args.tol_mm) * 1e-3,
         max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
         constraints=not args.no_constraints,
+        restarts=_count_or_zero("--restarts", args.restarts),
+        seed=_count_or_zero("--seed", args.seed),
     )
     if args.json:
         keys = (
@@ -274,6 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tol-mm", type=float, default=1e-3, help="position tolerance [mm]")
     p.add_argument("--max-iter", type=int, default=500, help="iteration cap")
     p.add_argument("--no-constraints", action="store_true", help="ignore mechanical limits")
+    p.add_argument(
+        "--restarts", type=int, default=0,
+        help="seeded admissible restarts where the start fails, the same for every solver (0)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed of the restarts (0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     leg_frames(p)
     p.set_defaults(run=_cmd_solve)

@@ -228,6 +228,9 @@ class BatchResult:
             rule of :attr:`Result.reached`.
         time_s: Wall time of the solver over all targets [s].
         solver: Registry name of the solver.
+        restart: Under the restart policy (``solve_batch(..., restarts=N)``), which attempt
+            gave each answer, (N,) ints: 0 the target's own start, i the i-th restart; None
+            without restarts.
     """
 
     q: np.ndarray
@@ -239,6 +242,7 @@ class BatchResult:
     reached: np.ndarray
     time_s: float
     solver: str = "fabrik"
+    restart: np.ndarray | None = None
 
     @property
     def converged(self) -> np.ndarray:

@@ -134,7 +134,7 @@ class SweepSpec:
 
     modules: tuple[int, ...] = (6,)
     leg_frames: tuple[str, ...] = LEG_FRAMES
-    solvers: tuple[str, ...] = ("fabrik", "fabrik-plus", "dls", "ipopt")
+    solvers: tuple[str, ...] = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
     eps_mm: tuple[float, ...] = (0.1,)
     starts: tuple[str, ...] = ("straight",)
     targets: int = 768

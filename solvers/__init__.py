@@ -84,6 +84,8 @@ _BUILTIN = {
     "dls": _Lazy(".dls", "dls_solve_problem", None, ("numba",), "numba"),
     "fabrik-plus": _Lazy(".fabrik_plus", "fabrik_plus_solve_problem", None, ("numba",), "numba"),
     "ipopt": _Lazy(".ipopt", "ipopt_solve_problem", None, ("casadi",), "casadi"),
+    "sqp": _Lazy(".sqp", "sqp_solve_problem", None, ("numba", "casadi", "daqp"), "daqp"),
+    "dls-qp": _Lazy(".dls_qp", "dls_qp_solve_problem", None, ("numba", "casadi", "daqp"), "daqp"),
 }
 # Outside IK libraries, each an optional extra (``solvers/peer_*.py``): judged like every
 # solver, but they know only the URDF's joint box of the mechanism's limits.

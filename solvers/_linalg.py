@@ -26,6 +26,24 @@ def dot(a, b):
     return s
 
 
+@njit(cache=True, nogil=True)
+def damped_normal_equations(J, e, lam, A, b):
+    """A = J^T J + lam I (n, n, both triangles) and b = J^T e (n,), for J (m, n), e (m,)."""
+    m, n = J.shape
+    for i in range(n):
+        s = 0.0
+        for r in range(m):
+            s += J[r, i] * e[r]
+        b[i] = s
+        for j in range(i + 1):
+            s = 0.0
+            for r in range(m):
+                s += J[r, i] * J[r, j]
+            A[i, j] = s
+            A[j, i] = s
+        A[i, i] += lam
+
+
 @njit(cache=True)
 def damped_normal_solve(J, e, lam, A, dq):
     """dq = (J^T J + lam I)^-1 J^T e for J (m, n), e (m,), lam > 0, by Cholesky.
@@ -35,18 +53,8 @@ def damped_normal_solve(J, e, lam, A, dq):
     then L^-1 J^T e, then the answer. Returns False, with ``dq`` undefined, if a pivot is
     not positive (lam too small for round-off, or not finite values).
     """
-    m, n = J.shape
-    for i in range(n):  # dq = J^T e, A's lower triangle = J^T J + lam I
-        s = 0.0
-        for r in range(m):
-            s += J[r, i] * e[r]
-        dq[i] = s
-        for j in range(i + 1):
-            s = 0.0
-            for r in range(m):
-                s += J[r, i] * J[r, j]
-            A[i, j] = s
-        A[i, i] += lam
+    n = J.shape[1]
+    damped_normal_equations(J, e, lam, A, dq)  # A = J^T J + lam I, dq = J^T e
     for j in range(n):  # A = L L^T, column by column
         s = A[j, j]
         for k in range(j):
@@ -70,4 +78,26 @@ def damped_normal_solve(J, e, lam, A, dq):
         for k in range(i + 1, n):
             s -= A[k, i] * dq[k]
         dq[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def cholesky_ok(H, L):
+    """Whether the symmetric H (n, n) is positive definite: its Cholesky factorisation (into
+    ``L``'s lower triangle, in the order of :func:`damped_normal_solve`) finds every pivot
+    positive."""
+    n = H.shape[0]
+    for j in range(n):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        pivot = math.sqrt(s)
+        L[j, j] = pivot
+        for i in range(j + 1, n):
+            s = H[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / pivot
     return True

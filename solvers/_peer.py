@@ -6,11 +6,12 @@ for the robot's lifetime) and knows only what a URDF says: the chain and the joi
 (Eq. 14), the leg U joints (Eq. 20-23) and spherical joints (Eq. 24-25) -- it cannot know;
 the framework judges every answer by them, as for every solver.
 
-Every adapter tries the problem's start first and then up to ``restarts`` seeded random
-starts in the joint box, stopping at the first answer whose tip and normal meet the
-problem's tolerances by the shared FK. ``iterations`` counts the library calls (or the
-steps, where the adapter drives the iteration itself) and ``history`` holds the tip error
-after each.
+Every adapter tries the problem's start first and then up to ``box_restarts`` (0 by
+default: the framework's restart policy, ``solve(..., restarts=N)``, is the one every solver
+shares) seeded random starts in the joint box, stopping at the first answer whose tip and
+normal meet the problem's tolerances by the shared FK. ``iterations`` counts the library
+calls (or the steps, where the adapter drives the iteration itself) and ``history`` holds
+the tip error after each.
 """
 
 from __future__ import annotations
@@ -88,10 +89,10 @@ def starts(problem: Problem, restarts: int, seed: int):
         yield rng.uniform(lower, upper)
 
 
-def as_restarts(value) -> int:
-    """``value`` as a count of restarts (an integer >= 0), or ``ValueError`` naming it."""
+def as_restarts(value, name: str = "box_restarts") -> int:
+    """``value`` as a count (an integer >= 0), or ``ValueError`` naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise InputError(f"restarts must be an integer >= 0, got {value!r}")
+        raise InputError(f"{name} must be an integer >= 0, got {value!r}")
     return int(value)
 
 

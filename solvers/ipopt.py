@@ -1,42 +1,22 @@
 """CasADi/IPOPT baseline: least motion subject to the target and every mechanical limit.
 
-The NLP, for joint angles q (2n variables) and parameters (P_t, n_t, q0)::
+The NLP (the target's equalities, the normal's sign, every mechanical limit of the robot's
+leg-frame model, the joint bounds; least motion from the start) is the one that
+:func:`hretr_bench.solvers._nlp.build_nlp` writes, shared with the SQP baseline
+(:mod:`~hretr_bench.solvers.sqp`). ``u_joint_rows="paired"`` writes each leg U joint's
+two-sided limits as one row each, in squares of the leg direction's components: 13 rows a
+module instead of 19. The inequalities are backed off by ``backoff`` so that IPOPT's
+admissible violation (``constr_viol_tol``) cannot make the shared evaluator see a broken
+limit.
 
-    minimise    ||q - q0||^2
-    subject to  P_n(q) = P_t                                   (3 equalities)
-                t1 . n_n(q) = 0,  t2 . n_n(q) = 0               (2 equalities)
-                n_t . n_n(q) >= 0                               (picks n_t, not -n_t)
-                per module: cos(phi_x) cos(phi_y) >= cos(theta_max)       (Eq. 15)
-                            l_b <= ||leg_i|| <= l_b + l_r                 (Eq. 14)
-                            |phi_x,i|, |phi_y,i| <= leg_u_max             (Eq. 20-23)
-                            eta_i <= spherical_max                        (Eq. 24-25)
-                |q_j| <= theta_max                              (joint bounds)
-
-The end normal is a unit vector with two degrees of freedom, so ``n_n = n_t`` is written
-as two equalities on a basis (t1, t2) of the plane normal to n_t, plus one inequality:
-IPOPT then sees 5 independent equalities, not 3 redundant ones. A position-only target
-drops the normal rows.
-
-Under the ``"chain"`` leg frames every mechanical constraint depends on its own module's
-two angles only (a module's legs are fixed in its base frame), so each is written on
-(phi_y, phi_x); under ``"paper"`` on the rotation between its two leg frames built from the
-chain's platform normals. Both with unit leg directions, in units close to metres and
-radians (``u_joint_rows="paired"`` writes each leg U joint's two-sided limits as one row
-each, in squares of the leg direction's components: 13 rows a module instead of 19). The
-inequalities are backed off by
-``backoff`` so that IPOPT's admissible violation (``constr_viol_tol``) cannot make the
-shared evaluator see a broken limit.
-
-The forward kinematics is a CasADi SX expression built by walking the Pinocchio model's
-joints and placements (PyPI's ``pin`` has no ``pinocchio.casadi``). One ``nlpsol`` is built
-per (robot, settings, tolerance, iteration cap, target kind) and reused.
+One ``nlpsol`` is built per (robot, settings, tolerance, iteration cap, target kind) and
+reused.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
-import math
 import shutil
 import tempfile
 import time
@@ -48,6 +28,7 @@ import numpy as np
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from hretr_bench.solvers._nlp import U_JOINT_ROWS, IterateRecorder, build_nlp, parameters
 from hretr_bench.validation import InputError, as_choice, as_flag, as_non_negative, as_positive
 
 # IPOPT's linear solvers (its `linear_solver` option); only MUMPS ships with CasADi's wheel,
@@ -65,9 +46,6 @@ _STATUS = {
     "Restoration_Failed": Status.STALLED,
     "Infeasible_Problem_Detected": Status.FAILED,
 }
-
-
-U_JOINT_ROWS = ("sides", "paired")  # IpoptSettings.u_joint_rows
 
 
 def c_compiler() -> str | None:
@@ -173,134 +151,6 @@ class IpoptSettings:
         return settings_from_options(cls, "ipopt", options)
 
 
-# ---------------------------------------------------------------------- symbolic model
-def _axis_rotation(kind: str, angle):
-    c, s = ca.cos(angle), ca.sin(angle)
-    if kind == "JointModelRX":
-        return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
-    if kind == "JointModelRY":
-        return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
-    if kind == "JointModelRZ":
-        return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
-    raise ValueError(f"casadi_fk: joint type {kind} is not supported (revolute x/y/z only)")
-
-
-def casadi_fk(model, frame_id: int, q):
-    """Placement of frame ``frame_id`` as CasADi expressions, walking the Pinocchio model.
-
-    Args:
-        model: A ``pinocchio.Model`` of revolute joints about x, y or z.
-        frame_id: The frame whose placement is wanted.
-        q: A CasADi vector (SX or MX) of the model's ``nq`` joint positions.
-
-    Returns:
-        ``(R, p)``: the frame's rotation (3x3) and position (3) in the world frame.
-    """
-    oMi = [(ca.SX.eye(3) if isinstance(q, ca.SX) else ca.MX.eye(3), ca.DM.zeros(3))]
-    for j in range(1, model.njoints):
-        R_parent, p_parent = oMi[model.parents[j]]
-        M = model.jointPlacements[j]
-        joint = model.joints[j]
-        p = p_parent + R_parent @ ca.DM(M.translation)
-        R = R_parent @ ca.DM(M.rotation) @ _axis_rotation(joint.shortname(), q[joint.idx_q])
-        oMi.append((R, p))
-    frame = model.frames[frame_id]
-    R_joint, p_joint = oMi[frame.parentJoint]
-    return (
-        R_joint @ ca.DM(frame.placement.rotation),
-        p_joint + R_joint @ ca.DM(frame.placement.translation),
-    )
-
-
-def _normal_frame(n):
-    """The paper's platform frame A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y) of a unit normal
-    (geometry.normal_frames), from ratios of its components."""
-    cx = ca.sqrt(n[0] ** 2 + n[2] ** 2)
-    cy, sy, sx = n[2] / cx, n[0] / cx, -n[1]
-    return ca.vertcat(
-        ca.horzcat(cy, sy * sx, n[0]),
-        ca.horzcat(0, cx, n[1]),
-        ca.horzcat(-sy, cy * sx, n[2]),
-    )
-
-
-def relative_leg_rotations(robot, q) -> list:
-    """Each module's moving leg frame relative to its base leg frame, as CasADi expressions
-    in q: the U joint's Ry Rx under the ``"chain"`` leg frames; under ``"paper"``,
-    Rz(-tau) A(n_{k-1})^T A(n_k) Rz(tau) of the chain's platform normals
-    (geometry.relative_leg_rotations)."""
-    turns = [
-        _axis_rotation("JointModelRY", q[2 * k]) @ _axis_rotation("JointModelRX", q[2 * k + 1])
-        for k in range(robot.n_modules)
-    ]
-    if robot.leg_frames == "chain":
-        return turns
-    out = []
-    R = ca.SX.eye(3)
-    base_normal = ca.DM([0.0, 0.0, 1.0])
-    for k, (twist, tau) in enumerate(
-        zip(robot.twists_rad, geo.cumulative_twists(robot.twists_rad), strict=True)
-    ):
-        R = R @ ca.DM(geo.rot_z(twist)) @ turns[k]
-        normal = R[:, 2]
-        spin = ca.DM(geo.rot_z(tau))
-        out.append(spin.T @ _normal_frame(base_normal).T @ _normal_frame(normal) @ spin)
-        base_normal = normal
-    return out
-
-
-def _module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
-    """One module's mechanical constraints as (expressions, lower bounds, upper bounds).
-
-    ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`);
-    ``u_rows`` is :attr:`IpoptSettings.u_joint_rows`.
-    """
-    exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
-    lower = [math.cos(module.theta_max_rad)]
-    upper = [math.inf]
-    sin_u, cos_u = math.sin(module.leg_u_max_rad), math.cos(module.leg_u_max_rad)
-    cos_s = math.cos(module.spherical_max_rad)
-    g0 = module.gamma0_rad
-    for beta in geo.LEG_ANGLES_RAD:
-        u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
-        leg = (
-            ca.DM([0.0, 0.0, module.link_length_m])
-            + module.r_moving_m * (R @ u)
-            - module.r_base_m * u
-        )
-        length = ca.sqrt(ca.dot(leg, leg))
-        w = leg / length
-        exprs.append(length)  # Eq. (14)
-        lower.append(module.leg_min_m)
-        upper.append(module.leg_max_m)
-        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
-        w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
-        if u_rows == "paired":
-            # each two-sided limit as one row: |phi_x| = |asin(w_y)| <= max is
-            # w_y^2 <= sin^2 max, and |phi_y| = |atan2(w_x, w_z)| <= max is
-            # (w_x cos max)^2 <= (w_z sin max)^2 where w_z > 0, which holds wherever the
-            # cone does (the leg's rise is at least d - r sin(theta_max) > 0)
-            u_limits = [sin_u**2 - w_u[1] ** 2, (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2]
-        else:  # "sides": a row for each side of each angle
-            u_limits = [
-                sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
-                sin_u + w_u[1],  # phi_x <= max
-                w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
-                w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
-            ]
-        exprs += u_limits
-        lower += [0.0] * len(u_limits)
-        upper += [math.inf] * len(u_limits)
-        # Eq. (24-25): socket axis, in the module's base frame
-        socket = R @ ca.DM(
-            [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
-        )
-        exprs.append(ca.dot(socket, w))
-        lower.append(cos_s)
-        upper.append(math.inf)
-    return exprs, lower, upper
-
-
 @dataclass
 class _Built:
     solver: ca.Function
@@ -313,44 +163,6 @@ class _Built:
     callback: object
     jit: bool = False  # the NLP's functions were compiled (else CasADi's SX VM runs them)
     jit_fallback: str = ""  # why a requested JIT did not run
-
-
-class _History(ca.Callback):
-    """IPOPT iteration callback that keeps each iterate (for the error history)."""
-
-    def __init__(self, nx: int, ng: int, np_: int) -> None:
-        ca.Callback.__init__(self)
-        self.nx, self.ng, self.np_ = nx, ng, np_
-        self.iterates: list[np.ndarray] = []
-        self.construct("hretr_ipopt_history", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "ret"
-
-    def get_sparsity_in(self, i):
-        name = ca.nlpsol_out(i)
-        sizes = {
-            "f": 1,
-            "x": self.nx,
-            "lam_x": self.nx,
-            "g": self.ng,
-            "lam_g": self.ng,
-            "lam_p": self.np_,
-        }
-        return ca.Sparsity.dense(sizes[name], 1)
-
-    def eval(self, args):
-        self.iterates.append(np.array(args[0]).ravel())
-        return [0]
 
 
 # IPOPT's options for a start near the answer: take the start as it is (no push into the
@@ -375,45 +187,8 @@ def _build(
     """The NLP solver for these settings, built in CasADi SX (kept by the caller)."""
     check_available()
     start = time.perf_counter()
-    nq = robot.nq
-    q = ca.SX.sym("q", nq)
-    p_t = ca.SX.sym("p_t", 3)
-    n_t = ca.SX.sym("n_t", 3)
-    t1 = ca.SX.sym("t1", 3)
-    t2 = ca.SX.sym("t2", 3)
-    q0 = ca.SX.sym("q0", nq)
-    R_end, p_end = casadi_fk(robot.model, robot.end_frame_id, q)
-    normal = R_end[:, 2]
-    # The tip's position equalities, unless the tip does not move at all (one module: the
-    # tip is P1, fixed). Constant rows would leave IPOPT more equalities than variables; the
-    # framework judges the position either way (Eq. 6-7).
-    tip_moves = bool(ca.depends_on(p_end, q))
-    g = [p_end - p_t] if tip_moves else []
-    lbg = [0.0] * 3 if tip_moves else []
-    ubg = [0.0] * 3 if tip_moves else []
-    if with_normal:
-        g += [ca.dot(t1, normal), ca.dot(t2, normal)]
-        lbg += [0.0, 0.0]
-        ubg += [0.0, 0.0]
-    n_eq = len(lbg)
-    if with_normal:
-        g.append(ca.dot(n_t, normal))
-        lbg.append(0.0)
-        ubg.append(math.inf)
-    if constraints:
-        rotations = relative_leg_rotations(robot, q)
-        for k, m in enumerate(robot.modules):
-            exprs, lo, hi = _module_constraints(
-                m, q[2 * k], q[2 * k + 1], rotations[k], settings.u_joint_rows
-            )
-            g += exprs
-            lbg += [v + settings.backoff for v in lo]
-            ubg += [v - settings.backoff for v in hi]
-        lbx, ubx = robot.joint_limits()
-    else:
-        lbx, ubx = np.full(nq, -np.inf), np.full(nq, np.inf)
-    params = ca.vertcat(p_t, n_t, t1, t2, q0)
-    nlp = {"x": q, "p": params, "f": ca.sumsqr(q - q0), "g": ca.vertcat(*g)}
+    rows = build_nlp(robot, with_normal, constraints, settings.backoff, settings.u_joint_rows)
+    nlp = rows.as_dict()
     viol = min(tol_m / 2.0, 1e-10)
     opts = {
         "print_time": False,
@@ -432,7 +207,7 @@ def _build(
     }
     callback = None
     if settings.record_history:
-        callback = _History(nq, len(lbg), params.numel())
+        callback = IterateRecorder(robot.nq, rows.lbg.size, rows.params.numel())
         opts["iteration_callback"] = callback
     jit, fallback = False, ""
     if settings.jit:
@@ -465,11 +240,11 @@ def _build(
         solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
     return _Built(
         solver=solver,
-        lbg=np.array(lbg),
-        ubg=np.array(ubg),
-        lbx=lbx,
-        ubx=ubx,
-        n_eq=n_eq,
+        lbg=rows.lbg,
+        ubg=rows.ubg,
+        lbx=rows.lbx,
+        ubx=rows.ubx,
+        n_eq=rows.n_eq,
         build_time_s=time.perf_counter() - start,
         callback=callback,
         jit=jit,
@@ -504,11 +279,9 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
         return robot.memo(("ipopt", *key, warm_start), build)
 
     built = solver_for(warm)
-    n_t = target.normal if with_normal else np.array([0.0, 0.0, 1.0])
-    t1, t2 = geo.tangent_basis(n_t)
 
     def call(x0, reference, built):
-        params = np.concatenate([target.position, n_t, t1, t2, reference])
+        params = parameters(target, reference)
         if built.callback is not None:
             built.callback.iterates.clear()
         start = time.perf_counter()

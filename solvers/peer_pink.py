@@ -49,8 +49,10 @@ class PinkSettings:
         qp_solver: The qpsolvers backend; None: daqp if installed, else the first available.
         dt: Integration step [s] (with pink's dead-beat task gain, 1 takes a full step).
         lm_damping: The task's Levenberg-Marquardt damping.
-        restarts: Seeded random starts in the joint box after the problem's start.
-        seed: Seed of those starts.
+        box_restarts: Seeded random starts in the joint box after the problem's start. 0 by default:
+            the framework's restart policy (``solve(..., restarts=N)``) is the one every
+            solver shares.
+        box_seed: Seed of those starts.
         mechanism_limits: Add every mechanism limit as a linearised pink limit.
         limit_gain: Fraction of each margin a step may use up (pink's convention, 0-1].
     """
@@ -58,8 +60,8 @@ class PinkSettings:
     qp_solver: str | None = None
     dt: float = 1.0
     lm_damping: float = 1e-6
-    restarts: int = 3
-    seed: int = 0
+    box_restarts: int = 0
+    box_seed: int = 0
     mechanism_limits: bool = False
     limit_gain: float = 0.5
 
@@ -68,8 +70,9 @@ class PinkSettings:
         damping = self.lm_damping
         if isinstance(damping, bool) or not isinstance(damping, (int, float)) or damping < 0:
             raise InputError(f"lm_damping must be a number >= 0, got {damping!r}")
-        object.__setattr__(self, "restarts", _peer.as_restarts(self.restarts))
-        object.__setattr__(self, "seed", _peer.as_restarts(self.seed))
+        restarts = _peer.as_restarts(self.box_restarts, "box_restarts")
+        object.__setattr__(self, "box_restarts", restarts)
+        object.__setattr__(self, "box_seed", _peer.as_restarts(self.box_seed, "box_seed"))
         object.__setattr__(
             self, "mechanism_limits", as_flag("mechanism_limits", self.mechanism_limits)
         )
@@ -162,7 +165,7 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
         return q, errors or [_peer.errors(problem, q)[0]], library_ok  # at least one entry
 
     info = {"peer": "pink", "qp_solver": qp, "mechanism_limits": settings.mechanism_limits}
-    return _peer.run_with_restarts(problem, attempt, settings.restarts, settings.seed, info)
+    return _peer.run_with_restarts(problem, attempt, settings.box_restarts, settings.box_seed, info)
 
 
 def pink_limits_solve_problem(problem: Problem, **options) -> SolverOutput:

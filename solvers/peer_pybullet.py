@@ -33,18 +33,21 @@ class PybulletSettings:
     Attributes:
         null_space: Pass the URDF's joint box as pybullet's null-space limits (off by
             default: with it, pybullet's answers stop 0.5-2 mm short here).
-        restarts: Seeded random starts in the joint box after the problem's start.
-        seed: Seed of those starts.
+        box_restarts: Seeded random starts in the joint box after the problem's start. 0 by default:
+            the framework's restart policy (``solve(..., restarts=N)``) is the one every
+            solver shares.
+        box_seed: Seed of those starts.
     """
 
     null_space: bool = False
-    restarts: int = 3
-    seed: int = 0
+    box_restarts: int = 0
+    box_seed: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "null_space", as_flag("null_space", self.null_space))
-        object.__setattr__(self, "restarts", _peer.as_restarts(self.restarts))
-        object.__setattr__(self, "seed", _peer.as_restarts(self.seed))
+        restarts = _peer.as_restarts(self.box_restarts, "box_restarts")
+        object.__setattr__(self, "box_restarts", restarts)
+        object.__setattr__(self, "box_seed", _peer.as_restarts(self.box_seed, "box_seed"))
 
 
 class _Client:
@@ -120,4 +123,4 @@ def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
         return q, [_peer.errors(problem, q)[0]], True
 
     info = {"peer": "pybullet", "full_pose": True}
-    return _peer.run_with_restarts(problem, attempt, settings.restarts, settings.seed, info)
+    return _peer.run_with_restarts(problem, attempt, settings.box_restarts, settings.box_seed, info)

@@ -6,7 +6,7 @@ start's end frame turned by the smallest rotation onto the normal
 (:func:`solvers._peer.full_pose_rotation`), a spin the chain has just had. It reads the
 robot's URDF (base link ``base``, tip link ``end``), bounds the joints by its box, and its
 tolerance ``epsilon`` is the problem's position tolerance (applied by TRAC-IK to every
-component of the pose error). It restarts on its own until ``timeout_s``; ``restarts``
+component of the pose error). It restarts on its own until ``timeout_s``; ``box_restarts``
 adds calls from seeded starts after that.
 """
 
@@ -32,20 +32,23 @@ class TracIkSettings:
     Attributes:
         timeout_s: TRAC-IK's time budget per call [s] (its default, 5 ms).
         solve_type: TRAC-IK's strategy, one of :data:`SOLVE_TYPES`.
-        restarts: Calls from seeded random starts after the problem's start.
-        seed: Seed of those starts.
+        box_restarts: Calls from seeded random starts after the problem's start. 0 by default:
+            the framework's restart policy (``solve(..., restarts=N)``) is the one every
+            solver shares.
+        box_seed: Seed of those starts.
     """
 
     timeout_s: float = 0.005
     solve_type: str = "Speed"
-    restarts: int = 0
-    seed: int = 0
+    box_restarts: int = 0
+    box_seed: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "timeout_s", as_positive("timeout_s", self.timeout_s))
         as_choice("solve_type", self.solve_type, SOLVE_TYPES)
-        object.__setattr__(self, "restarts", _peer.as_restarts(self.restarts))
-        object.__setattr__(self, "seed", _peer.as_restarts(self.seed))
+        restarts = _peer.as_restarts(self.box_restarts, "box_restarts")
+        object.__setattr__(self, "box_restarts", restarts)
+        object.__setattr__(self, "box_seed", _peer.as_restarts(self.box_seed, "box_seed"))
 
 
 def _solver(robot, settings: TracIkSettings, epsilon: float) -> TracIK:
@@ -80,4 +83,4 @@ def tracik_solve_problem(problem: Problem, **options) -> SolverOutput:
         return q, [_peer.errors(problem, q)[0]], found
 
     info = {"peer": "trac-ik", "full_pose": True}
-    return _peer.run_with_restarts(problem, attempt, settings.restarts, settings.seed, info)
+    return _peer.run_with_restarts(problem, attempt, settings.box_restarts, settings.box_seed, info)

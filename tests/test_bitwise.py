@@ -1,7 +1,8 @@
 """The compiled loops give the same bits whatever the CPU: no BLAS, no fast-math, no
 reduction whose order depends on the machine.
 
-Each compiled kernel (FABRIK, DLS, the limit projection and the judge's worst margin) is
+Each compiled kernel (FABRIK, DLS, the limit projection, the judge's worst margin, and the
+compiled parts of the QP-step DLS and the SQP, whose QPs DAQP's C code solves) is
 run three ways on the same problems: compiled here for this CPU; interpreted by Python
 (``NUMBA_DISABLE_JIT=1``: every ``@njit`` function is the plain-Python function it was
 written as, with Python's float arithmetic and the same libm); and compiled for a generic
@@ -41,6 +42,8 @@ KERNEL_MODULES = (
     "hretr_bench.solvers._dls_kernel",
     "hretr_bench.solvers._linalg",
     "hretr_bench.solvers.limits",
+    "hretr_bench.solvers.dls_qp",
+    "hretr_bench.solvers.sqp",
 )
 
 
@@ -80,7 +83,13 @@ def probe(path: str, inspect: bool = False) -> None:
         out[f"{frames}/fabrik/iterations"] = batch.iterations
         out[f"{frames}/fabrik/worst_margin"] = batch.worst_margin
         rows = []
-        for solver, tol in (("dls", 1e-13), ("dls", 1e-6), ("fabrik-plus", 1e-9)):
+        for solver, tol in (
+            ("dls", 1e-13),
+            ("dls", 1e-6),
+            ("fabrik-plus", 1e-9),
+            ("dls-qp", 1e-9),
+            ("sqp", 1e-9),
+        ):
             for p, n in zip(positions, normals, strict=True):
                 res = solve(robot, Target(p, n), solver=solver, tol=tol, max_iter=400)
                 rows.append([*res.q, res.iterations, res.worst_margin, res.position_error_m])

@@ -159,7 +159,7 @@ def test_solve_bad_input(capsys):
     for argv, needle in [
         (
             ["solve", "--solver", "nope", "--target", "0", "0", "1"],
-            "available: dls, fabrik, fabrik-plus, ipopt",
+            "available: dls, dls-qp, fabrik, fabrik-plus, ipopt",
         ),
         (["solve", "--target", "0", "nan", "1"], "not finite"),
         (["solve", "--target", "0", "0", "1", "--normal", "0", "0", "0"], "non-zero"),

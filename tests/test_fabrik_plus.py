@@ -11,9 +11,12 @@ from hretr_bench.targets import circle_path, near_full_reach_targets, normal_onl
 
 @pytest.mark.parametrize("tilt_deg", [0.0, 30.0])
 def test_every_trajectory_point_where_plain_fabrik_stalls(robot, tilt_deg):
+    """With the restart policy, as the experiments run it."""
     positions, normals = circle_path(60, tilt_rad=math.radians(tilt_deg))
     plain = solve_batch(robot, positions, normals, tol=1e-4, chain=True)
-    plus = solve_batch(robot, positions, normals, tol=1e-4, chain=True, solver="fabrik-plus")
+    plus = solve_batch(
+        robot, positions, normals, tol=1e-4, chain=True, solver="fabrik-plus", restarts=8
+    )
     assert plus.converged.all()
     if tilt_deg == 0.0:
         assert plain.converged.sum() < 30  # trajectory 1 is the hard one for plain FABRIK
@@ -31,7 +34,7 @@ def test_the_set_plain_fabrik_cannot_finish(any_robot):
         assert plus.converged and plus.constraints_ok, plus.info
         # the stages are recorded and their iterations add up
         stages = plus.info["stages"]
-        assert stages[0]["stage"] == "fabrik" and len(stages) >= 2
+        assert [s["stage"] for s in stages] == ["fabrik", "dls"]
         assert sum(s["iterations"] for s in stages) == plus.iterations == len(plus.history)
 
 
@@ -57,13 +60,16 @@ def test_a_target_plain_fabrik_solves_is_solved_the_same_way(robot):
     assert [s["stage"] for s in plus.info["stages"]] == ["fabrik"]
 
 
-def test_restarts_are_seeded(robot):
-    positions, normals = circle_path(4)  # the first point needs restarts from straight
-    a = solve(robot, Target(positions[0], normals[0]), tol=1e-6, solver="fabrik-plus")
-    b = solve(robot, Target(positions[0], normals[0]), tol=1e-6, solver="fabrik-plus")
-    assert len(a.info["stages"]) > 1
-    np.testing.assert_array_equal(a.q, b.q)
-    assert a.info == b.info
+def test_the_finish_leaves_the_basin_plain_fabrik_stalls_in(robot):
+    """Trajectory 1's first point from straight: FABRIK stalls in a basin of the cone rule,
+    and the DLS finish from its answer reaches the target without a restart."""
+    positions, normals = circle_path(4)
+    target = Target(positions[0], normals[0])
+    plain = solve(robot, target, tol=1e-6)
+    plus = solve(robot, target, tol=1e-6, solver="fabrik-plus", restarts=8)
+    assert not plain.converged and plus.converged and plus.constraints_ok
+    assert [a["start"] for a in plus.info["restarts"]] == ["given"]
+    assert [s["stage"] for s in plus.info["stages"]] == ["fabrik", "dls"]
 
 
 def test_an_unreachable_target_returns_the_best_answer_found(robot):
@@ -75,17 +81,9 @@ def test_an_unreachable_target_returns_the_best_answer_found(robot):
     assert 1.5 - robot.reach_m <= res.position_error_m <= plain.position_error_m + 1e-12
 
 
-@pytest.mark.parametrize(
-    ("options", "match"),
-    [
-        ({"near_restarts": -1}, "near_restarts"),
-        ({"far_restarts": 2.5}, "far_restarts"),
-        ({"far_scale": 1.5}, "far_scale"),
-        ({"near_spread_rad": "x"}, "near_spread_rad"),
-        ({"finish_radius_m": 0}, "finish_radius_m"),
-        ({"seed": True}, "seed"),
-    ],
-)
-def test_bad_settings(robot, options, match):
-    with pytest.raises(ValueError, match=match):
+@pytest.mark.parametrize("options", [{"near_restarts": 3}, {"far_restarts": 8}, {"finish": True}])
+def test_it_takes_no_options_of_its_own(robot, options):
+    """Its stages run with their defaults and its restarts are the framework's: any option
+    is refused, naming the problem."""
+    with pytest.raises(ValueError, match="fabrik-plus: unknown option"):
         solve(robot, Target([0.4, 0.4, 0.9]), solver="fabrik-plus", **options)

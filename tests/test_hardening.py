@@ -40,6 +40,22 @@ BAD = [
     ("dls rounds 0", _solve(solver="dls", projection_rounds=0), "projection_rounds"),
     ("ipopt linear_solver", _solve(solver="ipopt", linear_solver="nope"), "linear_solver must"),
     ("ipopt record_history", _solve(solver="ipopt", record_history=1), "record_history"),
+    ("dls-qp qp_solver", _solve(solver="dls-qp", qp_solver="osqp"), "qp_solver must be one of"),
+    (
+        "dls-qp limit_gain 0",
+        _solve(solver="dls-qp", limit_gain=0.0),
+        r"limit_gain = 0.0 is outside \(0, 1\]",
+    ),
+    ("sqp hessian", _solve(solver="sqp", hessian="bfgs"), "hessian must be one of"),
+    ("sqp fallback", _solve(solver="sqp", fallback="ipopt"), "fallback must be one of"),
+    ("sqp radius", _solve(solver="sqp", radius_rad=-1.0), "radius_rad"),
+    # the restart policy, checked before any solve
+    ("restarts -1", _solve(restarts=-1), "restarts must be an integer >= 0, got -1"),
+    ("restarts 2.5", _solve(restarts=2.5), "restarts must be an integer >= 0, got 2.5"),
+    ("restarts True", _solve(restarts=True), "restarts must be an integer >= 0, got True"),
+    ("restarts str", _solve(solver="sqp", restarts="8"), "restarts must be an integer"),
+    ("seed -3", _solve(restarts=2, seed=-3), "seed must be an integer >= 0, got -3"),
+    ("batch restarts", _batch(restarts=-2), "restarts must be an integer >= 0"),
     # batch flags, checked before the kernel runs
     ("batch constraints 'no'", _batch(constraints="no"), "constraints must be True or False"),
     ("batch constraints None", _batch(constraints=None), "constraints must be True or False"),

@@ -5,7 +5,7 @@ ca = pytest.importorskip("casadi")
 
 from hretr_bench import Robot, Status, Target, paper, solve  # noqa: E402
 from hretr_bench.problem import default_normal_tol  # noqa: E402
-from hretr_bench.solvers import ipopt  # noqa: E402
+from hretr_bench.solvers import _nlp, ipopt  # noqa: E402
 from hretr_bench.targets import random_targets  # noqa: E402
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -14,7 +14,7 @@ TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 @pytest.mark.parametrize("robot_", [Robot.paper(), Robot.uniform(9)], ids=["paper", "uniform9"])
 def test_symbolic_fk_and_jacobian_equal_pinocchio(robot_, rng):
     q = ca.SX.sym("q", robot_.nq)
-    R, p = ipopt.casadi_fk(robot_.model, robot_.end_frame_id, q)
+    R, p = _nlp.casadi_fk(robot_.model, robot_.end_frame_id, q)
     task = ca.vertcat(p, R[:, 2])
     f = ca.Function("f", [q], [task, ca.jacobian(task, q)])
     for _ in range(20):
@@ -34,10 +34,10 @@ def _module_worst(report, k: int) -> float:
 def test_symbolic_constraints_agree_with_the_shared_evaluator(leg_frames, u_rows, rng):
     robot = Robot.paper(leg_frames=leg_frames)
     q = ca.SX.sym("q", robot.nq)
-    rotations = ipopt.relative_leg_rotations(robot, q)
+    rotations = _nlp.relative_leg_rotations(robot, q)
     g, bounds = [], []
     for k, module in enumerate(robot.modules):
-        exprs, lo, hi = ipopt._module_constraints(
+        exprs, lo, hi = _nlp.module_constraints(
             module, q[2 * k], q[2 * k + 1], rotations[k], u_rows
         )
         g.append(ca.Function(f"g{k}", [q], [ca.vertcat(*exprs)]))

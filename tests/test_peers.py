@@ -106,7 +106,9 @@ def test_pink_with_the_mechanism_limits_keeps_them(robot):
 
 def test_peer_options_are_validated(robot):
     pytest.importorskip("pink")
-    with pytest.raises(ValueError, match="restarts must be an integer >= 0"):
+    with pytest.raises(ValueError, match="box_restarts must be an integer >= 0"):
+        solve(robot, TABLE3, solver="pink", box_restarts=-1)
+    with pytest.raises(ValueError, match="restarts must be an integer >= 0"):  # the policy's
         solve(robot, TABLE3, solver="pink", restarts=-1)
     with pytest.raises(ValueError, match=r"unknown option\(s\) \['nope'\]"):
         solve(robot, TABLE3, solver="pink", nope=1)

@@ -71,3 +71,28 @@ def test_the_best_height_is_computed_from_the_table():
     assert (best.leg_frames, best.height_m) == ("chain", 0.92)
     text = "\n".join(trajectories._height_section(pd.DataFrame(rows)))
     assert "`chain` frames at 0.92 m" in text and "(59 of 60 converged)" in text
+
+
+def test_restarts_and_the_stroke_reading_are_runs_of_their_own():
+    runs = (
+        ("fabrik", "fabrik", {}),
+        ("fabrik +restarts", "fabrik", {"restarts": 8}),
+        ("fabrik-stroke", "fabrik", {"leg_rules": ("leg_length",)}),
+    )
+    tables = trajectories.run(
+        n_points=12, eps_mm=(1e-3,), runs=runs, heights_m=(), leg_frames=("paper",)
+    )
+    df, s = tables["trajectories"], tables["table4"]
+    assert dict(zip(s["run"], s["restarts"], strict=False)) == {
+        "fabrik": 0,
+        "fabrik +restarts": 8,
+        "fabrik-stroke": 0,
+    }
+    plain = s[(s["run"] == "fabrik") & (s["trajectory"] == 1)].iloc[0]
+    helped = s[(s["run"] == "fabrik +restarts") & (s["trajectory"] == 1)].iloc[0]
+    assert plain.n_converged < plain.n_targets == helped.n_converged  # the restarts help
+    # a limit named as broken exactly where the path's smallest margin is negative
+    for r in s.itertuples():
+        assert bool(r.broken_limits) == (r.min_worst_margin < -1e-12), r
+    broken = df[df["broken_limit"] != ""]
+    assert (broken["worst_margin"] < -1e-12).all() and not broken["converged"].any()

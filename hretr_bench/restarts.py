@@ -1,0 +1,130 @@
+"""One restart policy for every solver: seeded admissible starts, the first success kept.
+
+A local method from a bad start (the straight configuration for some targets, or a path's
+previous answer against a limit) can end in a basin away from the target although a
+feasible answer exists. ``solve(..., restarts=N, seed=S)`` (and ``solve_batch``, and the
+experiments) then solves again from each of N starts, in order, until one is judged
+converged: the target reached, with every limit holding. The starts are the same for every
+solver, target and call with the same ``N`` and ``S``: start i is one admissible
+configuration drawn module by module (:func:`hretr_bench.targets.
+random_configurations_by_module`, each module's angles within ``RESTART_SCALE`` of its
+theta_max) from the seed ``(S, i)``, so that the first k starts of N are those of
+``restarts=k``.
+
+A restart is a new problem: its start is both the solver's initial point and, for the
+least-motion solvers (``ipopt``, ``sqp``), the reference of their objective. Every attempt
+is judged by the framework, as one solve is; the answer is the first converged attempt, or
+else the best one (admissible before not, then the smaller error). Its ``iterations`` and
+``time_s`` add up every attempt's, its ``history`` joins theirs, and ``info["restarts"]``
+lists the attempts: which start, the status, iterations, time, errors and worst margin, and
+the solver's own stages where it has some (``"sqp>dls-qp>..."``). The first attempt is the
+answer of ``restarts=0``, so that one run reports the local method and the policy alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from hretr_bench.result import Result
+from hretr_bench.targets import random_configurations_by_module
+from hretr_bench.validation import InputError
+
+RESTART_SCALE = 0.8  # restarts draw each module's angles within this share of theta_max
+
+
+def as_restarts(value) -> int:
+    """``value`` as a restart count (an integer >= 0), or ``InputError`` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InputError(f"restarts must be an integer >= 0, got {value!r}")
+    return int(value)
+
+
+def as_seed(value) -> int:
+    """``value`` as a restart seed (an integer >= 0), or ``InputError`` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InputError(f"seed must be an integer >= 0, got {value!r}")
+    return int(value)
+
+
+def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
+    """The policy's starts for ``robot``, (restarts, 2n), read-only: start i drawn from the
+    seed ``(seed, i)``, so that they do not depend on how many are asked for. Kept on the
+    robot."""
+    restarts, seed = as_restarts(restarts), as_seed(seed)
+
+    def draw() -> np.ndarray:
+        out = np.empty((restarts, robot.nq))
+        for i in range(restarts):
+            out[i] = random_configurations_by_module(robot, 1, [seed, i], RESTART_SCALE)[0]
+        out.setflags(write=False)
+        return out
+
+    return robot.memo(("restarts", restarts, seed), draw)
+
+
+def better(a: Result, b: Result) -> bool:
+    """``a`` is a better answer than ``b``: converged first, then admissible, then the
+    smaller error (the normal's weighted by the last link)."""
+
+    def key(r: Result):
+        normal = 0.0 if r.normal_error_rad is None else r.normal_error_rad
+        error = r.position_error_m + float(r.robot.link_lengths_m[-1]) * normal
+        return (not r.converged, not r.constraints_ok, error if math.isfinite(error) else math.inf)
+
+    return key(a) < key(b)
+
+
+def _attempt(label: str, result: Result) -> dict:
+    """What ``info["restarts"]`` keeps of one judged attempt: enough to report the local
+    method alone (the first attempt) beside the policy."""
+    stages = result.info.get("stages")
+    return {
+        "start": label,
+        "status": result.status.value,
+        "iterations": result.iterations,
+        "time_s": result.time_s,
+        "position_error_m": result.position_error_m,
+        "normal_error_rad": result.normal_error_rad,
+        "worst_margin": result.worst_margin,
+        "stages": ">".join(s["stage"] for s in stages) if stages else "",
+    }
+
+
+def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) -> Result:
+    """The policy's answer: ``first`` (the judged solve from the problem's start) if it
+    converged, else the first converged of ``solve_from(problem_i) -> Result`` over the
+    starts of :func:`restart_starts`, else the best. See the module docstring."""
+    if restarts == 0:
+        return first
+    attempts = [_attempt("given", first)]
+    results = [first]
+    best = first
+    if not first.converged:
+        for i, q in enumerate(restart_starts(problem.robot, restarts, seed)):
+            result = solve_from(replace(problem, q0=q))
+            attempts.append(_attempt(f"restart {i + 1}", result))
+            results.append(result)
+            if better(result, best):
+                best = result
+            if result.converged:
+                break
+    if len(results) == 1:
+        info = dict(first.info)
+        info["restarts"] = attempts
+        return replace(first, info=info)
+    info = dict(best.info)
+    info["restarts"] = attempts
+    info["restart"] = next(i for i, r in enumerate(results) if r is best)  # 0: the start
+    return replace(
+        best,
+        iterations=sum(r.iterations for r in results),
+        history=np.concatenate([r.history for r in results]),
+        time_s=sum(r.time_s for r in results),
+        info=info,
+    )
+
+
+__all__ = ["RESTART_SCALE", "as_restarts", "as_seed", "better", "restart_starts", "with_restarts"]

@@ -1,0 +1,283 @@
+"""Damped least squares as a QP: a Levenberg-Marquardt step that slides along the limits.
+
+Plain DLS (:mod:`~hretr_bench.solvers.dls`) takes the unconstrained step and projects it
+back onto the limits, so that a step pointing into a limit stops there: the iteration sticks
+at the first limit it meets. Here the step itself knows the limits, as the per-step QPs of
+pink, mink and placo do. Each iteration solves the small dense QP::
+
+    minimise    1/2 dq^T (J^T J + lambda I) dq - (J^T e)^T dq
+    subject to  max(gain (lb - g), lb - g) <= G dq <= min(gain (ub - g), ub - g)
+                max(-max_step, lb_q - q) <= dq <= min(max_step, ub_q - q)
+
+for the task error e and Jacobian J of :mod:`~hretr_bench.solvers.dls` (the tip position and
+the normal's two degrees of freedom, the normal rows weighted by the last link), the same
+damping (Sugihara 2011: lambda = damping ||e||^2 + bias, scaled by 10 on a rejected step and
+back on an accepted one), and every mechanical limit of the robot's leg-frame model as a
+linearised row: g(q) the rows of the shared NLP (:func:`hretr_bench.solvers._nlp.build_nlp`:
+the U-joint cone, Eq. 15; leg stroke, Eq. 14; leg U joints, Eq. 20-23; spherical joints,
+Eq. 24-25) and G their Jacobian, both exact, from CasADi. ``gain`` < 1 lets one step close at
+most that share of a limit's margin, so that the rows' curvature cannot carry the step past
+it. The QP is solved by DAQP (Arnström et al. 2022, pink's default), called through its own
+package (15 us a call here, against 550 us through CasADi's ``conic`` interface).
+
+A step is accepted when it lowers ||e||^2 and the trial configuration keeps every limit, by
+the framework's own evaluator (:func:`hretr_bench.margins.worst_margin`); otherwise, or when
+the QP fails, it is rejected and the damping grows. A start past a limit is first moved back
+module by module (:func:`hretr_bench.solvers.limits.project_modules`, as plain DLS does), so
+that every iterate is admissible and the step dq = 0 always satisfies the QP.
+
+Its products are elementwise and summed in order (:func:`hretr_bench.geometry.matmul`), the
+rows come from CasADi's virtual machine and the QP from DAQP's C code: no BLAS, so that the
+answers are the same bits on every x86-64 CPU.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hretr_bench import geometry as geo
+from hretr_bench.problem import Problem, settings_from_options
+from hretr_bench.result import SolverOutput, Status
+from hretr_bench.validation import as_choice, as_count, as_in_range, as_positive
+
+QP_SOLVERS = ("daqp", "casadi-daqp")  # DlsQpSettings.qp_solver
+_INF = 1e30  # DAQP's infinity
+
+
+def check_available() -> None:
+    """Raise ``RuntimeError`` naming what to install if DAQP or CasADi is missing."""
+    try:
+        import daqp  # noqa: F401, PLC0415
+    except ImportError:
+        raise RuntimeError(
+            "dls-qp needs the daqp package, which is not installed; install it with: "
+            "pip install daqp"
+        ) from None
+
+
+@dataclass(frozen=True)
+class DlsQpSettings:
+    """Settings of the QP-step damped least squares.
+
+    Attributes:
+        damping: Weight of ||e||^2 in the damping lambda [1/m^2] (as plain DLS).
+        damping_bias: Smallest damping [-].
+        normal_weight_m: Length that turns the normal error [rad] into metres; None: the
+            last link length.
+        max_step_rad: Largest change of one joint in one step [rad] (a bound of the QP).
+        limit_gain: Share of a limit's margin one step may close (0, 1]; measured in
+            ``results/README.md`` ("dls-qp").
+        stall_iterations: Stop with ``stalled`` after this many rejected steps in a row.
+        qp_solver: ``"daqp"``: DAQP through its own package; ``"casadi-daqp"``: the same
+            solver through CasADi's ``conic`` interface (slower; for comparison).
+    """
+
+    damping: float = 1.0
+    damping_bias: float = 1e-9
+    normal_weight_m: float | None = None
+    max_step_rad: float = 0.3
+    limit_gain: float = 0.5
+    stall_iterations: int = 30
+    qp_solver: str = "daqp"
+
+    def __post_init__(self) -> None:
+        for name in ("damping", "damping_bias", "max_step_rad"):
+            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
+        if self.normal_weight_m is not None:
+            weight = as_positive("normal_weight_m", self.normal_weight_m)
+            object.__setattr__(self, "normal_weight_m", weight)
+        object.__setattr__(self, "limit_gain", as_in_range("limit_gain", self.limit_gain, 0, 1))
+        stall = as_count("stall_iterations", self.stall_iterations)
+        object.__setattr__(self, "stall_iterations", stall)
+        as_choice("qp_solver", self.qp_solver, QP_SOLVERS)
+
+    @classmethod
+    def from_options(cls, **options) -> DlsQpSettings:
+        return settings_from_options(cls, "dls-qp", options)
+
+
+class _Rows:
+    """The mechanical rows g(q) and their Jacobian G(q), a CasADi function evaluated into
+    buffers of its own (one set per thread: the buffers are not shared)."""
+
+    def __init__(self, robot) -> None:
+        import casadi as ca  # noqa: PLC0415
+
+        from hretr_bench.solvers._nlp import build_nlp  # noqa: PLC0415
+
+        nlp = build_nlp(robot, with_normal=False, constraints=True, backoff=0.0)
+        rows = nlp.g[nlp.n_task :]
+        self.lower = np.maximum(nlp.lbg[nlp.n_task :], -_INF)  # DAQP's infinities
+        self.upper = np.minimum(nlp.ubg[nlp.n_task :], _INF)
+        self.lower_q, self.upper_q = nlp.lbx, nlp.ubx
+        self.m, self.nq = rows.numel(), robot.nq
+        self.function = ca.Function(  # the Jacobian dense, column-major into the buffer
+            "hretr_limit_rows",
+            [nlp.q],
+            [rows, ca.densify(ca.jacobian(rows, nlp.q))],
+        )
+        self._local = threading.local()
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g (m,), G (m, nq)) at q; views of this thread's buffers, valid until its next
+        call."""
+        local = self._local
+        if not hasattr(local, "run"):
+            buffer, run = self.function.buffer()
+            local.q = np.zeros(self.nq)
+            local.g = np.zeros(self.m)
+            local.G = np.zeros((self.nq, self.m))  # CasADi's column-major (m, nq)
+            local.rows = np.zeros((self.m, self.nq))
+            buffer.set_arg(0, memoryview(local.q))
+            buffer.set_res(0, memoryview(local.g))
+            buffer.set_res(1, memoryview(local.G.reshape(-1)))
+            local.buffer, local.run = buffer, run
+        local.q[:] = q
+        local.run()
+        local.rows[:] = local.G.T  # row-major, as DAQP reads it
+        return local.g.copy(), local.rows.copy()
+
+
+@njit(cache=True)
+def _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper):
+    """The QP's bounds, DAQP's way (the nq simple bounds on dq, then the rows'), into
+    ``lower`` and ``upper``: each joint within its bounds and ``step``, each row's change
+    closing at most ``gain`` of its margin (and all of a violation)."""
+    nq = q.shape[0]
+    for j in range(nq):
+        lower[j] = max(-step, lower_q[j] - q[j])
+        upper[j] = min(step, upper_q[j] - q[j])
+    for i in range(g.shape[0]):
+        low, high = lower_g[i] - g[i], upper_g[i] - g[i]
+        lower[nq + i] = max(gain * low, low) if lower_g[i] > -_INF else -_INF
+        upper[nq + i] = min(gain * high, high) if upper_g[i] < _INF else _INF
+
+
+def _qp_daqp(H, f, A, lower, upper):
+    """DAQP's answer dq of the QP, or None where it reports no optimum."""
+    import daqp  # noqa: PLC0415
+
+    sense = np.zeros(upper.size, dtype=np.int32)
+    x, _, flag, _ = daqp.solve(H, f, A, upper, lower, sense)
+    return x if flag > 0 else None
+
+
+class _CasadiQp:
+    """The same QP through CasADi's ``conic`` interface to DAQP."""
+
+    def __init__(self, nq: int, m: int) -> None:
+        import casadi as ca  # noqa: PLC0415
+
+        spec = {"h": ca.Sparsity.dense(nq, nq), "a": ca.Sparsity.dense(m, nq)}
+        self.solver = ca.conic("hretr_dls_qp", "daqp", spec, {"error_on_fail": False})
+        self.nq = nq
+
+    def __call__(self, H, f, A, lower, upper):
+        nq = self.nq
+        out = self.solver(
+            h=H, g=f, a=A, lbx=lower[:nq], ubx=upper[:nq], lba=lower[nq:], uba=upper[nq:]
+        )
+        return np.array(out["x"]).ravel() if self.solver.stats()["success"] else None
+
+
+def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with the QP-step damped least squares of the module docstring.
+
+    Returns the last accepted configuration, the iterations (accepted and rejected steps),
+    the tip error after each, and in ``info`` the QPs that failed (``qp_failures``, each a
+    rejected step).
+    """
+    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - numba
+    from hretr_bench.solvers._dls_kernel import _task  # noqa: PLC0415
+    from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
+    from hretr_bench.solvers.limits import project_modules  # noqa: PLC0415
+
+    settings = DlsQpSettings.from_options(**options)
+    robot, target = problem.robot, problem.target
+    constrained = problem.constraints
+    rows = robot.memo(("dls-qp", "rows"), lambda: _Rows(robot)) if constrained else None
+    if settings.qp_solver == "daqp":
+        qp = _qp_daqp
+    else:
+        m = rows.m if constrained else 0
+        qp = robot.memo(("dls-qp", "casadi-qp", m), lambda: _CasadiQp(robot.nq, m))
+    p_t = np.asarray(geo.iteration_target(target.position, robot.p1_m), dtype=float)
+    shift = geo.far_target_shift(target.position, robot.p1_m)
+    has_normal = target.normal is not None
+    n_t = np.asarray(target.normal, dtype=float) if has_normal else np.zeros(3)
+    w = settings.normal_weight_m or float(robot.link_lengths_m[-1])
+    twist_R, d, params = robot.twist_rotations, robot.link_lengths_m, robot.params
+    nq, k = robot.nq, 5 if has_normal else 3
+    tol, normal_tol = problem.tol_m, problem.normal_tol_rad
+    gain, step = settings.limit_gain, settings.max_step_rad
+
+    q = np.array(problem.q0, dtype=float)
+    if constrained:  # a start past a limit: its modules moved back to admissible
+        q = np.empty(nq)
+        project_modules(problem.q0, np.zeros(nq), twist_R, params, 6, q)
+        lower_q, upper_q = rows.lower_q, rows.upper_q
+    else:
+        lower_q, upper_q = np.full(nq, -_INF), np.full(nq, _INF)
+    e, J, T = np.empty(k), np.empty((k, nq)), np.zeros((2, 3))
+    e_try, J_try, T_try = np.empty(k), np.empty((k, nq)), np.zeros((2, 3))
+    pos_err, n_err = _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
+    cost = dot(e, e)
+    history: list[float] = []
+    status = Status.MAX_ITERATIONS
+    scale, rejected, qp_failures, projected = 1.0, 0, 0, 0
+    m = rows.m if constrained else 0
+    g, G = rows(q) if constrained else (np.zeros(0), np.zeros((0, nq)))
+    lower_g, upper_g = (rows.lower, rows.upper) if constrained else (np.zeros(0), np.zeros(0))
+    H, f, lower, upper = np.empty((nq, nq)), np.empty(nq), np.empty(nq + m), np.empty(nq + m)
+    if pos_err <= tol and n_err <= normal_tol:
+        status = Status.CONVERGED
+    else:
+        for _ in range(problem.max_iter):
+            lam = scale * (settings.damping * cost + settings.damping_bias)
+            damped_normal_equations(J, e, lam, H, f)  # H = J^T J + lam I, f = J^T e
+            _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper)
+            dq = qp(H, -f, G, lower, upper)
+            cost_try = math.inf
+            if dq is None:
+                qp_failures += 1
+            else:
+                q_try = q + dq  # pin.integrate of revolute joints
+                if constrained and worst_margin(q_try, twist_R, params) < 0.0:
+                    # the rows' curvature carried the step past a limit: each module that
+                    # breaks one moves back along its step to the limit
+                    raw, q_try = q_try, np.empty(nq)
+                    project_modules(raw, q, twist_R, params, 6, q_try)
+                    projected += 1
+                pos_try, n_try = _task(
+                    q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try
+                )
+                cost_try = dot(e_try, e_try)
+            if cost_try < cost:
+                q, cost, pos_err, n_err = q_try, cost_try, pos_try, n_try
+                e, e_try, J, J_try, T, T_try = e_try, e, J_try, J, T_try, T
+                if constrained:
+                    g, G = rows(q)
+                scale = max(scale / 10.0, 1.0)
+                rejected = 0
+            else:
+                scale *= 10.0
+                rejected += 1
+            history.append(pos_err)
+            if pos_err <= tol and n_err <= normal_tol:
+                status = Status.CONVERGED
+                break
+            if rejected >= settings.stall_iterations:
+                status = Status.STALLED
+                break
+    return SolverOutput(
+        q=q,
+        iterations=len(history),
+        history=np.array(history) + shift,
+        status=status,
+        info={"qp_failures": qp_failures, "projected_steps": projected},
+    )

@@ -1,0 +1,542 @@
+"""Sequential quadratic programming on the project's NLP: least motion, every limit, fast.
+
+The NLP is IPOPT's (:func:`hretr_bench.solvers._nlp.build_nlp`: least motion ||q - q0||^2
+subject to the target's equalities c_E(q) = 0, the normal's sign and every mechanical limit
+lb <= g_I(q) <= ub, and the joint bounds). Each iteration solves one dense QP by DAQP (the
+solver of :mod:`~hretr_bench.solvers.dls_qp`)::
+
+    minimise    1/2 d^T H d + grad f^T d + rho 1^T (s+ + s-) + eps/2 |s|^2
+    subject to  c_E + J_E d = s+ - s-,   s+, s- >= 0            (elastic target rows)
+                lb - g_I <= J_I d <= ub - g_I                   (every limit, linearised)
+                max(-radius, lb_q - q) <= d <= min(radius, ub_q - q)
+
+with H the exact Hessian of the Lagrangian, f + lambda^T g with the multipliers of the last
+QP (CasADi), made positive definite by adding the smallest multiple of I (from 1e-8, by 10)
+for which a Cholesky factorisation succeeds. The target rows are elastic (Fletcher's
+Sl1QP): where their linearisation cannot be met, the straight start among others (there the
+tip cannot move along the chain's axis to first order), the QP takes the step that
+reduces their l1 error most instead of failing. The limits are kept hard, and every iterate
+keeps them (a start past one is first moved back, :func:`hretr_bench.solvers.limits.
+project_modules`), so that d = 0, s = |c_E| always satisfies the QP.
+
+Globalisation: a backtracking line search on the exact penalty f + rho ||c_E||_1 (Armijo,
+against the QP's predicted decrease), whose trial points must keep every limit by the
+framework's evaluator (:func:`hretr_bench.margins.worst_margin`); rho grows to twice the
+largest target multiplier when smaller, once the target rows' linearisation is met. A QP
+that DAQP does not solve is never a step: the trust radius shrinks by 4 and the iteration is
+repeated. It stops when the target is reached
+and the step is below ``step_tol_rad`` (least motion to first order), or when the line
+search or the radius gives out (``stalled``).
+
+``results/README.md`` ("sqp") has the table of what was measured before this design:
+CasADi's ``sqpmethod`` with DAQP or qpOASES (exact or limited-memory Hessian, with or without
+its elastic mode) converged on 34 of 40 random targets from the straight start, and on
+paths accepted steps from failed QPs.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from hretr_bench import geometry as geo
+from hretr_bench.problem import Problem, settings_from_options
+from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
+from hretr_bench.solvers._linalg import cholesky_ok, damped_normal_solve
+from hretr_bench.validation import InputError, as_choice, as_count, as_positive
+
+_INF = 1e30  # DAQP's infinity
+_EQUALITY = 5  # DAQP's sense of an equality row
+_MAX_PENALTY = 1e6
+HESSIANS = ("exact", "target")  # SqpSettings.hessian
+
+
+def check_available() -> None:
+    """Raise ``RuntimeError`` naming what to install if DAQP is missing."""
+    try:
+        import daqp  # noqa: F401, PLC0415
+    except ImportError:
+        raise RuntimeError(
+            "sqp needs the daqp package, which is not installed; install it with: pip install daqp"
+        ) from None
+
+
+@dataclass(frozen=True)
+class SqpSettings:
+    """Settings of the SQP baseline.
+
+    Attributes:
+        step_tol_rad: The target reached, stop when the step's largest joint change is
+            below this [rad] (the first-order least-motion condition).
+        radius_rad: Largest change of one joint in one step [rad] (the QP's box).
+        penalty: Initial weight rho of the target rows' l1 error in the merit [1/m].
+        elastic_weight: eps, the slacks' small quadratic weight (DAQP needs a positive
+            definite Hessian).
+        max_backtracks: Halvings of the step in one line search before the radius shrinks.
+        backoff: Margin by which every mechanical inequality is tightened in the QP [m or
+            rad], as IPOPT's rows are.
+        hessian: ``"exact"``: the Hessian of the whole Lagrangian; ``"target"``: of the
+            objective and the target rows only, the limits' curvature left out (cheaper to
+            evaluate, above all under the ``"paper"`` leg frames).
+        stall_iterations: Stop with ``stalled`` after this many steps in which the target
+            error has not fallen by 10 % (or, the target reached, the merit by 0.1 %):
+            crawling along a limit from a start on it, for one.
+        fallback: Where the SQP does not reach the target: ``"dls-qp"``, the QP-step DLS
+            from the problem's start, then the SQP again from its answer for the least
+            motion (stages in ``info["stages"]``); None: the SQP's own answer.
+    """
+
+    step_tol_rad: float = 1e-8
+    radius_rad: float = 0.3
+    penalty: float = 10.0
+    elastic_weight: float = 1e-6
+    max_backtracks: int = 12
+    backoff: float = 1e-10
+    hessian: str = "target"
+    stall_iterations: int = 30
+    fallback: str | None = "dls-qp"
+
+    def __post_init__(self) -> None:
+        for name in ("step_tol_rad", "radius_rad", "penalty", "elastic_weight"):
+            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
+        object.__setattr__(self, "max_backtracks", as_count("max_backtracks", self.max_backtracks))
+        as_choice("hessian", self.hessian, HESSIANS)
+        stall = as_count("stall_iterations", self.stall_iterations)
+        object.__setattr__(self, "stall_iterations", stall)
+        if self.fallback is not None:
+            as_choice("fallback", self.fallback, ("dls-qp",))
+        backoff = self.backoff
+        if (
+            isinstance(backoff, bool)
+            or not isinstance(backoff, (int, float))
+            or not (0.0 <= backoff < 1e-3)
+        ):
+            raise InputError(f"backoff must be a number in [0, 1e-3), got {backoff!r}")
+        object.__setattr__(self, "backoff", float(backoff))
+
+    @classmethod
+    def from_options(cls, **options) -> SqpSettings:
+        return settings_from_options(cls, "sqp", options)
+
+
+class _Model:
+    """The NLP's rows at q (``rows``) and, at an accepted point, their Jacobian and the
+    Hessian of lambda^T g (``derivatives``): CasADi functions evaluated into buffers of
+    their own, one set per thread."""
+
+    def __init__(
+        self, robot, with_normal: bool, constraints: bool, backoff: float, hessian: str
+    ) -> None:
+        import casadi as ca  # noqa: PLC0415
+
+        from hretr_bench.solvers._nlp import build_nlp  # noqa: PLC0415
+
+        nlp = build_nlp(robot, with_normal, constraints, backoff)
+        self.nq, self.m, self.n_eq = robot.nq, nlp.g.numel(), nlp.n_eq
+        self.n_params = nlp.params.numel()
+        self.lower = np.clip(nlp.lbg, -_INF, _INF)
+        self.upper = np.clip(nlp.ubg, -_INF, _INF)
+        self.lower_q = np.clip(nlp.lbx, -_INF, _INF)
+        self.upper_q = np.clip(nlp.ubx, -_INF, _INF)
+        lam = ca.SX.sym("lam", self.m)
+        jac = ca.densify(ca.jacobian(nlp.g, nlp.q))
+        # "target": the curvature of the target rows only (the limits' rows enter the QP
+        # linearised, their curvature left out); "exact": of every row
+        rows = nlp.g if hessian == "exact" else nlp.g[: nlp.n_task]
+        hess = ca.densify(ca.hessian(ca.dot(lam[: rows.numel()], rows), nlp.q)[0])
+        self._rows = ca.Function("hretr_sqp_rows", [nlp.q, nlp.params], [nlp.g])
+        self._derivatives = ca.Function(
+            "hretr_sqp_derivatives", [nlp.q, nlp.params, lam], [jac, hess]
+        )
+        self._local = threading.local()
+
+    def _buffers(self):
+        local = self._local
+        if not hasattr(local, "rows"):
+            local.q, local.p = np.zeros(self.nq), np.zeros(self.n_params)
+            local.lam, local.g = np.zeros(self.m), np.zeros(self.m)
+            local.J = np.zeros((self.nq, self.m))  # column-major (m, nq)
+            local.H = np.zeros((self.nq, self.nq))
+            buffer, local.rows = self._rows.buffer()
+            buffer.set_arg(0, memoryview(local.q))
+            buffer.set_arg(1, memoryview(local.p))
+            buffer.set_res(0, memoryview(local.g))
+            deriv, local.derivatives = self._derivatives.buffer()
+            deriv.set_arg(0, memoryview(local.q))
+            deriv.set_arg(1, memoryview(local.p))
+            deriv.set_arg(2, memoryview(local.lam))
+            deriv.set_res(0, memoryview(local.J.reshape(-1)))
+            deriv.set_res(1, memoryview(local.H.reshape(-1)))
+            local.kept = (buffer, deriv)
+        return local
+
+    def rows(self, q: np.ndarray, params: np.ndarray) -> np.ndarray:
+        local = self._buffers()
+        local.q[:], local.p[:] = q, params
+        local.rows()
+        return local.g.copy()
+
+    def derivatives(self, q, params, lam) -> tuple[np.ndarray, np.ndarray]:
+        """(J (m, nq), Hessian of lam^T g (nq, nq)) at q."""
+        local = self._buffers()
+        local.q[:], local.p[:], local.lam[:] = q, params, lam
+        local.derivatives()
+        return np.ascontiguousarray(local.J.T), local.H.copy()
+
+
+@njit(cache=True)
+def _regularise(HL, JE, H, scratch):
+    """H = 2 I + HL made positive definite for DAQP, changing the QP's answer as little as
+    possible: first plus sigma J_E^T J_E for sigma = 0, 1, 10, ... 1e6 (on the target rows'
+    tangent space, where the step lies once they are met, this is H itself, so that the
+    convergence stays quadratic wherever the reduced Hessian is positive definite), then
+    plus delta I, delta = 1e-8, 1e-7, ... Each tried by a Cholesky factorisation in a fixed
+    order (:func:`hretr_bench.solvers._linalg.cholesky_ok`). Returns (sigma, delta)."""
+    n = HL.shape[0]
+    n_eq = JE.shape[0]
+    sigma, delta = 0.0, 0.0
+    while True:
+        for i in range(n):
+            for j in range(n):
+                s = 0.0
+                if sigma > 0.0:
+                    for r in range(n_eq):
+                        s += JE[r, i] * JE[r, j]
+                H[i, j] = HL[i, j] + sigma * s
+            H[i, i] += 2.0 + delta
+        if cholesky_ok(H, scratch):
+            return sigma, delta
+        if sigma < 1e6 and n_eq > 0:
+            sigma = 1.0 if sigma == 0.0 else sigma * 10.0
+        elif delta < 1e8:
+            delta = 1e-8 if delta == 0.0 else delta * 10.0
+        else:
+            return sigma, delta
+
+
+@njit(cache=True)
+def _bounds(q, lower_q, upper_q, radius, g, lower_g, upper_g, lower, upper, rows_at):
+    """The QP's bounds, DAQP's way, into ``lower`` and ``upper``: the step's box in the
+    first nq entries and the rows' (their bounds minus g, infinite ones kept) from
+    ``rows_at`` on."""
+    nq = q.shape[0]
+    for j in range(nq):
+        lower[j] = max(-radius, lower_q[j] - q[j])
+        upper[j] = min(radius, upper_q[j] - q[j])
+    for i in range(g.shape[0]):
+        lower[rows_at + i] = lower_g[i] - g[i] if lower_g[i] > -_INF else -_INF
+        upper[rows_at + i] = upper_g[i] - g[i] if upper_g[i] < _INF else _INF
+
+
+@njit(cache=True)
+def _merit(q, q0, g, n_eq, rho):
+    """The exact penalty ||q - q0||^2 + rho ||c_E||_1, summed in order."""
+    s = 0.0
+    for j in range(q.shape[0]):
+        s += (q[j] - q0[j]) * (q[j] - q0[j])
+    v = 0.0
+    for i in range(n_eq):
+        v += abs(g[i])
+    return s + rho * v
+
+
+@njit(cache=True)
+def _predicted(q, q0, d, H, g, J, n_eq, rho):
+    """The QP model's decrease of the merit for the step d: -(grad f . d + d^T H d / 2) +
+    rho (||c_E||_1 - ||c_E + J_E d||_1), summed in order."""
+    nq = q.shape[0]
+    s = 0.0
+    for j in range(nq):
+        s += 2.0 * (q[j] - q0[j]) * d[j]
+        t = 0.0
+        for k in range(nq):
+            t += H[j, k] * d[k]
+        s += 0.5 * d[j] * t
+    v = 0.0
+    for i in range(n_eq):
+        lin = g[i]
+        for k in range(nq):
+            lin += J[i, k] * d[k]
+        v += abs(g[i]) - abs(lin)
+    return -s + rho * v
+
+
+def _second_order_correction(q_try, g_try, J, n_eq, model, scratch):
+    """q_try plus the least change dc with J_A dc = r_A for the target rows (r = -c_E) and
+    the limit rows that q_try breaks (r = their bound's violation, aimed 1e-9 inside), by
+    the linearisation at the current point; None where none is needed or it fails."""
+    broken = np.flatnonzero(
+        ((g_try < model.lower) | (g_try > model.upper)) & (np.arange(g_try.size) >= n_eq)
+    )
+    if n_eq == 0 and broken.size == 0:
+        return None
+    rows = np.concatenate([np.arange(n_eq), broken])
+    r = np.empty(rows.size)
+    r[:n_eq] = -g_try[:n_eq]
+    for k, i in enumerate(broken):
+        if g_try[i] < model.lower[i]:
+            r[n_eq + k] = model.lower[i] - g_try[i] + 1e-9
+        else:
+            r[n_eq + k] = model.upper[i] - g_try[i] - 1e-9
+    correction = np.empty(q_try.size)
+    if not damped_normal_solve(np.ascontiguousarray(J[rows]), r, 1e-12, scratch, correction):
+        return None
+    return q_try + correction
+
+
+def sqp_solve_problem(problem: Problem, **options) -> SolverOutput:
+    """Solve with the SQP of the module docstring and, where it does not reach the target
+    and ``fallback`` is set, the fallback's stages.
+
+    Returns the answer, the iterations (QPs solved, every stage's), the tip error after
+    each, and in ``info`` the stages (``stages``: each with its status, iterations and why
+    it stopped) and the SQP's counts: the QPs DAQP failed (``qp_failures``), the elastic
+    QPs, the second-order corrections and projected steps.
+    """
+    settings = SqpSettings.from_options(**options)
+    first = _sqp(problem, settings, problem.q0)
+    stages = [_stage("sqp", first)]
+    if _reached(problem, first) or settings.fallback is None:
+        return _with_stages(first, stages, [first])
+    from hretr_bench.solvers.dls_qp import dls_qp_solve_problem  # noqa: PLC0415
+
+    # the fallback: the QP-step DLS from the problem's start to the target, then the SQP
+    # from there for the least motion (its reference is still the problem's start)
+    found = dls_qp_solve_problem(problem)
+    stages.append(_stage("dls-qp", found))
+    if found.status is not Status.CONVERGED:
+        best = (
+            found
+            if found.history.size and first.history.size and (found.history[-1] < first.history[-1])
+            else first
+        )
+        return _with_stages(best, stages, [first, found], Status.STALLED)
+    polish = _sqp(problem, settings, found.q)
+    stages.append(_stage("sqp from dls-qp", polish))
+    best = polish if _reached(problem, polish) else found
+    return _with_stages(best, stages, [first, found, polish], Status.CONVERGED)
+
+
+def _reached(problem: Problem, out: SolverOutput) -> bool:
+    """The judge's rule: the tip and normal within tolerance (every iterate keeps every
+    limit)."""
+    return bool(within_tolerance(problem, *target_errors(problem, out.q)))
+
+
+def _stage(name: str, out: SolverOutput) -> dict:
+    return {"stage": name, "status": out.status.value, "iterations": out.iterations,
+            "stop": out.info.get("stop", "")}  # fmt: skip
+
+
+def _with_stages(out: SolverOutput, stages, outs, status: Status | None = None):
+    history = np.concatenate([o.history for o in outs]) if len(outs) > 1 else out.history
+    info = dict(out.info)
+    info["stages"] = stages
+    return SolverOutput(
+        q=out.q,
+        iterations=int(sum(o.iterations for o in outs)),
+        history=history,
+        status=out.status if status is None else status,
+        info=info,
+    )
+
+
+def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
+    """The SQP iteration from ``start``, least motion from ``problem.q0``."""
+    import daqp  # noqa: PLC0415
+
+    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - numba
+    from hretr_bench.solvers._nlp import parameters  # noqa: PLC0415
+    from hretr_bench.solvers.limits import project_modules  # noqa: PLC0415
+
+    robot, target = problem.robot, problem.target
+    with_normal, constrained = target.normal is not None, problem.constraints
+    key = (with_normal, constrained, settings.backoff, settings.hessian)
+    model = robot.memo(("sqp", *key), lambda: _Model(robot, *key))
+    nq, m, n_eq = model.nq, model.m, model.n_eq
+    params = parameters(target, np.asarray(problem.q0, dtype=float))
+    q0 = np.asarray(problem.q0, dtype=float)
+    twist_R, rparams = robot.twist_rotations, robot.params
+    tol, normal_tol = problem.tol_m, problem.normal_tol_rad
+
+    def admissible(q) -> bool:
+        return not constrained or worst_margin(q, twist_R, rparams) >= 0.0
+
+    def errors(q) -> tuple[float, float]:
+        tip, normal = robot.end_pose(q)
+        e = tip - target.position
+        pos = math.hypot(e[0], e[1], e[2])
+        if not with_normal:
+            return pos, 0.0
+        return pos, float(geo.angle_between(normal, target.normal))
+
+    q = np.array(start, dtype=float)
+    if constrained and not admissible(q):  # a start past a limit: moved back, as DLS does
+        raw, q = q, np.empty(nq)
+        project_modules(raw, np.zeros(nq), twist_R, rparams, 6, q)
+    g = model.rows(q, params)
+    lam = np.zeros(m)
+    rho = settings.penalty
+    radius = settings.radius_rad
+    # the plain QP (the step d) and the elastic one (d and the target rows' slacks s+, s-)
+    H, scratch = np.empty((nq, nq)), np.empty((nq, nq))
+    nx = nq + 2 * n_eq
+    Hx = np.zeros((nx, nx))
+    Hx[nq:, nq:] = settings.elastic_weight * np.eye(2 * n_eq)
+    fx = np.zeros(nx)
+    Ax = np.zeros((m, nx))
+    Ax[:n_eq, nq : nq + n_eq] = -np.eye(n_eq)
+    Ax[:n_eq, nq + n_eq :] = np.eye(n_eq)
+    upper, lower = np.empty(nq + m), np.empty(nq + m)
+    upper_x, lower_x = np.empty(nx + m), np.empty(nx + m)
+    upper_x[nq:nx], lower_x[nq:nx] = _INF, 0.0
+    sense = np.zeros(nq + m, dtype=np.int32)
+    sense[nq : nq + n_eq] = _EQUALITY
+    sense_x = np.zeros(nx + m, dtype=np.int32)
+    sense_x[nx : nx + n_eq] = _EQUALITY
+    history: list[float] = []
+    status, stop = Status.MAX_ITERATIONS, "max_iter"
+    qp_failures = corrections = elastic = projected = searches_failed = 0
+    J, HL = model.derivatives(q, params, lam)
+    pos, ang = errors(q)
+    best_merit, best_rho, since_best = math.inf, rho, 0
+    weight = float(robot.link_lengths_m[-1])
+    checkpoint = pos + weight * ang
+    for _ in range(problem.max_iter):
+        _regularise(HL, J[:n_eq], H, scratch)
+        grad = 2.0 * (q - q0)
+        _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
+                lower, upper, nq)  # fmt: skip
+        # the plain QP first; where the target rows' linearisation cannot be met in the
+        # box (the straight start, among others), the elastic one
+        d, x, flag, info = None, None, 0, None
+        if not n_eq or np.max(np.abs(g[:n_eq])) < 0.5 * radius:
+            x, _, flag, info = daqp.solve(H, grad, J, upper, lower, sense)
+        if flag > 0:
+            d, qp_lam, slack = x, info["lam"][nq:], 0.0
+        elif n_eq:
+            Hx[:nq, :nq] = H
+            fx[:nq], fx[nq:] = grad, rho
+            Ax[:, :nq] = J
+            upper_x[:nq], lower_x[:nq] = upper[:nq], lower[:nq]
+            upper_x[nx:], lower_x[nx:] = upper[nq:], lower[nq:]
+            x, _, flag, info = daqp.solve(Hx, fx, Ax, upper_x, lower_x, sense_x)
+            if flag > 0:
+                d, qp_lam, slack = x[:nq], info["lam"][nx:], float(np.sum(x[nq:]))
+                elastic += 1
+        reached = pos <= tol and ang <= normal_tol
+        if d is None:  # never a step: a smaller box, and again
+            qp_failures += 1
+            if reached:  # at the target, where the rows' gradients are dependent
+                stop = "qp_failed_at_target"
+                break
+            radius /= 4.0
+            history.append(pos)
+            if radius < settings.step_tol_rad:
+                status, stop = Status.STALLED, "qp_failed"
+                break
+            continue
+        if n_eq and slack > 0.5 * float(np.sum(np.abs(g[:n_eq]))):
+            # the QP kept more than half the target rows' linearised error, trading it for
+            # less motion: weigh the target more
+            rho = min(10.0 * rho, _MAX_PENALTY)
+        elif n_eq:
+            # the linearisation met: rho back to twice the target rows' multipliers (which
+            # keeps the penalty exact) or the initial weight, so that the least-motion steps
+            # along the target's manifold are not drowned by their curvature's error
+            biggest = 2.0 * float(np.max(np.abs(qp_lam[:n_eq])))
+            rho = min(max(settings.penalty, biggest), _MAX_PENALTY)
+        step = float(np.max(np.abs(d)))
+        if step <= settings.step_tol_rad and pos <= tol and ang <= normal_tol:
+            status, stop = Status.CONVERGED, "step_tol"
+            history.append(pos)
+            break
+        # a backtracking line search on the merit, against the model's decrease
+        predicted = max(_predicted(q, q0, d, H, g, J, n_eq, rho), 0.0)
+        phi = _merit(q, q0, g, n_eq, rho)
+        alpha, accepted = 1.0, False
+        for k in range(settings.max_backtracks + 1):
+            q_try = q + alpha * d
+            g_try = model.rows(q_try, params)
+            ok = admissible(q_try)
+            if ok and _merit(q_try, q0, g_try, n_eq, rho) <= phi - 1e-4 * alpha * predicted:
+                accepted = True
+                break
+            if k == 0:
+                # a second-order correction (against the Maratos effect, and for a limit
+                # whose curvature carried the full step past it): the least change that
+                # puts the target rows, and every row the step broke, back on their bounds
+                q_soc = _second_order_correction(q_try, g_try, J, n_eq, model, scratch)
+                if q_soc is not None and admissible(q_soc):
+                    g_soc = model.rows(q_soc, params)
+                    if _merit(q_soc, q0, g_soc, n_eq, rho) <= phi - 1e-4 * predicted:
+                        q_try, g_try, accepted = q_soc, g_soc, True
+                        corrections += 1
+                        break
+            if not ok:
+                # each module that breaks a limit moves back along its step to the limit
+                raw, q_try = q_try, np.empty(nq)
+                project_modules(raw, q, twist_R, rparams, 6, q_try)
+                projected += 1
+                g_try = model.rows(q_try, params)
+                if admissible(q_try) and (
+                    _merit(q_try, q0, g_try, n_eq, rho) <= phi - 1e-4 * alpha * predicted
+                ):
+                    accepted = True
+                    break
+            alpha *= 0.5
+        if not accepted:
+            searches_failed += 1
+            since_best += 1
+            if reached:  # at the target: no step lowers the merit, least motion as found
+                stop = "line_search_at_target"
+                history.append(pos)
+                break
+            radius /= 4.0
+            history.append(pos)
+            if radius < settings.step_tol_rad:
+                status, stop = Status.STALLED, "line_search"
+                break
+            continue
+        q, g, lam = q_try, g_try, qp_lam
+        J, HL = model.derivatives(q, params, lam)
+        pos, ang = errors(q)
+        history.append(pos)
+        # progress: short of the target, its error (the normal's weighted by the last
+        # link) down by 10 % every stall_iterations steps; at it, the merit down by 0.1 %
+        error = pos + weight * ang
+        if pos > tol or ang > normal_tol:
+            if error < 0.9 * checkpoint:
+                checkpoint, since_best = error, 0
+            else:
+                since_best += 1
+        else:
+            value = _merit(q, q0, g, n_eq, rho)
+            if value < best_merit - 1e-3 * abs(best_merit) - 1e-12 or rho != best_rho:
+                best_merit, best_rho, since_best = value, rho, 0
+            else:
+                since_best += 1
+        if since_best >= settings.stall_iterations:
+            status, stop = Status.STALLED, "no_progress"
+            break
+        if alpha == 1.0:
+            radius = min(settings.radius_rad, 2.0 * radius)
+    return SolverOutput(
+        q=q,
+        iterations=len(history),
+        history=np.array(history),
+        status=status,
+        info={
+            "qp_failures": qp_failures,
+            "elastic_qps": elastic,
+            "corrections": corrections,
+            "projected_steps": projected,
+            "line_searches_failed": searches_failed,
+            "penalty": rho,
+            "stop": stop,
+        },
+    )
