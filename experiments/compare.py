@@ -366,7 +366,11 @@ def pareto(summary: pd.DataFrame, out_dir: Path) -> Path:
                 ax.scatter([x], [y], s=45, marker="s", color="0.4", zorder=3)
                 ax.annotate(name, (x, y), fontsize=6, xytext=(3, -8), textcoords="offset points")
         ax.set_xscale("log")
-        ax.set_ylim(-5, 105)
+        ys = [100 * v for v in part["success_rate"]]
+        if case == "random" and start == "straight" and model == "chain":
+            ys += [y for _, _, y in peers.values()]
+        low = min(ys, default=0.0)
+        ax.set_ylim(max(-2.0, low - max(1.0, 0.08 * (100.5 - low))), 100.5)  # the spread seen
         ax.grid(True, which="both", alpha=0.3)
         ax.set_title(f"{case}, {start} start, {model} frames", fontsize=9)
         ax.set_xlabel("median time per solve [ms] (whisker: p95)", fontsize=8)

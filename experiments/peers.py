@@ -26,7 +26,7 @@ from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
 
 TITLE = "Peers: outside IK libraries on the same robot, judged by the same model"
-OURS = ("fabrik", "fabrik-plus", "dls", "ipopt")
+OURS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 TOL_M = 1e-6
 SEED = 7
 # What each peer is told and what it cannot know, for the report.

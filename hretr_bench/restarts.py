@@ -5,11 +5,12 @@ previous answer against a limit) can end in a basin away from the target althoug
 feasible answer exists. ``solve(..., restarts=N, seed=S)`` (and ``solve_batch``, and the
 experiments) then solves again from each of N starts, in order, until one is judged
 converged: the target reached, with every limit holding. The starts are the same for every
-solver, target and call with the same ``N`` and ``S``: start i is one admissible
-configuration drawn module by module (:func:`hretr_bench.targets.
-random_configurations_by_module`, each module's angles within ``RESTART_SCALE`` of its
-theta_max) from the seed ``(S, i)``, so that the first k starts of N are those of
-``restarts=k``.
+solver and target with the same ``N`` and ``S`` (:func:`policy_starts`): where the problem's
+start is not the straight configuration (a warm start, a path's previous answer), the
+straight one comes first, as the canonical cold start; then admissible configurations, each
+drawn module by module (:func:`hretr_bench.targets.random_configurations_by_module`, each
+module's angles within ``RESTART_SCALE`` of its theta_max), draw i from the seed ``(S, i)``,
+so that the first k draws of N are those of ``restarts=k``.
 
 A restart is a new problem: its start is both the solver's initial point and, for the
 least-motion solvers (``ipopt``, ``sqp``), the reference of their objective. Every attempt
@@ -65,6 +66,20 @@ def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
     return robot.memo(("restarts", restarts, seed), draw)
 
 
+def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.ndarray]]:
+    """The restarts of ``problem``, in order, as (label, q): the straight configuration
+    first where the problem's start is another (a warm start that failed: the canonical
+    cold start), then the seeded draws of :func:`restart_starts`, ``restarts`` in all."""
+    robot = problem.robot
+    home = robot.q_home()
+    out = []
+    if restarts and not np.array_equal(problem.q0, home):
+        out.append(("straight", home))
+    draws = restart_starts(robot, restarts - len(out), seed)
+    out += [(f"draw {i + 1}", q) for i, q in enumerate(draws)]
+    return out
+
+
 def better(a: Result, b: Result) -> bool:
     """``a`` is a better answer than ``b``: converged first, then admissible, then the
     smaller error (the normal's weighted by the last link)."""
@@ -103,9 +118,9 @@ def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) 
     results = [first]
     best = first
     if not first.converged:
-        for i, q in enumerate(restart_starts(problem.robot, restarts, seed)):
+        for i, (label, q) in enumerate(policy_starts(problem, restarts, seed)):
             result = solve_from(replace(problem, q0=q))
-            attempts.append(_attempt(f"restart {i + 1}", result))
+            attempts.append(_attempt(f"restart {i + 1}: {label}", result))
             results.append(result)
             if better(result, best):
                 best = result

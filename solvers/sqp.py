@@ -21,17 +21,23 @@ project_modules`), so that d = 0, s = |c_E| always satisfies the QP.
 
 Globalisation: a backtracking line search on the exact penalty f + rho ||c_E||_1 (Armijo,
 against the QP's predicted decrease), whose trial points must keep every limit by the
-framework's evaluator (:func:`hretr_bench.margins.worst_margin`); rho grows to twice the
-largest target multiplier when smaller, once the target rows' linearisation is met. A QP
-that DAQP does not solve is never a step: the trust radius shrinks by 4 and the iteration is
-repeated. It stops when the target is reached
-and the step is below ``step_tol_rad`` (least motion to first order), or when the line
-search or the radius gives out (``stalled``).
+framework's evaluator (:func:`hretr_bench.margins.worst_margin`), with a second-order
+correction (against the Maratos effect, and for a limit whose curvature carried the full
+step past it) and, for a trial past a limit, the module-by-module projection back onto it.
+rho grows by 10 while the QP keeps more than half the target rows' linearised error, and
+returns to max(``penalty``, twice their largest multiplier) once they are met. A QP that
+DAQP does not solve is never a step: the trust radius shrinks by 4 and the iteration is
+repeated. It stops when the target is reached and the step is below ``step_tol_rad`` (least
+motion to first order; that step is taken), when the target is reached and no step lowers
+the merit, or when the line search, the radius or the progress gives out (``stalled``).
+Where it does not reach the target, ``fallback="dls-qp"`` (the default) hands it to
+:mod:`~hretr_bench.solvers.dls_qp` from the same start and runs the SQP again from that
+answer for the least motion; the stages are in ``info["stages"]``.
 
-``results/README.md`` ("sqp") has the table of what was measured before this design:
-CasADi's ``sqpmethod`` with DAQP or qpOASES (exact or limited-memory Hessian, with or without
-its elastic mode) converged on 34 of 40 random targets from the straight start, and on
-paths accepted steps from failed QPs.
+``results/README.md`` ("The optimisation baselines") has the table of what was measured on
+the way to this design: CasADi's ``sqpmethod`` with DAQP (exact or limited-memory Hessian,
+with or without its elastic mode) converged on 34 of 40 random targets from the straight
+start, and on paths accepted steps from failed QPs.
 """
 
 from __future__ import annotations
@@ -70,8 +76,9 @@ class SqpSettings:
     """Settings of the SQP baseline.
 
     Attributes:
-        step_tol_rad: The target reached, stop when the step's largest joint change is
-            below this [rad] (the first-order least-motion condition).
+        step_tol_rad: The target reached, take the step and stop when its largest joint
+            change is below this [rad]: the first-order least-motion condition, the error
+            left after it of the order of its square.
         radius_rad: Largest change of one joint in one step [rad] (the QP's box).
         penalty: Initial weight rho of the target rows' l1 error in the merit [1/m].
         elastic_weight: eps, the slacks' small quadratic weight (DAQP needs a positive
@@ -90,7 +97,7 @@ class SqpSettings:
             motion (stages in ``info["stages"]``); None: the SQP's own answer.
     """
 
-    step_tol_rad: float = 1e-8
+    step_tol_rad: float = 1e-6
     radius_rad: float = 0.3
     penalty: float = 10.0
     elastic_weight: float = 1e-6
@@ -451,7 +458,13 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             biggest = 2.0 * float(np.max(np.abs(qp_lam[:n_eq])))
             rho = min(max(settings.penalty, biggest), _MAX_PENALTY)
         step = float(np.max(np.abs(d)))
-        if step <= settings.step_tol_rad and pos <= tol and ang <= normal_tol:
+        if step <= settings.step_tol_rad and reached:
+            # the least motion to first order: the last step taken where it keeps every
+            # limit and the target (it is the next iterate's, without another QP)
+            q_last = q + d
+            pos_last, ang_last = errors(q_last)
+            if admissible(q_last) and pos_last <= tol and ang_last <= normal_tol:
+                q, pos = q_last, pos_last
             status, stop = Status.CONVERGED, "step_tol"
             history.append(pos)
             break

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot, Status, Target, solve, solve_batch
-from hretr_bench.restarts import RESTART_SCALE, restart_starts
+from hretr_bench.problem import Problem
+from hretr_bench.restarts import RESTART_SCALE, policy_starts, restart_starts
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 pytest.importorskip("casadi")
@@ -109,6 +110,21 @@ def test_restart_starts_are_seeded_admissible_and_a_prefix(model_robot):
     for q in eight:
         assert robot.check(q).ok
         assert np.all(np.abs(q) <= RESTART_SCALE * np.repeat(robot.theta_max_rad, 2) + 1e-12)
+
+
+def test_a_failed_warm_start_is_restarted_from_straight_first(robot):
+    target = Target([0.4, 0.4, 0.9], [0, 0, 1])
+    cold = Problem.make(robot, target, 1e-6, 500, None, True, None)
+    warm = Problem.make(robot, target, 1e-6, 500, np.full(robot.nq, 0.1), True, None)
+    draws = restart_starts(robot, 4, seed=3)
+    assert [label for label, _ in policy_starts(cold, 4, 3)] == [f"draw {i}" for i in (1, 2, 3, 4)]
+    for (_, q), d in zip(policy_starts(cold, 4, 3), draws, strict=True):
+        np.testing.assert_array_equal(q, d)
+    labels = [label for label, _ in policy_starts(warm, 4, 3)]
+    assert labels == ["straight", "draw 1", "draw 2", "draw 3"]
+    np.testing.assert_array_equal(policy_starts(warm, 4, 3)[0][1], robot.q_home())
+    np.testing.assert_array_equal(policy_starts(warm, 4, 3)[1][1], draws[0])
+    assert policy_starts(warm, 0, 3) == []
 
 
 @pytest.mark.parametrize("solver", ["fabrik", "dls", "dls-qp", "sqp", "ipopt", "fabrik-plus"])
