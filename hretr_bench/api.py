@@ -134,7 +134,8 @@ def solve_batch(
     if not restarts or result.converged.all():
         return result
     # the targets the batch missed, each through the one-target policy
-    Q, iterations, status = out.q.copy(), np.array(out.iterations), np.array(result.status)
+    Q, iterations = out.q.copy(), np.array(out.iterations)
+    status = np.array(result.status, dtype=object)  # a longer status may replace a short one
     restart = np.zeros(len(batch), dtype=np.int64)
     start = time.perf_counter()
     for i in np.flatnonzero(~result.converged):
@@ -144,7 +145,7 @@ def solve_batch(
         Q[i], iterations[i], status[i] = kept.q, kept.iterations, kept.status.value
         restart[i] = kept.info.get("restart", 0)
     elapsed += time.perf_counter() - start
-    out = BatchOutput(Q, iterations, status)
+    out = BatchOutput(Q, iterations, status.astype(str))
     result = judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
     return replace(result, restart=restart)
 

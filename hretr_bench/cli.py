@@ -333,7 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--modules", type=int, nargs="+", help="trunk lengths (6: the paper's robot; default 6)"
     )
-    p.add_argument("--solvers", nargs="+", help="solver names (default: the four of ours)")
+    p.add_argument("--solvers", nargs="+", help="solver names (default: the six of ours)")
     p.add_argument(
         "--leg-frames",
         dest="sweep_leg_frames",

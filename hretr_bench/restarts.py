@@ -71,7 +71,8 @@ def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.n
     first where the problem's start is another (a warm start that failed: the canonical
     cold start), then the seeded draws of :func:`restart_starts`, ``restarts`` in all."""
     robot = problem.robot
-    home = robot.q_home()
+    home = np.array(robot.q_home(), dtype=float)
+    home.setflags(write=False)
     out = []
     if restarts and not np.array_equal(problem.q0, home):
         out.append(("straight", home))
@@ -111,7 +112,7 @@ def _attempt(label: str, result: Result) -> dict:
 def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) -> Result:
     """The policy's answer: ``first`` (the judged solve from the problem's start) if it
     converged, else the first converged of ``solve_from(problem_i) -> Result`` over the
-    starts of :func:`restart_starts`, else the best. See the module docstring."""
+    starts of :func:`policy_starts`, else the best. See the module docstring."""
     if restarts == 0:
         return first
     attempts = [_attempt("given", first)]
