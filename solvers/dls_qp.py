@@ -71,7 +71,7 @@ class DlsQpSettings:
             last link length.
         max_step_rad: Largest change of one joint in one step [rad] (a bound of the QP).
         limit_gain: Share of a limit's margin one step may close (0, 1]; measured in
-            ``results/README.md`` ("dls-qp").
+            ``results/README.md`` ("The optimisation baselines": 0.5 against 1.0 and 0.25).
         stall_iterations: Stop with ``stalled`` after this many rejected steps in a row.
         qp_solver: ``"daqp"``: DAQP through its own package; ``"casadi-daqp"``: the same
             solver through CasADi's ``conic`` interface (slower; for comparison).
