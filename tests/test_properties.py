@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from hretr_bench import Robot, Status, Target, solve, solve_batch
 from hretr_bench.cli import main
 from hretr_bench.problem import default_normal_tol
+from hretr_bench.targets import random_targets
 
 ROBOT = Robot.paper()
 BOUNDED = settings(
@@ -208,3 +209,48 @@ def test_bad_input_raises_value_error_and_nothing_else(
     assert isinstance(res.status, Status) and np.all(np.isfinite(res.q))
     if res.converged:
         assert res.position_error_m <= tol
+
+
+QP_OPTIONS = {
+    "sqp": ["hessian", "fallback", "radius_rad", "penalty", "step_tol_rad", "nope"],
+    "dls-qp": ["qp_solver", "limit_gain", "max_step_rad", "damping", "nope"],
+}
+
+
+_, _REACHABLE_P, _REACHABLE_N = random_targets(ROBOT, 6, seed=12)
+reachable = st.sampled_from(
+    [(tuple(p), tuple(n)) for p, n in zip(_REACHABLE_P, _REACHABLE_N, strict=True)]
+)
+
+
+@settings(BOUNDED, max_examples=200)
+@given(
+    solver=st.sampled_from(sorted(QP_OPTIONS)),
+    target=st.one_of(
+        reachable, st.tuples(position, normal), any_value, st.tuples(position, any_value)
+    ),
+    # counts: small ones or junk (a huge valid count would only make the test slow)
+    max_iter=st.one_of(st.integers(1, 30), st.sampled_from(JUNK)),
+    restarts=st.one_of(st.integers(0, 2), st.sampled_from(JUNK)),
+    seed=st.one_of(st.integers(0, 5), any_value),
+    data=st.data(),
+)
+def test_the_qp_solvers_and_the_restart_policy_refuse_junk_and_judge_the_rest(
+    solver, target, max_iter, restarts, seed, data
+):
+    """The two QP solvers and the restart policy every solver shares: bad input is a
+    ValueError before any work, anything accepted is judged like every answer (a success
+    never beyond what the shared model confirms)."""
+    options = data.draw(st.dictionaries(st.sampled_from(QP_OPTIONS[solver]), any_value, max_size=2))
+    try:
+        res = solve(
+            ROBOT, target, solver=solver, max_iter=max_iter, restarts=restarts, seed=seed,
+            **options,
+        )  # fmt: skip
+    except ValueError:
+        return
+    assert isinstance(res.status, Status) and np.all(np.isfinite(res.q))
+    if res.converged:
+        assert res.reached and ROBOT.check(res.q).ok
+    attempts = res.info.get("restarts", [])
+    assert len(attempts) <= 1 + restarts
