@@ -55,19 +55,8 @@ def damped_normal_solve(J, e, lam, A, dq):
     """
     n = J.shape[1]
     damped_normal_equations(J, e, lam, A, dq)  # A = J^T J + lam I, dq = J^T e
-    for j in range(n):  # A = L L^T, column by column
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        if not s > 0.0:
-            return False
-        pivot = math.sqrt(s)
-        A[j, j] = pivot
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / pivot
+    if not cholesky(A, A):  # A = L L^T, in place, column by column
+        return False
     for i in range(n):  # L y = J^T e
         s = dq[i]
         for k in range(i):
@@ -82,10 +71,11 @@ def damped_normal_solve(J, e, lam, A, dq):
 
 
 @njit(cache=True)
-def cholesky_ok(H, L):
-    """Whether the symmetric H (n, n) is positive definite: its Cholesky factorisation (into
-    ``L``'s lower triangle, in the order of :func:`damped_normal_solve`) finds every pivot
-    positive."""
+def cholesky(H, L):
+    """The Cholesky factor of the symmetric H (n, n) into ``L``'s lower triangle, column by
+    column (``L`` may be ``H`` itself: each entry is read before it is overwritten); False
+    where a pivot is not positive (H not positive definite, or not finite), with ``L``
+    undefined."""
     n = H.shape[0]
     for j in range(n):
         s = H[j, j]

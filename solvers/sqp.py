@@ -52,7 +52,7 @@ from numba import njit
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
-from hretr_bench.solvers._linalg import cholesky_ok, damped_normal_solve
+from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
 from hretr_bench.validation import InputError, as_choice, as_count, as_positive
 
 _INF = 1e30  # DAQP's infinity
@@ -202,7 +202,7 @@ def _regularise(HL, JE, H, scratch):
     tangent space, where the step lies once they are met, this is H itself, so that the
     convergence stays quadratic wherever the reduced Hessian is positive definite), then
     plus delta I, delta = 1e-8, 1e-7, ... Each tried by a Cholesky factorisation in a fixed
-    order (:func:`hretr_bench.solvers._linalg.cholesky_ok`). Returns (sigma, delta)."""
+    order (:func:`hretr_bench.solvers._linalg.cholesky`). Returns (sigma, delta)."""
     n = HL.shape[0]
     n_eq = JE.shape[0]
     sigma, delta = 0.0, 0.0
@@ -215,7 +215,7 @@ def _regularise(HL, JE, H, scratch):
                         s += JE[r, i] * JE[r, j]
                 H[i, j] = HL[i, j] + sigma * s
             H[i, i] += 2.0 + delta
-        if cholesky_ok(H, scratch):
+        if cholesky(H, scratch):
             return sigma, delta
         if sigma < 1e6 and n_eq > 0:
             sigma = 1.0 if sigma == 0.0 else sigma * 10.0
