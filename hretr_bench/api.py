@@ -20,7 +20,7 @@ from hretr_bench.problem import (
     Problem,
     available_cores,
 )
-from hretr_bench.restarts import as_restarts, as_seed, with_restarts
+from hretr_bench.restarts import with_restarts
 from hretr_bench.result import (
     BatchOutput,
     BatchResult,
@@ -30,7 +30,7 @@ from hretr_bench.result import (
     judge,
     judge_batch,
 )
-from hretr_bench.validation import as_count
+from hretr_bench.validation import as_count, as_natural
 
 
 def solve(
@@ -68,7 +68,7 @@ def solve(
     Returns:
         The :class:`~hretr_bench.result.Result`, judged by the shared FK and ``robot.check``.
     """
-    restarts, seed = as_restarts(restarts), as_seed(seed)
+    restarts, seed = as_natural("restarts", restarts), as_natural("seed", seed)
     function = solvers.get(solver)
     problem = Problem.make(robot, target, tol, max_iter, q0, constraints, normal_tol)
 
@@ -119,7 +119,7 @@ def solve_batch(
         **options: The solver's settings (for FABRIK, :class:`~hretr_bench.solvers.fabrik.
             FabrikSettings` fields; ``refine`` is not compiled and is refused here).
     """
-    restarts, seed = as_restarts(restarts), as_seed(seed)
+    restarts, seed = as_natural("restarts", restarts), as_natural("seed", seed)
     function = solvers.get(solver)
     batch = BatchProblem.make(
         robot, positions, normals, tol, max_iter, q0, constraints, normal_tol, chain

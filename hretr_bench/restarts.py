@@ -31,30 +31,16 @@ import numpy as np
 
 from hretr_bench.result import Result
 from hretr_bench.targets import random_configurations_by_module
-from hretr_bench.validation import InputError
+from hretr_bench.validation import as_natural
 
 RESTART_SCALE = 0.8  # restarts draw each module's angles within this share of theta_max
-
-
-def as_restarts(value) -> int:
-    """``value`` as a restart count (an integer >= 0), or ``InputError`` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise InputError(f"restarts must be an integer >= 0, got {value!r}")
-    return int(value)
-
-
-def as_seed(value) -> int:
-    """``value`` as a restart seed (an integer >= 0), or ``InputError`` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise InputError(f"seed must be an integer >= 0, got {value!r}")
-    return int(value)
 
 
 def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
     """The policy's starts for ``robot``, (restarts, 2n), read-only: start i drawn from the
     seed ``(seed, i)``, so that they do not depend on how many are asked for. Kept on the
     robot."""
-    restarts, seed = as_restarts(restarts), as_seed(seed)
+    restarts, seed = as_natural("restarts", restarts), as_natural("seed", seed)
 
     def draw() -> np.ndarray:
         out = np.empty((restarts, robot.nq))
@@ -143,4 +129,4 @@ def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) 
     )
 
 
-__all__ = ["RESTART_SCALE", "as_restarts", "as_seed", "better", "restart_starts", "with_restarts"]
+__all__ = ["RESTART_SCALE", "better", "policy_starts", "restart_starts", "with_restarts"]

@@ -271,6 +271,12 @@ def target_errors(problem, q: np.ndarray) -> tuple[float, float]:
     return position, float(angle_between(end[0], problem.target.normal))
 
 
+def reaches(problem, q: np.ndarray) -> bool:
+    """Whether ``q`` reaches ``problem``'s target by :func:`within_tolerance` (limits
+    aside), from :func:`target_errors`: the check of a solver composing others."""
+    return bool(within_tolerance(problem, *target_errors(problem, q)))
+
+
 def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     """Judge a solver's answer to ``problem`` with Pinocchio FK and the constraint
     evaluator's worst margin (``Robot.check``'s, compiled; the full report on demand).

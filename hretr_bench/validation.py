@@ -125,6 +125,14 @@ def as_count(name: str, value, maximum: int | None = None) -> int:
     return int(value)
 
 
+def as_natural(name: str, value) -> int:
+    """``value`` as an integer >= 0 (a count that may be zero, a seed), or ``ValueError``
+    naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InputError(f"{name} must be an integer >= 0, got {value!r}")
+    return int(value)
+
+
 def as_choice(name: str, value, choices) -> str:
     """``value`` if it is one of ``choices`` (strings), or ``ValueError`` listing them."""
     if not isinstance(value, str) or value not in choices:

@@ -34,6 +34,7 @@ mechanical rows in its QP step.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import casadi as ca
@@ -307,3 +308,36 @@ class IterateRecorder(ca.Callback):
     def eval(self, args):
         self.iterates.append(np.array(args[0]).ravel())
         return [0]
+
+
+class BufferedFunction:
+    """A CasADi function of dense vector inputs, called through its buffer interface: a
+    fraction of the ordinary call's overhead (dls-qp's limit rows and their Jacobian, chain
+    leg frames: 25 against 107 us a call). Each thread has buffers of its own; a call takes
+    the inputs as 1-D arrays and returns a copy of each output, a vector as (n,) and a
+    matrix row-major as (rows, cols)."""
+
+    def __init__(self, name: str, inputs: list, outputs: list) -> None:
+        self.function = ca.Function(name, inputs, [ca.densify(o) for o in outputs])
+        self._in = [self.function.numel_in(i) for i in range(self.function.n_in())]
+        self._out = [self.function.size_out(i) for i in range(self.function.n_out())]
+        self._local = threading.local()
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        local = self._local
+        if not hasattr(local, "run"):
+            buffer, local.run = self.function.buffer()
+            local.args = [np.zeros(n) for n in self._in]
+            local.res = [np.zeros(rows * cols) for rows, cols in self._out]
+            for i, a in enumerate(local.args):
+                buffer.set_arg(i, memoryview(a))
+            for i, r in enumerate(local.res):
+                buffer.set_res(i, memoryview(r))
+            local.buffer = buffer  # kept alive with the arrays it points at
+        for a, value in zip(local.args, args, strict=True):
+            a[:] = value
+        local.run()
+        return [  # CasADi's buffers are column-major
+            r.copy() if cols == 1 else np.ascontiguousarray(r.reshape(cols, rows).T)
+            for r, (rows, cols) in zip(local.res, self._out, strict=True)
+        ]

@@ -29,8 +29,7 @@ import pinocchio as pin
 from hretr_bench import geometry as geo
 from hretr_bench.constraints import leg_margins
 from hretr_bench.problem import Problem
-from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
-from hretr_bench.validation import InputError
+from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 
 END_FRAME = "end"  # the URDF's last link, at P_n with the end normal as its z axis
 BASE_FRAME = "base"
@@ -75,11 +74,6 @@ def aim(problem: Problem) -> np.ndarray:
 errors = target_errors  # tip error [m] and normal error [rad] of q, by the shared FK
 
 
-def reached(problem: Problem, q: np.ndarray) -> bool:
-    """The judge's rule (:func:`hretr_bench.result.within_tolerance`) on q's errors."""
-    return bool(within_tolerance(problem, *target_errors(problem, q)))
-
-
 def starts(problem: Problem, restarts: int, seed: int):
     """The problem's start, then ``restarts`` seeded draws uniform in the joint box."""
     yield problem.q0
@@ -87,13 +81,6 @@ def starts(problem: Problem, restarts: int, seed: int):
     rng = np.random.default_rng(seed)
     for _ in range(restarts):
         yield rng.uniform(lower, upper)
-
-
-def as_restarts(value, name: str = "box_restarts") -> int:
-    """``value`` as a count (an integer >= 0), or ``ValueError`` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise InputError(f"{name} must be an integer >= 0, got {value!r}")
-    return int(value)
 
 
 def mechanism_margins(robot, Q) -> np.ndarray:
@@ -139,7 +126,7 @@ def run_with_restarts(problem: Problem, attempt, restarts: int, seed: int, info:
         q, errs, library_ok = attempt(np.array(q_start, dtype=float))
         q = np.asarray(q, dtype=float)
         history += list(errs)
-        if reached(problem, q):
+        if reaches(problem, q):
             info = info | {"attempts": tried, "library_ok": bool(library_ok)}
             return SolverOutput(q, len(history), np.array(history), Status.CONVERGED, info)
         position, normal = errors(problem, q)

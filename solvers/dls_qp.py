@@ -34,7 +34,6 @@ answers are the same bits on every x86-64 CPU.
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,13 +101,12 @@ class DlsQpSettings:
 
 
 class _Rows:
-    """The mechanical rows g(q) and their Jacobian G(q), a CasADi function evaluated into
-    buffers of its own (one set per thread: the buffers are not shared)."""
+    """The mechanical rows g(q) and their Jacobian G(q) (m, nq), from CasADi."""
 
     def __init__(self, robot) -> None:
         import casadi as ca  # noqa: PLC0415
 
-        from hretr_bench.solvers._nlp import build_nlp  # noqa: PLC0415
+        from hretr_bench.solvers._nlp import BufferedFunction, build_nlp  # noqa: PLC0415
 
         nlp = build_nlp(robot, with_normal=False, constraints=True, backoff=0.0)
         rows = nlp.g[nlp.n_task :]
@@ -116,31 +114,14 @@ class _Rows:
         self.upper = np.minimum(nlp.ubg[nlp.n_task :], _INF)
         self.lower_q, self.upper_q = nlp.lbx, nlp.ubx
         self.m, self.nq = rows.numel(), robot.nq
-        self.function = ca.Function(  # the Jacobian dense, column-major into the buffer
-            "hretr_limit_rows",
-            [nlp.q],
-            [rows, ca.densify(ca.jacobian(rows, nlp.q))],
+        self.function = BufferedFunction(
+            "hretr_limit_rows", [nlp.q], [rows, ca.jacobian(rows, nlp.q)]
         )
-        self._local = threading.local()
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(g (m,), G (m, nq)) at q; views of this thread's buffers, valid until its next
-        call."""
-        local = self._local
-        if not hasattr(local, "run"):
-            buffer, run = self.function.buffer()
-            local.q = np.zeros(self.nq)
-            local.g = np.zeros(self.m)
-            local.G = np.zeros((self.nq, self.m))  # CasADi's column-major (m, nq)
-            local.rows = np.zeros((self.m, self.nq))
-            buffer.set_arg(0, memoryview(local.q))
-            buffer.set_res(0, memoryview(local.g))
-            buffer.set_res(1, memoryview(local.G.reshape(-1)))
-            local.buffer, local.run = buffer, run
-        local.q[:] = q
-        local.run()
-        local.rows[:] = local.G.T  # row-major, as DAQP reads it
-        return local.g.copy(), local.rows.copy()
+        """(g (m,), G (m, nq)) at q, row-major as DAQP reads it."""
+        g, G = self.function(q)
+        return g, G
 
 
 @njit(cache=True)

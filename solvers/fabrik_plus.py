@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
+from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem
 
@@ -43,10 +43,6 @@ class FabrikPlusSettings:
     @classmethod
     def from_options(cls, **options) -> FabrikPlusSettings:
         return settings_from_options(cls, "fabrik-plus", options)
-
-
-def _reached(problem: Problem, out: SolverOutput) -> bool:
-    return bool(within_tolerance(problem, *target_errors(problem, out.q)))
 
 
 def _score(problem: Problem, q: np.ndarray) -> float:
@@ -79,10 +75,10 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
         return SolverOutput(out.q, len(hist), hist, status, {"stages": stages})
 
     first = run("fabrik", fabrik_solve_problem, problem.q0)
-    if first.status is Status.CONVERGED or _reached(problem, first):
+    if first.status is Status.CONVERGED or reaches(problem, first.q):
         return done(first, Status.CONVERGED)
     finish = run("dls", dls_solve_problem, first.q)
-    if _reached(problem, finish):
+    if reaches(problem, finish.q):
         return done(finish, Status.CONVERGED)
     best = finish if _score(problem, finish.q) < _score(problem, first.q) else first
     return done(best, Status.STALLED if best.status is Status.CONVERGED else best.status)

@@ -28,9 +28,9 @@ from pink.limits import Limit
 from pink.tasks import FrameTask
 
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput
+from hretr_bench.result import SolverOutput, reaches
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import InputError, as_flag, as_positive
+from hretr_bench.validation import InputError, as_flag, as_natural, as_positive
 
 INSTALL = 'pip install "hretr-bench[pink]"'
 
@@ -70,9 +70,9 @@ class PinkSettings:
         damping = self.lm_damping
         if isinstance(damping, bool) or not isinstance(damping, (int, float)) or damping < 0:
             raise InputError(f"lm_damping must be a number >= 0, got {damping!r}")
-        restarts = _peer.as_restarts(self.box_restarts, "box_restarts")
+        restarts = as_natural("box_restarts", self.box_restarts)
         object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", _peer.as_restarts(self.box_seed, "box_seed"))
+        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
         object.__setattr__(
             self, "mechanism_limits", as_flag("mechanism_limits", self.mechanism_limits)
         )
@@ -157,7 +157,7 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
             configuration.integrate_inplace(velocity, settings.dt)
             q = configuration.q
             errors.append(_peer.errors(problem, q)[0])
-            if _peer.reached(problem, q):
+            if reaches(problem, q):
                 break
             if np.max(np.abs(velocity * settings.dt)) < 1e-12:
                 break

@@ -20,7 +20,7 @@ import numpy as np
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_flag
+from hretr_bench.validation import as_flag, as_natural
 
 with _peer.quiet():  # pybullet prints its build time on stdout when it loads
     import pybullet
@@ -45,9 +45,9 @@ class PybulletSettings:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "null_space", as_flag("null_space", self.null_space))
-        restarts = _peer.as_restarts(self.box_restarts, "box_restarts")
+        restarts = as_natural("box_restarts", self.box_restarts)
         object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", _peer.as_restarts(self.box_seed, "box_seed"))
+        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
 
 
 class _Client:

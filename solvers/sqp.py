@@ -43,7 +43,6 @@ start, and on paths accepted steps from failed QPs.
 from __future__ import annotations
 
 import math
-import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +50,7 @@ from numba import njit
 
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, Status, target_errors, within_tolerance
+from hretr_bench.result import SolverOutput, Status, reaches
 from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
 from hretr_bench.validation import InputError, as_choice, as_count, as_positive
 
@@ -132,67 +131,39 @@ class SqpSettings:
 
 class _Model:
     """The NLP's rows at q (``rows``) and, at an accepted point, their Jacobian and the
-    Hessian of lambda^T g (``derivatives``): CasADi functions evaluated into buffers of
-    their own, one set per thread."""
+    Hessian of lambda^T g (``derivatives``), from CasADi."""
 
     def __init__(
         self, robot, with_normal: bool, constraints: bool, backoff: float, hessian: str
     ) -> None:
         import casadi as ca  # noqa: PLC0415
 
-        from hretr_bench.solvers._nlp import build_nlp  # noqa: PLC0415
+        from hretr_bench.solvers._nlp import BufferedFunction, build_nlp  # noqa: PLC0415
 
         nlp = build_nlp(robot, with_normal, constraints, backoff)
         self.nq, self.m, self.n_eq = robot.nq, nlp.g.numel(), nlp.n_eq
-        self.n_params = nlp.params.numel()
         self.lower = np.clip(nlp.lbg, -_INF, _INF)
         self.upper = np.clip(nlp.ubg, -_INF, _INF)
         self.lower_q = np.clip(nlp.lbx, -_INF, _INF)
         self.upper_q = np.clip(nlp.ubx, -_INF, _INF)
         lam = ca.SX.sym("lam", self.m)
-        jac = ca.densify(ca.jacobian(nlp.g, nlp.q))
+        jac = ca.jacobian(nlp.g, nlp.q)
         # "target": the curvature of the target rows only (the limits' rows enter the QP
         # linearised, their curvature left out); "exact": of every row
         rows = nlp.g if hessian == "exact" else nlp.g[: nlp.n_task]
-        hess = ca.densify(ca.hessian(ca.dot(lam[: rows.numel()], rows), nlp.q)[0])
-        self._rows = ca.Function("hretr_sqp_rows", [nlp.q, nlp.params], [nlp.g])
-        self._derivatives = ca.Function(
+        hess = ca.hessian(ca.dot(lam[: rows.numel()], rows), nlp.q)[0]
+        self._rows = BufferedFunction("hretr_sqp_rows", [nlp.q, nlp.params], [nlp.g])
+        self._derivatives = BufferedFunction(
             "hretr_sqp_derivatives", [nlp.q, nlp.params, lam], [jac, hess]
         )
-        self._local = threading.local()
-
-    def _buffers(self):
-        local = self._local
-        if not hasattr(local, "rows"):
-            local.q, local.p = np.zeros(self.nq), np.zeros(self.n_params)
-            local.lam, local.g = np.zeros(self.m), np.zeros(self.m)
-            local.J = np.zeros((self.nq, self.m))  # column-major (m, nq)
-            local.H = np.zeros((self.nq, self.nq))
-            buffer, local.rows = self._rows.buffer()
-            buffer.set_arg(0, memoryview(local.q))
-            buffer.set_arg(1, memoryview(local.p))
-            buffer.set_res(0, memoryview(local.g))
-            deriv, local.derivatives = self._derivatives.buffer()
-            deriv.set_arg(0, memoryview(local.q))
-            deriv.set_arg(1, memoryview(local.p))
-            deriv.set_arg(2, memoryview(local.lam))
-            deriv.set_res(0, memoryview(local.J.reshape(-1)))
-            deriv.set_res(1, memoryview(local.H.reshape(-1)))
-            local.kept = (buffer, deriv)
-        return local
 
     def rows(self, q: np.ndarray, params: np.ndarray) -> np.ndarray:
-        local = self._buffers()
-        local.q[:], local.p[:] = q, params
-        local.rows()
-        return local.g.copy()
+        return self._rows(q, params)[0]
 
     def derivatives(self, q, params, lam) -> tuple[np.ndarray, np.ndarray]:
         """(J (m, nq), Hessian of lam^T g (nq, nq)) at q."""
-        local = self._buffers()
-        local.q[:], local.p[:], local.lam[:] = q, params, lam
-        local.derivatives()
-        return np.ascontiguousarray(local.J.T), local.H.copy()
+        J, H = self._derivatives(q, params, lam)
+        return J, H
 
 
 @njit(cache=True)
@@ -307,7 +278,7 @@ def sqp_solve_problem(problem: Problem, **options) -> SolverOutput:
     settings = SqpSettings.from_options(**options)
     first = _sqp(problem, settings, problem.q0)
     stages = [_stage("sqp", first)]
-    if _reached(problem, first) or settings.fallback is None:
+    if reaches(problem, first.q) or settings.fallback is None:
         return _with_stages(first, stages, [first])
     from hretr_bench.solvers.dls_qp import dls_qp_solve_problem  # noqa: PLC0415
 
@@ -324,14 +295,8 @@ def sqp_solve_problem(problem: Problem, **options) -> SolverOutput:
         return _with_stages(best, stages, [first, found], Status.STALLED)
     polish = _sqp(problem, settings, found.q)
     stages.append(_stage("sqp from dls-qp", polish))
-    best = polish if _reached(problem, polish) else found
+    best = polish if reaches(problem, polish.q) else found
     return _with_stages(best, stages, [first, found, polish], Status.CONVERGED)
-
-
-def _reached(problem: Problem, out: SolverOutput) -> bool:
-    """The judge's rule: the tip and normal within tolerance (every iterate keeps every
-    limit)."""
-    return bool(within_tolerance(problem, *target_errors(problem, out.q)))
 
 
 def _stage(name: str, out: SolverOutput) -> dict:
