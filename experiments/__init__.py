@@ -29,6 +29,8 @@ from hretr_bench.experiments.reporting import provenance, write_tables
 from hretr_bench.validation import InputError
 
 _FULL_EPS = paper.TABLE3_EPS_MM
+# The quick IPOPT option run: the default and one other setting.
+_QUICK_IPOPT = (("default", {}), ("mu_strategy=monotone", {"mu_strategy": "monotone"}))
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,13 @@ EXPERIMENTS: dict[str, Experiment] = {
             "cost against trunk length, 6 to 96 modules",
             full={},
             quick={"modules": (6, 12), "n_targets": 3},
+            timing=True,
+        ),
+        Experiment(
+            "ipopt_options",
+            "IPOPT's options measured on the random, near and trajectory sets",
+            full={},
+            quick={"n_targets": 4, "n_hard": 2, "n_points": 4, "settings": _QUICK_IPOPT},
             timing=True,
         ),
         Experiment(

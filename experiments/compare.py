@@ -410,6 +410,8 @@ def _peer_points(out_dir: Path) -> dict:
     s = s[(s["case"] == "random") & s["solver"].isin(registry.PEERS)]
     if "restarts" in s:
         s = s[s["restarts"] == 0]
+    if "mode" in s:  # through the adapter, as every solver of the front
+        s = s[s["mode"] == "adapter"]
     return {
         r.solver: (1e3 * r.median_time_s, 1e3 * r.p95_time_s, 100 * r.success_rate)
         for r in s.itertuples()

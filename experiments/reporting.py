@@ -117,6 +117,10 @@ COLUMNS = {
     "bytes_per_row": "a sweep dataset's Parquet size on disk per row [bytes]",
     "ratio_to_fabrik": "median time over FABRIK's in the same case",
     "warm_up_s": "first call, compilation or build included [s]",
+    "mode": "how a peer ran: `adapter` (through solve()) or `direct` (its library's own call)",
+    "reason": "why a run wrote no row (a peer's runner that failed)",
+    "setting": "an option setting measured (its name in the report)",
+    "lost_converged": "targets the default setting converges on and this one does not",
 }
 _PATTERNS = (re.compile(r"^q\d+$"), re.compile(r"^paper_(?P<column>\w+)$"))
 

@@ -304,7 +304,7 @@ def moving_frame(B: np.ndarray, direction: np.ndarray) -> np.ndarray:
 def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
     """``R`` turned by the smallest rotation that takes its z axis onto unit ``z_new``."""
     z = R[:, 2]
-    axis = np.cross(z, z_new)
+    axis = cross3(z, z_new)
     s = math.sqrt(dot3(axis, axis))
     c = dot3(z, z_new)
     if s < 1e-15:

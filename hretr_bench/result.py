@@ -261,14 +261,17 @@ def within_tolerance(problem, position_error_m, normal_error_rad):
 
 def target_errors(problem, q: np.ndarray) -> tuple[float, float]:
     """Tip error [m] and normal error [rad] of ``q`` for ``problem`` (0 without a normal),
-    by the point chain of :meth:`Robot.forward_many` (equal to Pinocchio's FK to round-off):
-    what a solver composing others checks before the judge sees its answer."""
-    tip, end = problem.robot.forward_many(np.asarray(q, dtype=float)[None, :])
-    e = tip[0] - problem.target.position
+    by the judge's own Pinocchio FK (:meth:`Robot.end_pose`, 5 us): what a solver composing
+    others, or an adapter, checks before the judge sees its answer."""
+    q = np.asarray(q, dtype=float)
+    if not np.isfinite(q).all():  # a library's failed answer: nowhere near the target
+        return math.inf, math.inf
+    tip, normal = problem.robot.end_pose(q)
+    e = tip - problem.target.position
     position = math.hypot(e[0], e[1], e[2])
     if problem.target.normal is None:
         return position, 0.0
-    return position, float(angle_between(end[0], problem.target.normal))
+    return position, float(angle_between(normal, problem.target.normal))
 
 
 def reaches(problem, q: np.ndarray) -> bool:

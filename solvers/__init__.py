@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -77,6 +78,7 @@ class _Lazy:
     batch: str | None  # name of its batch function
     requires: tuple[str, ...]  # top-level imports it needs
     install: str  # how to install them
+    environment: str | None = None  # a variable naming an interpreter of its own, if any
 
 
 _BUILTIN = {
@@ -111,6 +113,16 @@ _PEERS["rtb"] = _Lazy(
 _PEERS["pybullet"] = _Lazy(
     ".peer_pybullet", "pybullet_solve_problem", None, ("pybullet",), '"hretr-bench[pybullet]"'
 )
+# placo pins pin==3.8.0: it runs in a Python of its own, named by HRETR_PLACO_PYTHON.
+_PEERS["placo"] = _Lazy(
+    ".peer_placo",
+    "placo_solve_problem",
+    None,
+    (),
+    "placo in a venv of its own: python -m venv .placo && .placo/bin/pip install placo && "
+    'export HRETR_PLACO_PYTHON="$PWD/.placo/bin/python"',
+    environment="HRETR_PLACO_PYTHON",
+)
 _BUILTIN.update(_PEERS)
 PEERS = tuple(_PEERS)
 _REGISTRY: dict[str, Solver] = {}
@@ -127,6 +139,11 @@ def register(name: str, solve: SolveFunction, batch: BatchFunction | None = None
 
 
 def _missing_requirement(spec: _Lazy) -> str | None:
+    if spec.environment is not None and not os.environ.get(spec.environment, "").strip():
+        return (
+            f"it runs in a Python of its own, named by {spec.environment}, which is not set; "
+            f"{spec.install}"
+        )
     for module in spec.requires:
         if importlib.util.find_spec(module) is None:
             return (

@@ -28,7 +28,7 @@ from pink.limits import Limit
 from pink.tasks import FrameTask
 
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, reaches
+from hretr_bench.result import SolverOutput, within_tolerance
 from hretr_bench.solvers import _peer
 from hretr_bench.validation import InputError, as_flag, as_natural, as_positive
 
@@ -155,9 +155,9 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
                 library_ok = False
                 break
             configuration.integrate_inplace(velocity, settings.dt)
-            q = configuration.q
-            errors.append(_peer.errors(problem, q)[0])
-            if reaches(problem, q):
+            position, normal = _peer.errors(problem, configuration.q)
+            errors.append(position)
+            if within_tolerance(problem, position, normal):
                 break
             if np.max(np.abs(velocity * settings.dt)) < 1e-12:
                 break

@@ -5,10 +5,20 @@ The robot's URDF is loaded into a headless pybullet client (``DIRECT``, fixed ba
 per robot. pybullet takes only a full pose, so the target normal comes with a rotation
 about it: the start's end frame turned by the smallest rotation onto the normal
 (:func:`solvers._peer.full_pose_rotation`). Each call starts from the joint state it is
-given (reset to the start), runs up to ``problem.max_iter`` of pybullet's iterations with
-``residualThreshold`` the problem's tolerance, and bounds the joints by the URDF's box
-(only with ``null_space=True``: pybullet's null-space form, ``lowerLimits`` ...
-``restPoses``). Its SDLS mode crashes on this chain; the default DLS mode is used.
+given (reset to the start) and runs up to ``max_num_iterations`` of pybullet's iterations;
+it stops once the tip is within ``residual_threshold`` of the target (pybullet's residual
+is the tip's distance; the problem's tolerance by default). A call that misses is followed
+by up to ``respins`` calls from its answer, each aimed at the spin about the normal that
+the answer has (its end frame turned onto the normal): a 5-D target leaves the spin free,
+and the one taken from the start is not always reachable at the target. With
+``null_space=True`` the joints are bounded by the URDF's box (pybullet's null-space form,
+``lowerLimits`` ... ``restPoses``). Its SDLS mode crashes on this chain; the default DLS
+mode is used.
+
+Measured on 300 random reachable targets from the straight start (tol 1e-6 m,
+``results/peers.md`` regenerates it): the framework's 500-iteration cap as pybullet's left
+30 % short (70 % reached); 5000 iterations reach 98.3 %, and the respins 99 %, at a median
+of 2-3 ms. pybullet's own threshold below the tolerance (1e-7) changes no answer.
 """
 
 from __future__ import annotations
@@ -18,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput
+from hretr_bench.result import SolverOutput, within_tolerance
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_flag, as_natural
+from hretr_bench.validation import as_count, as_flag, as_natural, as_positive
 
 with _peer.quiet():  # pybullet prints its build time on stdout when it loads
     import pybullet
@@ -31,6 +41,13 @@ class PybulletSettings:
     """Settings of the pybullet peer.
 
     Attributes:
+        max_num_iterations: pybullet's ``maxNumIterations`` per call (pybullet's own cap;
+            the problem's ``max_iter`` does not apply: at 500, 30 % of random targets stop
+            short of 1e-6 m).
+        residual_threshold: pybullet's ``residualThreshold`` [m], the tip distance at which
+            it stops; None: the problem's tolerance.
+        respins: Further calls after one that misses, each from its answer and aimed at the
+            spin about the normal that answer has (0: one call).
         null_space: Pass the URDF's joint box as pybullet's null-space limits (off by
             default: with it, pybullet's answers stop 0.5-2 mm short here).
         box_restarts: Seeded random starts in the joint box after the problem's start. 0 by default:
@@ -39,11 +56,20 @@ class PybulletSettings:
         box_seed: Seed of those starts.
     """
 
+    max_num_iterations: int = 5000
+    residual_threshold: float | None = None
+    respins: int = 3
     null_space: bool = False
     box_restarts: int = 0
     box_seed: int = 0
 
     def __post_init__(self) -> None:
+        iterations = as_count("max_num_iterations", self.max_num_iterations)
+        object.__setattr__(self, "max_num_iterations", iterations)
+        if self.residual_threshold is not None:
+            threshold = as_positive("residual_threshold", self.residual_threshold)
+            object.__setattr__(self, "residual_threshold", threshold)
+        object.__setattr__(self, "respins", as_natural("respins", self.respins))
         object.__setattr__(self, "null_space", as_flag("null_space", self.null_space))
         restarts = as_natural("box_restarts", self.box_restarts)
         object.__setattr__(self, "box_restarts", restarts)
@@ -95,7 +121,9 @@ def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
     settings = settings_from_options(PybulletSettings, "pybullet", options)
     robot, target = problem.robot, problem.target
     client = robot.memo(("pybullet", "client"), lambda: _Client(robot))
-    rotation = _peer.full_pose_rotation(robot, problem.q0, target.normal)
+    position = list(map(float, _peer.aim(problem)))
+    threshold = settings.residual_threshold
+    threshold = float(problem.tol_m) if threshold is None else threshold
     lower, upper = robot.joint_limits()
     extra = {}
     if settings.null_space:
@@ -106,21 +134,32 @@ def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
             "restPoses": [0.0] * robot.nq,
         }
 
-    def attempt(q_start):
+    def call(q_start, rotation):
         for j, value in zip(client.joints, q_start, strict=True):
             pybullet.resetJointState(client.body, j, float(value), physicsClientId=client.id)
         q = pybullet.calculateInverseKinematics(
             client.body,
             client.end,
-            list(map(float, _peer.aim(problem))),
+            position,
             _xyzw(rotation) if target.normal is not None else None,
-            maxNumIterations=int(problem.max_iter),
-            residualThreshold=float(problem.tol_m),
+            maxNumIterations=settings.max_num_iterations,
+            residualThreshold=threshold,
             physicsClientId=client.id,
             **extra,
         )
-        q = np.asarray(q, dtype=float)
-        return q, [_peer.errors(problem, q)[0]], True
+        return np.asarray(q, dtype=float)
+
+    def attempt(q_start):
+        q, errors = q_start, []
+        rotation = _peer.full_pose_rotation(robot, q_start, target.normal)
+        for _ in range(1 + settings.respins):
+            q = call(q, rotation)
+            tip, normal = _peer.errors(problem, q)
+            errors.append(tip)
+            if within_tolerance(problem, tip, normal) or not np.isfinite(q).all():
+                break
+            rotation = _peer.full_pose_rotation(robot, q, target.normal)  # its spin
+        return q, errors, True
 
     info = {"peer": "pybullet", "full_pose": True}
     return _peer.run_with_restarts(problem, attempt, settings.box_restarts, settings.box_seed, info)

@@ -10,7 +10,7 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from hretr_bench import Robot, paper
+from hretr_bench import Robot, paper, solvers
 from hretr_bench.cli import main
 from hretr_bench.jit import NOTICE
 
@@ -159,7 +159,7 @@ def test_solve_bad_input(capsys):
     for argv, needle in [
         (
             ["solve", "--solver", "nope", "--target", "0", "0", "1"],
-            "available: dls, dls-qp, fabrik, fabrik-plus, ipopt",
+            "available: " + ", ".join(solvers.available()),  # the installed peers too
         ),
         (["solve", "--target", "0", "nan", "1"], "not finite"),
         (["solve", "--target", "0", "0", "1", "--normal", "0", "0", "0"], "non-zero"),

@@ -225,3 +225,27 @@ def test_no_progress_bar_off_a_terminal(tmp_path):
     stream = io.StringIO()  # not a terminal: a CI log gets no carriage-return updates
     experiments.run("convergence", tmp_path, quick=True, stream=stream)
     assert stream.getvalue() == ""
+
+
+def test_the_ipopt_option_run_compares_each_setting_with_the_default(tmp_path):
+    from hretr_bench.experiments import ipopt_options  # noqa: PLC0415
+
+    paths = experiments.run("ipopt_options", tmp_path, quick=True, stream=io.StringIO())
+    assert sorted(p.name for p in paths) == [
+        "ipopt_options.csv",
+        "ipopt_options.md",
+        "ipopt_options_summary.csv",
+    ]
+    df = pd.read_csv(tmp_path / "quick" / "ipopt_options.csv")
+    s = pd.read_csv(tmp_path / "quick" / "ipopt_options_summary.csv")
+    assert set(s["case"]) == set(ipopt_options.SETS)
+    assert (s[s["setting"] == "default"]["lost_converged"] == 0).all()
+    # the losses are the default's converged targets that the setting misses
+    for (label, case), g in df.groupby(["setting", "case"]):
+        base = df[(df["setting"] == "default") & (df["case"] == case)]
+        lost = int((base["converged"].to_numpy() & ~g["converged"].to_numpy()).sum())
+        row = s[(s["setting"] == label) & (s["case"] == case)]
+        assert int(row["lost_converged"].iloc[0]) == lost
+    best = ipopt_options.choice(s)
+    assert s[s["setting"] == best]["lost_converged"].sum() == 0
+    assert f"**{best}**" in (tmp_path / "quick" / "ipopt_options.md").read_text()

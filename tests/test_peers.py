@@ -6,13 +6,17 @@ pink adapter is the one CI installs (docs/peers.md: ``pip install -e ".[test,pin
 """
 
 import importlib.util
+import os
+import sys
 
 import numpy as np
 import pytest
 
 from hretr_bench import Status, Target, paper, solve, solvers
+from hretr_bench.experiments import peers, provenance
 from hretr_bench.problem import default_normal_tol
 from hretr_bench.solvers import _peer
+from hretr_bench.solvers.peer_placo import PeerRunnerError
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -28,7 +32,7 @@ LIBRARIES = {
 
 
 def test_every_peer_is_available_or_says_what_to_install():
-    assert set(solvers.PEERS) == set(LIBRARIES)
+    assert set(solvers.PEERS) == set(LIBRARIES) | {"placo"}  # placo: a Python of its own
     missing = solvers.unavailable()
     for name, module in LIBRARIES.items():
         if importlib.util.find_spec(module) is None:
@@ -116,3 +120,133 @@ def test_peer_options_are_validated(robot):
         solve(robot, TABLE3, solver="pink", qp_solver="no-such-qp")
     with pytest.raises(ValueError, match="mechanism_limits is always True"):
         solve(robot, TABLE3, solver="pink-limits", mechanism_limits=False)
+
+
+def test_pybullet_settings_are_its_own_and_validated(robot):
+    pytest.importorskip("pybullet")
+    from hretr_bench.solvers.peer_pybullet import PybulletSettings  # noqa: PLC0415 - optional
+
+    settings = PybulletSettings()
+    assert (settings.max_num_iterations, settings.residual_threshold, settings.respins) == (
+        5000,
+        None,
+        3,
+    )
+    with pytest.raises(ValueError, match="max_num_iterations"):
+        solve(robot, TABLE3, solver="pybullet", max_num_iterations=0)
+    with pytest.raises(ValueError, match="residual_threshold"):
+        solve(robot, TABLE3, solver="pybullet", residual_threshold=-1.0)
+    with pytest.raises(ValueError, match="respins"):
+        solve(robot, TABLE3, solver="pybullet", respins=-1)
+    # one call without respins; with them, a call per miss at most
+    _, positions, normals = random_targets(robot, 4, seed=7)
+    for p, n in zip(positions, normals, strict=True):
+        one = solve(robot, Target(p, n), solver="pybullet", respins=0)
+        assert one.iterations == 1
+        more = solve(robot, Target(p, n), solver="pybullet")
+        assert 1 <= more.iterations <= 4
+        assert more.reached or not one.reached or more.iterations == 1
+
+
+# ---------------------------------------------------------------- placo, in its own Python
+
+
+@pytest.fixture
+def placo_python(monkeypatch):
+    """Set HRETR_PLACO_PYTHON for one test, the registry forgetting placo before and after."""
+
+    def forget():
+        solvers._REGISTRY.pop("placo", None)
+        solvers._MISSING.pop("placo", None)
+
+    def point(value):
+        forget()
+        if value is None:
+            monkeypatch.delenv("HRETR_PLACO_PYTHON", raising=False)
+        else:
+            monkeypatch.setenv("HRETR_PLACO_PYTHON", str(value))
+
+    yield point
+    forget()
+
+
+def _fake_python(tmp_path, answer: str):
+    """An executable that passes the runner's probe and set-up, then answers ``answer``."""
+    path = tmp_path / "fake-python"
+    path.write_text(
+        "#!/bin/sh\n"
+        'if [ "$2" = "--probe" ]; then echo \'{"placo": "fake"}\'; exit 0; fi\n'
+        "read setup\n"
+        'echo \'{"ready": true, "placo": "fake"}\'\n'
+        "read request\n"
+        f"echo '{answer}'\n"
+    )
+    path.chmod(0o755)
+    return path
+
+
+def test_placo_without_its_python_says_how_to_make_one(placo_python, robot):
+    placo_python(None)
+    assert "placo" not in solvers.available()
+    why = solvers.unavailable()["placo"]
+    assert "HRETR_PLACO_PYTHON" in why and "pip install placo" in why
+    with pytest.raises(solvers.UnknownSolverError, match="HRETR_PLACO_PYTHON"):
+        solve(robot, TABLE3, solver="placo")
+
+
+def test_a_python_without_placo_is_named_in_one_line(placo_python, robot):
+    placo_python(sys.executable)  # this package's Python: no placo here
+    if importlib.util.find_spec("placo") is not None:
+        pytest.skip("placo imports in this Python")
+    with pytest.raises(solvers.UnknownSolverError) as caught:
+        solve(robot, TABLE3, solver="placo")
+    message = str(caught.value)
+    assert sys.executable in message and "cannot import placo" in message
+    assert "\n" not in message
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="a shell script as the interpreter")
+@pytest.mark.parametrize(
+    ("answer", "says"),
+    [
+        ("not json at all", "answered what is not its JSON: 'not json at all'"),
+        ('{"q": [0.1, 0.2]}', "answered a malformed record"),
+        ('{"q": [0.1, 0.2], "errors": [], "time_s": 0.001}', "answered 2 joint angles, not 12"),
+        ('{"error": "the QP broke"}', "the QP broke"),
+    ],
+)
+def test_a_malformed_answer_is_named_in_one_line(placo_python, tmp_path, robot, answer, says):
+    fake = _fake_python(tmp_path, answer)
+    placo_python(fake)
+    fresh = type(robot).paper()  # a robot of its own: its runner is this fake
+    with pytest.raises(PeerRunnerError) as caught:
+        solve(fresh, TABLE3, solver="placo")
+    assert says in str(caught.value) and str(fake) in str(caught.value)
+    assert "\n" not in str(caught.value)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="a shell script as the interpreter")
+def test_a_failed_placo_run_writes_no_peer_row(placo_python, tmp_path, robot):
+    placo_python(_fake_python(tmp_path, "garbage"))
+    tables = peers.run(n_targets=2, solver_names=["fabrik", "placo"], robot=type(robot).paper())
+    assert set(tables["peers"]["solver"]) == {"fabrik"}
+    failed = tables["peers_failed"]
+    assert list(failed["solver"]) == ["placo"] and "not its JSON" in failed["reason"].iloc[0]
+    text = peers.report(tables, provenance())
+    assert "Failed runs (no row written)" in text and "`placo`: " in text
+
+
+@pytest.mark.skipif(
+    not os.environ.get("HRETR_PLACO_PYTHON"), reason="placo's Python is not configured"
+)
+def test_placo_from_its_own_python_is_judged_by_the_shared_model(robot):
+    _, positions, normals = random_targets(robot, 6, seed=7)
+    for p, n in zip(positions, normals, strict=True):
+        res = solve(robot, Target(p, n), solver="placo", tol=1e-6)
+        assert res.reached, res
+        assert res.converged == robot.check(res.q).ok
+        assert 0.0 < res.info["library_time_s"] <= res.time_s
+        assert len(res.history) == res.iterations >= 1
+    # a warm start is honoured: from the answer, nothing is left to do
+    again = solve(robot, Target(positions[-1], normals[-1]), solver="placo", tol=1e-6, q0=res.q)
+    assert again.iterations <= res.iterations
