@@ -120,7 +120,13 @@ EXPERIMENTS: dict[str, Experiment] = {
             "ipopt_options",
             "IPOPT's options measured on the random, near and trajectory sets",
             full={},
-            quick={"n_targets": 4, "n_hard": 2, "n_points": 4, "settings": _QUICK_IPOPT},
+            quick={
+                "n_targets": 4,
+                "n_hard": 2,
+                "n_points": 4,
+                "n_workspace": 8,
+                "settings": _QUICK_IPOPT,
+            },
             timing=True,
         ),
         Experiment(

@@ -22,9 +22,11 @@ import math
 
 import pandas as pd
 
+from hretr_bench import paper
 from hretr_bench.api import solve
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
+from hretr_bench.sweep import SweepSpec, grid_targets
 from hretr_bench.target import Target
 from hretr_bench.targets import circle_path, near_full_reach_targets, nearby_starts, random_targets
 
@@ -44,71 +46,105 @@ SETTINGS = (
     ("jit=True", {"jit": True}),
     ("paired + jit", {"u_joint_rows": "paired", "jit": True}),
 )
-SETS = ("random", "random-near", "near-full-reach", "trajectory1", "trajectory2")
+SETS = ("random", "random-near", "near-full-reach", "trajectory1", "trajectory2", "workspace")
 
 
 def steps(settings=SETTINGS, **_) -> int:
     return len(settings)
 
 
-def _cases(robot: Robot, n_targets: int, n_hard: int, n_points: int):
-    """(set, targets, starts or None for a warm-started path)."""
+def _cases(robot: Robot, n_targets: int, n_hard: int, n_points: int, n_workspace):
+    """(set, [(tol_m, targets, starts or None for a warm-started path)])."""
     q_true, positions, normals = random_targets(robot, n_targets, SEED)
     targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
     home = [robot.q_home()] * len(targets)
     near = list(nearby_starts(robot, q_true, SEED + 1))
     _, p_hard, n_hard_ = near_full_reach_targets(robot, n_hard, SEED + 2)
     hard = [Target(p, n) for p, n in zip(p_hard, n_hard_, strict=True)]
-    cases = [("random", targets, home), ("random-near", targets, near)]
-    cases.append(("near-full-reach", hard, [robot.q_home()] * len(hard)))
-    for k, tilt in ((1, 0.0), (2, math.radians(30.0))):
+    cases = [("random", [(TOL_M, targets, home)]), ("random-near", [(TOL_M, targets, near)])]
+    cases.append(("near-full-reach", [(TOL_M, hard, [robot.q_home()] * len(hard))]))
+    for k, tilt in ((1, 0.0), (2, math.radians(30.0))):  # Table IV's runs, every epsilon
         P, N = circle_path(n_points, height_m=0.9, tilt_rad=tilt)
-        cases.append((f"trajectory{k}", [Target(p, n) for p, n in zip(P, N, strict=True)], None))
+        path = [Target(p, n) for p, n in zip(P, N, strict=True)]
+        cases.append((f"trajectory{k}", [(eps * 1e-3, path, None) for eps in paper.TABLE3_EPS_MM]))
+    spec = SweepSpec()
+    grid = grid_targets(spec, robot)
+    grid = grid[grid["tilt_deg"] == 0.0]  # the vertical normals, where rows differ most
+    grid = grid if n_workspace is None else grid.iloc[:: max(1, len(grid) // n_workspace)]
+    P, N = grid[["px", "py", "pz"]].to_numpy(), grid[["nx", "ny", "nz"]].to_numpy()
+    work = [Target(p, n) for p, n in zip(P, N, strict=True)]
+    tol = spec.eps_mm[0] * 1e-3
+    cases.append(("workspace", [(tol, work, [robot.q_home()] * len(work))]))
     return cases
+
+
+def _solve_case(robot, options, parts, max_iter, keep=None) -> tuple[list[dict], float]:
+    """One set's solves under one setting: rows (``keep``: only those target ids) and the
+    time of any NLP built on the way (left out of each solve's time)."""
+    rows, built, first = [], 0.0, 0
+    for tol_m, targets, starts in parts:
+        q = robot.q_home()
+        for i, target in enumerate(targets):
+            key = first + i
+            if keep is not None and key not in keep:
+                continue
+            q0 = q if starts is None else starts[i]
+            res = solve(
+                robot, target, solver="ipopt", tol=tol_m, max_iter=max_iter, q0=q0, **options
+            )
+            q = res.q
+            build = float(res.info.get("build_time_s", 0.0))
+            built += build
+            rows.append(
+                {
+                    "target_id": key,
+                    "eps_mm": tol_m * 1e3,
+                    "status": str(res.status),
+                    "converged": res.converged,
+                    "iterations": res.iterations,
+                    "time_s": res.time_s - build,
+                    "position_error_m": res.position_error_m,
+                }
+            )
+        first += len(targets)
+    return rows, built
 
 
 def run(
     n_targets: int = 300,
     n_hard: int = 100,
     n_points: int = 60,
+    n_workspace: int | None = None,
     settings=SETTINGS,
-    tol_m: float = TOL_M,
     max_iter: int = 500,
     robot: Robot | None = None,
     progress=None,
 ) -> dict:
     """Every setting on every set; one row per solve (``ipopt_options``) and one per
-    setting and set (``ipopt_options_summary``)."""
+    setting and set (``ipopt_options_summary``, with the NLP builds of each setting in
+    ``build_time_s``). The workspace set is the grid's targets the default (the first
+    setting) converges on: where a setting could lose one."""
     robot = Robot.paper() if robot is None else robot
-    cases = _cases(robot, n_targets, n_hard, n_points)
-    rows = []
+    cases = _cases(robot, n_targets, n_hard, n_points, n_workspace)
+    rows, builds, keep = [], {}, None
     for label, chosen in settings:
         options = {"record_history": False, **chosen}
-        solve(robot, cases[0][1][0], solver="ipopt", tol=tol_m, **options)  # the build
-        for case, targets, starts in cases:
-            q = robot.q_home()
-            for i, target in enumerate(targets):
-                q0 = q if starts is None else starts[i]
-                res = solve(
-                    robot, target, solver="ipopt", tol=tol_m, max_iter=max_iter, q0=q0, **options
-                )
-                q = res.q
-                rows.append(
-                    {
-                        "setting": label,
-                        "case": case,
-                        "target_id": i,
-                        "status": str(res.status),
-                        "converged": res.converged,
-                        "iterations": res.iterations,
-                        "time_s": res.time_s,
-                        "position_error_m": res.position_error_m,
-                    }
-                )
+        builds[label] = 0.0
+        for case, parts in cases:
+            mine, built = _solve_case(
+                robot, options, parts, max_iter, keep if case == "workspace" else None
+            )
+            if case == "workspace" and keep is None:  # the default's: its converged ones
+                keep = {r["target_id"] for r in mine if r["converged"]}
+                mine = [r for r in mine if r["target_id"] in keep]
+            rows += [{"setting": label, "case": case, **r} for r in mine]
+            builds[label] += built
         if progress is not None:
             progress()
     df = pd.DataFrame(rows)
-    return {"ipopt_options": df, "ipopt_options_summary": summary(df)}
+    s = summary(df)
+    s["build_time_s"] = s["setting"].map(builds)
+    return {"ipopt_options": df, "ipopt_options_summary": s}
 
 
 def summary(df: pd.DataFrame) -> pd.DataFrame:
@@ -116,7 +152,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     default = df[df["setting"] == df["setting"].iloc[0]].set_index(["case", "target_id"])
     out = []
     for (label, case), g in df.groupby(["setting", "case"], sort=False):
-        base = default.loc[case, "converged"].to_numpy(dtype=bool)
+        base = default.loc[case].loc[g["target_id"], "converged"].to_numpy(dtype=bool)
         out.append(
             {
                 "setting": label,
@@ -134,10 +170,12 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def choice(s: pd.DataFrame) -> str:
-    """The fastest setting (total time over every set) that loses no converged target."""
-    kept = s.groupby("setting", sort=False)["lost_converged"].sum() == 0
-    total = s.groupby("setting", sort=False)["total_time_s"].sum()
-    return str(total[kept[kept].index].idxmin())
+    """The fastest setting that loses no converged target: the least time over every set,
+    its NLP builds included (CasADi's JIT compiles for seconds)."""
+    by = s.groupby("setting", sort=False)
+    kept = by["lost_converged"].sum() == 0
+    cost = by["total_time_s"].sum() + by["build_time_s"].first()
+    return str(cost[kept[kept].index].idxmin())
 
 
 def report(tables: dict, info: dict) -> str:
@@ -147,14 +185,18 @@ def report(tables: dict, info: dict) -> str:
     lines += [
         "Each setting against the default on the same sets: "
         + ", ".join(f"`{case}` ({n})" for case, n in sizes.items())
-        + f"; tolerance {TOL_M * 1e3:g} mm, the tip history off, every answer judged by the "
-        "shared FK and `Robot.check`. `lost`: targets the default converges on and the "
-        "setting does not. Times are the median per solve [ms]; `total` sums every set [s].",
+        + f". Tolerance {TOL_M * 1e3:g} mm on the random sets, Table IV's four epsilons "
+        "along each trajectory (each point warm-started from the last), the sweep's 0.1 mm "
+        "on its grid's vertical-normal targets that the default converges on. The tip "
+        "history is off; every answer is judged by the shared FK and `Robot.check`. `lost`: "
+        "targets the default converges on and the setting does not. Times are the median "
+        "per solve [ms], without NLP builds; `total` sums every solve [s], `builds` the "
+        "setting's NLP builds [s].",
         "",
         "| setting | "
         + " | ".join(f"{case}: conv. / lost / median ms" for case in sizes.index)
-        + " | total [s] |",
-        "|---|" + "---|" * (len(sizes) + 1),
+        + " | total [s] | builds [s] |",
+        "|---|" + "---|" * (len(sizes) + 2),
     ]
     for label, rows in s.groupby("setting", sort=False):
         g = rows.set_index("case")
@@ -163,11 +205,16 @@ def report(tables: dict, info: dict) -> str:
             f"{1e3 * g.loc[c, 'median_time_s']:.2f}"
             for c in sizes.index
         ]
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {g['total_time_s'].sum():.2f} |")
+        lines.append(
+            f"| {label} | "
+            + " | ".join(cells)
+            + f" | {g['total_time_s'].sum():.2f} | {g['build_time_s'].iloc[0]:.2f} |"
+        )
     best = choice(s)
     lines += [
         "",
-        f"The fastest setting that keeps every status: **{best}**.",
+        "The fastest setting that keeps every status (least time, builds included, losing "
+        f"no converged target): **{best}**.",
         "",
     ]
     return "\n".join(lines)

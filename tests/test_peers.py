@@ -5,6 +5,7 @@ Each peer's tests skip cleanly when its library is missing (``pytest.importorski
 pink adapter is the one CI installs (docs/peers.md: ``pip install -e ".[test,pink]"``).
 """
 
+import importlib
 import importlib.util
 import os
 import sys
@@ -14,7 +15,7 @@ import pytest
 
 from hretr_bench import Status, Target, paper, solve, solvers
 from hretr_bench.experiments import peers, provenance
-from hretr_bench.problem import default_normal_tol
+from hretr_bench.problem import default_normal_tol, settings_from_options
 from hretr_bench.solvers import _peer
 from hretr_bench.solvers.peer_placo import PeerRunnerError
 from hretr_bench.targets import random_targets
@@ -122,30 +123,62 @@ def test_peer_options_are_validated(robot):
         solve(robot, TABLE3, solver="pink-limits", mechanism_limits=False)
 
 
-def test_pybullet_settings_are_its_own_and_validated(robot):
-    pytest.importorskip("pybullet")
-    from hretr_bench.solvers.peer_pybullet import PybulletSettings  # noqa: PLC0415 - optional
+# peer -> (its settings class, the defaults docs/peers.md and its docstring give, one bad
+# value per setting)
+DOCUMENTED = {
+    "pink": (
+        "peer_pink.PinkSettings",
+        {"qp_solver": None, "dt": 1.0, "lm_damping": 1e-6, "limit_gain": 0.5},
+        {"dt": 0.0, "lm_damping": -1.0, "limit_gain": 1.5, "qp_solver": 3},
+    ),
+    "ikpy": ("peer_ikpy.IkpySettings", {"box_restarts": 0}, {"box_restarts": -1}),
+    "trac-ik": (
+        "peer_tracik.TracIkSettings",
+        {"timeout_s": 0.005, "solve_type": "Speed", "box_restarts": 0},
+        {"timeout_s": 0.0, "solve_type": "Fastest"},
+    ),
+    "rtb": (
+        "peer_rtb.RtbSettings",
+        {"searches": 4, "method": "chan"},
+        {"searches": 0, "method": "nr"},
+    ),
+    "pybullet": (
+        "peer_pybullet.PybulletSettings",
+        {"max_num_iterations": 5000, "residual_threshold": None, "respins": 3, "null_space": False},
+        {"max_num_iterations": 0, "residual_threshold": -1.0, "respins": -1, "null_space": 2},
+    ),
+    "placo": ("peer_placo.PlacoSettings", {"box_restarts": 0, "box_seed": 0}, {"box_seed": -1}),
+}
 
-    settings = PybulletSettings()
-    assert (settings.max_num_iterations, settings.residual_threshold, settings.respins) == (
-        5000,
-        None,
-        3,
-    )
-    with pytest.raises(ValueError, match="max_num_iterations"):
-        solve(robot, TABLE3, solver="pybullet", max_num_iterations=0)
-    with pytest.raises(ValueError, match="residual_threshold"):
-        solve(robot, TABLE3, solver="pybullet", residual_threshold=-1.0)
-    with pytest.raises(ValueError, match="respins"):
-        solve(robot, TABLE3, solver="pybullet", respins=-1)
+
+@pytest.mark.parametrize("name", list(DOCUMENTED))
+def test_each_adapter_has_its_documented_settings_and_validates_them(name):
+    if name != "placo":
+        pytest.importorskip(LIBRARIES[name])
+    path, defaults, bad = DOCUMENTED[name]
+    module, cls = path.split(".")
+    settings = getattr(importlib.import_module(f"hretr_bench.solvers.{module}"), cls)()
+    assert {k: getattr(settings, k) for k in defaults} == defaults
+    for option, value in bad.items():
+        with pytest.raises(ValueError, match=option):
+            type(settings)(**{option: value})
+    with pytest.raises(ValueError, match="box_restarts|unknown"):
+        settings_from_options(type(settings), name, {"box_restarts": -1, "nope": 1})
+
+
+def test_pybullet_respins_toward_the_spin_it_reached(robot):
+    pytest.importorskip("pybullet")
     # one call without respins; with them, a call per miss at most
     _, positions, normals = random_targets(robot, 4, seed=7)
     for p, n in zip(positions, normals, strict=True):
         one = solve(robot, Target(p, n), solver="pybullet", respins=0)
         assert one.iterations == 1
         more = solve(robot, Target(p, n), solver="pybullet")
-        assert 1 <= more.iterations <= 4
-        assert more.reached or not one.reached or more.iterations == 1
+        if one.reached:  # the same first call, and no respin after a hit
+            assert more.reached and more.iterations == 1
+            np.testing.assert_array_equal(more.q, one.q)
+        else:  # a miss is followed by a respin, three at most
+            assert 2 <= more.iterations <= 4
 
 
 # ---------------------------------------------------------------- placo, in its own Python
