@@ -33,18 +33,24 @@ from hretr_bench.targets import circle_path, near_full_reach_targets, nearby_sta
 TITLE = "IPOPT's options, measured"
 TOL_M = 1e-6
 SEED = 11
-# (label, options): the first is the default against which statuses are compared.
+AGAIN = "default, again"
+# (label, options): the first is the default against which statuses are compared. The
+# default's options are repeated as AGAIN (an equal mapping, so its NLP is reused) to
+# measure the spread of the times; a setting must beat the default by more than it.
 SETTINGS = (
     ("default", {}),
     ("mu_strategy=monotone", {"mu_strategy": "monotone"}),
     ("mu_init=1e-2", {"ipopt_options": {"mu_init": 1e-2}}),
     ("mu_init=1e-3", {"ipopt_options": {"mu_init": 1e-3}}),
     ("warm_start=False", {"warm_start": False}),
-    ("warm-start mu_init=1e-3", {"ipopt_options": {"mu_init": 1e-3}, "warm_start": True}),
+    ("mu_oracle=probing", {"ipopt_options": {"mu_oracle": "probing"}}),
+    ("mu_oracle=loqo", {"ipopt_options": {"mu_oracle": "loqo"}}),
     ("nlp_scaling_method=none", {"ipopt_options": {"nlp_scaling_method": "none"}}),
     ("u_joint_rows=paired", {"u_joint_rows": "paired"}),
     ("jit=True", {"jit": True}),
     ("paired + jit", {"u_joint_rows": "paired", "jit": True}),
+    # the default once more, last: the run-to-run spread of the times on this machine
+    (AGAIN, {"record_history": False}),
 )
 SETS = ("random", "random-near", "near-full-reach", "trajectory1", "trajectory2", "workspace")
 
@@ -152,7 +158,11 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     default = df[df["setting"] == df["setting"].iloc[0]].set_index(["case", "target_id"])
     out = []
     for (label, case), g in df.groupby(["setting", "case"], sort=False):
-        base = default.loc[case].loc[g["target_id"], "converged"].to_numpy(dtype=bool)
+        base_rows = default.loc[case].loc[g["target_id"]]
+        base = base_rows["converged"].to_numpy(dtype=bool)
+        same = (g["iterations"].to_numpy() == base_rows["iterations"].to_numpy()).all() and (
+            g["status"].to_numpy() == base_rows["status"].to_numpy()
+        ).all()
         out.append(
             {
                 "setting": label,
@@ -160,6 +170,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
                 "n_targets": len(g),
                 "success_rate": g["converged"].mean(),
                 "lost_converged": int((base & ~g["converged"].to_numpy(dtype=bool)).sum()),
+                "same_as_default": bool(same),
                 "median_iterations": g["iterations"].median(),
                 "median_time_s": g["time_s"].median(),
                 "p95_time_s": g["time_s"].quantile(0.95),
@@ -169,13 +180,33 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def spread(s: pd.DataFrame) -> float:
+    """The run-to-run spread of this machine's times: the largest relative difference in
+    total solve time between the default and a setting that ran the same algorithm
+    (``same_as_default``: every solve took the default's iterations to the default's
+    status, as the default's second run, an option IPOPT ignores here, or the JIT does).
+    The JIT is left out (it changes the cost of an iteration, not the iterations)."""
+    total = s.groupby("setting", sort=False)["total_time_s"].sum()
+    same = s.groupby("setting", sort=False)["same_as_default"].all()
+    first = total.iloc[0]
+    others = [k for k in total.index[1:] if same[k] and "jit" not in k]
+    return max((abs(total[k] - first) / min(total[k], first) for k in others), default=0.0)
+
+
 def choice(s: pd.DataFrame) -> str:
-    """The fastest setting that loses no converged target: the least time over every set,
-    its NLP builds included (CasADi's JIT compiles for seconds)."""
+    """The setting the default should be: the fastest that loses no converged target (the
+    least time over every set, its NLP builds included: CasADi's JIT compiles for seconds),
+    where it beats the default by more than the spread of the default's two runs; else the
+    default."""
     by = s.groupby("setting", sort=False)
     kept = by["lost_converged"].sum() == 0
     cost = by["total_time_s"].sum() + by["build_time_s"].first()
-    return str(cost[kept[kept].index].idxmin())
+    default = cost.index[0]
+    cost = cost.drop(AGAIN, errors="ignore")
+    best = str(cost[kept[kept].index.intersection(cost.index)].idxmin())
+    if cost[best] < cost[default] / (1.0 + spread(s)):
+        return best
+    return str(default)
 
 
 def report(tables: dict, info: dict) -> str:
@@ -205,16 +236,22 @@ def report(tables: dict, info: dict) -> str:
             f"{1e3 * g.loc[c, 'median_time_s']:.2f}"
             for c in sizes.index
         ]
+        mark = " =" if label != s["setting"].iloc[0] and rows["same_as_default"].all() else ""
         lines.append(
-            f"| {label} | "
+            f"| {label}{mark} | "
             + " | ".join(cells)
             + f" | {g['total_time_s'].sum():.2f} | {g['build_time_s'].iloc[0]:.2f} |"
         )
     best = choice(s)
     lines += [
         "",
-        "The fastest setting that keeps every status (least time, builds included, losing "
-        f"no converged target): **{best}**.",
+        "Settings marked `=` ran the default's algorithm: every solve took the default's "
+        "iterations to its status (IPOPT ignores `mu_init` under `mu_strategy=adaptive`, "
+        "and the gradient-based scaling leaves these rows unscaled), so their times differ "
+        f"from the default's by noise alone: by up to {100 * spread(s):.1f} % in total, "
+        "the spread of this machine's timings. The setting the default should be, the "
+        "fastest that keeps every status (losing no converged target, builds included) "
+        f"where it beats the default by more than that spread: **{best}**.",
         "",
     ]
     return "\n".join(lines)

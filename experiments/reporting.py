@@ -121,6 +121,7 @@ COLUMNS = {
     "reason": "why a run wrote no row (a peer's runner that failed)",
     "setting": "an option setting measured (its name in the report)",
     "lost_converged": "targets the default setting converges on and this one does not",
+    "same_as_default": "every solve took the default setting's iterations to its status",
 }
 _PATTERNS = (re.compile(r"^q\d+$"), re.compile(r"^paper_(?P<column>\w+)$"))
 

@@ -249,3 +249,33 @@ def test_the_ipopt_option_run_compares_each_setting_with_the_default(tmp_path):
     best = ipopt_options.choice(s)
     assert s[s["setting"] == best]["lost_converged"].sum() == 0
     assert f"**{best}**" in (tmp_path / "quick" / "ipopt_options.md").read_text()
+
+
+def test_the_ipopt_default_moves_only_for_a_gain_beyond_the_noise():
+    from hretr_bench.experiments import ipopt_options  # noqa: PLC0415
+
+    def summary(times, same, lost, builds=None):
+        names = list(times)
+        return pd.DataFrame(
+            {
+                "setting": names,
+                "case": "random",
+                "total_time_s": [times[k] for k in names],
+                "same_as_default": [same[k] for k in names],
+                "lost_converged": [lost[k] for k in names],
+                "build_time_s": [0.0 if builds is None else builds[k] for k in names],
+            }
+        )
+
+    # "noop" ran the default's algorithm 10 % slower: noise, so "fast" (5 % faster) is not
+    # enough, and "fastest" loses a target
+    times = {"default": 10.0, "noop": 11.0, "fast": 9.5, "fastest": 5.0}
+    same = {"default": True, "noop": True, "fast": False, "fastest": False}
+    lost = {"default": 0, "noop": 0, "fast": 0, "fastest": 1}
+    s = summary(times, same, lost)
+    assert ipopt_options.spread(s) == pytest.approx(0.1)
+    assert ipopt_options.choice(s) == "default"
+    times["fast"] = 8.0  # beyond the noise now
+    assert ipopt_options.choice(summary(times, same, lost)) == "fast"
+    builds = {"default": 0.1, "noop": 0.1, "fast": 5.0, "fastest": 0.1}  # its build counts
+    assert ipopt_options.choice(summary(times, same, lost, builds)) == "default"
