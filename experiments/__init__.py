@@ -46,7 +46,8 @@ class Experiment:
             version still runs with ``run NAME --quick``), and the golden test ignores it.
         on_demand: ``reproduce`` leaves it out and ``run NAME`` (or its own command) runs
             it: it depends on optional extras (the peers), so that a machine without them
-            cannot overwrite its results, or it runs on a Dask cluster (the sweeps).
+            cannot overwrite its results, it runs on a Dask cluster (the sweeps), or it
+            measures options rather than the methods (IPOPT's, for minutes).
         module: Its module in ``experiments/``, when not named as the experiment: the
             workspace maps are ``workspace.py``, apart from the engine they run on,
             ``hretr_bench/sweep.py``.
@@ -128,6 +129,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                 "settings": _QUICK_IPOPT,
             },
             timing=True,
+            on_demand=True,  # 6 minutes of IPOPT solves, a measurement of its options
         ),
         Experiment(
             "peers",

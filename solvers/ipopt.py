@@ -105,7 +105,8 @@ class IpoptSettings:
             ``"paired"`` is 10-30 % faster (straight 9.0 -> 7.2 ms, nearby starts 3.1 -> 2.6
             ms) with the same statuses, but on the workspace sweep it converges on 3 fewer
             of the 384 targets with a vertical normal, and on trajectory 1 one warm start
-            on a limit takes 542 iterations. The default keeps the more robust form.
+            on a limit takes 542 iterations. The default keeps the more robust form; the
+            option run (``hretr-bench run ipopt_options``) finds the same 3 targets lost.
     """
 
     optimality_tol: float = 1e-8
