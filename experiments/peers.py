@@ -32,7 +32,7 @@ from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem, default_normal_tol
 from hretr_bench.result import SolverOutput, Status, judge
 from hretr_bench.robot import Robot
-from hretr_bench.solvers import _peer
+from hretr_bench.solvers import PeerRunnerError, _peer
 from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
 
@@ -252,10 +252,8 @@ def run(
     """Solve the random set and the Table III target with every solver, and the random set
     with each peer driven directly (:data:`DIRECT`); one row per solve (``peers``, ``mode``
     ``adapter`` or ``direct``) and one per solver, mode and case (``peers_summary``). A peer
-    whose runner fails (:class:`~solvers.peer_placo.PeerRunnerError`) writes no row; its
+    whose runner fails (:class:`~hretr_bench.solvers.PeerRunnerError`) writes no row; its
     reason is in ``peers_failed``."""
-    from hretr_bench.solvers.peer_placo import PeerRunnerError  # noqa: PLC0415
-
     robot = Robot.paper() if robot is None else robot
     _, positions, normals = random_targets(robot, n_targets, SEED)
     cases = [("table3", 0, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL))]

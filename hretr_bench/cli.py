@@ -20,6 +20,7 @@ from hretr_bench import experiments
 from hretr_bench.api import solve
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
+from hretr_bench.solvers import PeerRunnerError
 from hretr_bench.validation import MAX_ITER_CAP, InputError, as_count, as_positive
 
 
@@ -368,9 +369,9 @@ def main(argv: list[str] | None = None) -> int:
     robot = Robot.paper(leg_frames=getattr(args, "leg_frames", "chain"))
     try:
         return args.run(args, robot)
-    except (UsageError, InputError) as exc:  # bad input; any other exception is a bug
+    except (UsageError, InputError, PeerRunnerError) as exc:  # bad input or a peer's runner
         print(f"hretr-bench {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return 2  # any other exception is a bug, and shows as one
     except BrokenPipeError:  # the reader went away (`| head`): stop quietly
         # Python's documented way: point stdout at devnull so the exit's flush cannot fail
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -37,6 +37,12 @@ class UnknownSolverError(InputError):
     the available ones, or says what to install."""
 
 
+class PeerRunnerError(RuntimeError):
+    """An outside library run in a process of its own (``placo``) could not start it, or
+    its runner answered what is not its protocol; the message names the interpreter, in one
+    line. The command line reports it as it does bad input (one line, exit status 2)."""
+
+
 @dataclass(frozen=True)
 class Solver:
     """A registered solver: its name and its one-target (and optional batch) function."""
@@ -222,6 +228,7 @@ def peers() -> list[str]:
 
 __all__ = [
     "PEERS",
+    "PeerRunnerError",
     "Solver",
     "UnknownSolverError",
     "available",

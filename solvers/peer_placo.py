@@ -34,7 +34,7 @@ import numpy as np
 
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
-from hretr_bench.solvers import _peer
+from hretr_bench.solvers import PeerRunnerError, _peer
 from hretr_bench.validation import as_natural
 
 PYTHON_VARIABLE = "HRETR_PLACO_PYTHON"
@@ -44,10 +44,6 @@ SETUP = (
     '.placo/bin/python"'
 )
 TIMEOUT_S = 120.0  # for the runner to start (placo's import) or to answer one target
-
-
-class PeerRunnerError(RuntimeError):
-    """An outside library's runner could not start, or answered what is not its protocol."""
 
 
 def python() -> str:

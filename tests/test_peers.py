@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from hretr_bench import Status, Target, paper, solve, solvers
+from hretr_bench.cli import main
 from hretr_bench.experiments import peers, provenance
 from hretr_bench.problem import default_normal_tol, settings_from_options
-from hretr_bench.solvers import _peer
-from hretr_bench.solvers.peer_placo import PeerRunnerError
+from hretr_bench.solvers import PeerRunnerError, _peer
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -256,6 +256,16 @@ def test_a_malformed_answer_is_named_in_one_line(placo_python, tmp_path, robot, 
         solve(fresh, TABLE3, solver="placo")
     assert says in str(caught.value) and str(fake) in str(caught.value)
     assert "\n" not in str(caught.value)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="a shell script as the interpreter")
+def test_the_command_line_names_a_broken_runner_in_one_line(placo_python, tmp_path, capsys):
+    fake = _fake_python(tmp_path, "garbage")
+    placo_python(fake)
+    code = main(["solve", "--target", "0.4", "0.4", "0.9", "--solver", "placo"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and str(fake) in err and "not its JSON" in err
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="a shell script as the interpreter")
