@@ -8,7 +8,8 @@ Layers, bottom up; each imports only those below it:
 2. the records -- :class:`Target`, :class:`Problem`, :class:`BatchProblem` (``target``,
    ``problem``) and :class:`Result`, :class:`BatchResult` with the judges (``result``);
 3. the solvers -- ``hretr_bench.solvers``, one module per solver behind one registry;
-4. the entry points -- :func:`solve` and :func:`solve_batch` (``api``);
+4. the entry points -- :func:`solve` and :func:`solve_batch` (``api``), and
+   :func:`solutions`, many distinct answers to one target (``redundancy``);
 5. the experiments -- ``hretr_bench.experiments``, one module per experiment;
 6. the command line -- ``hretr_bench.cli``.
 
@@ -27,7 +28,11 @@ from hretr_bench.target import Target
 __version__ = "0.1.0"
 
 # Loaded on first access (PEP 562), so that the model imports without the solvers.
-_ENTRY_POINTS = {"solve": "hretr_bench.api", "solve_batch": "hretr_bench.api"}
+_ENTRY_POINTS = {
+    "solve": "hretr_bench.api",
+    "solve_batch": "hretr_bench.api",
+    "solutions": "hretr_bench.redundancy",
+}
 _SUBPACKAGES = ("solvers", "experiments")
 
 

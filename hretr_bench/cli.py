@@ -21,7 +21,7 @@ from hretr_bench.api import solve
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
 from hretr_bench.solvers import PeerRunnerError
-from hretr_bench.validation import MAX_ITER_CAP, InputError, as_count, as_positive
+from hretr_bench.validation import MAX_ITER_CAP, InputError, as_choice, as_count, as_positive
 
 
 class UsageError(Exception):
@@ -90,9 +90,58 @@ def _count_or_zero(flag: str, value: int) -> int:
     return value
 
 
+def _cmd_solutions(args, robot: Robot, position, normal) -> int:
+    if args.no_constraints:
+        raise UsageError("--solutions takes no --no-constraints: every answer keeps every limit")
+    if args.restarts:
+        raise UsageError("--solutions takes no --restarts: its --starts replace them")
+    from hretr_bench.redundancy import RANKS, solutions, total_bend  # noqa: PLC0415
+
+    found = solutions(
+        robot,
+        (position, normal),
+        as_count("--solutions", args.solutions),
+        solver=args.solver,
+        rank=as_choice("--rank", args.rank, RANKS),
+        tol=as_positive("--tol-mm", args.tol_mm) * 1e-3,
+        max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
+        seed=_count_or_zero("--seed", args.seed),
+        starts=as_count("--starts", args.starts),
+    )
+    q0 = robot.q_home()
+    rows = []
+    for r, margin in zip(found, found.margins, strict=True):
+        rows.append(
+            {
+                "normalised_margin": float(margin),
+                "motion_rad": float(np.linalg.norm(r.q - q0)),
+                "bend_rad": float(total_bend(r.q)[0]),
+                **{k: v for k, v in r.as_dict().items() if k in _SOLUTION_KEYS},
+            }
+        )
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        print(found.summary())
+        print(" #  norm. margin  worst margin  motion [rad]  bend [deg]  tip [mm]  normal [deg]")
+        for i, (row, r) in enumerate(zip(rows, found, strict=True), 1):
+            n_err = 0.0 if r.normal_error_rad is None else math.degrees(r.normal_error_rad)
+            print(
+                f"{i:2d}  {row['normalised_margin']:12.4f}  {r.worst_margin:12.3g}  "
+                f"{row['motion_rad']:12.4f}  {math.degrees(row['bend_rad']):10.3f}  "
+                f"{r.position_error_m * 1e3:8.2g}  {n_err:12.2g}"
+            )
+    return 0 if found.complete else 1
+
+
+_SOLUTION_KEYS = ("solver", "status", "q", "position_error_m", "normal_error_rad", "iterations")
+
+
 def _cmd_solve(args, robot: Robot) -> int:
     position = _floats(args.target, "--target")
     normal = None if args.normal is None else _floats(args.normal, "--normal")
+    if args.solutions is not None:
+        return _cmd_solutions(args, robot, position, normal)
     result = solve(  # the library checks the solver name and every setting
         robot,
         (position, normal),
@@ -287,8 +336,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--restarts", type=int, default=0,
         help="seeded admissible restarts where the start fails, the same for every solver (0)",
     )  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="seed of the restarts (0)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--seed", type=int, default=0, help="seed of the restarts or starts (0)")
+    p.add_argument(
+        "--solutions", type=int, metavar="K",
+        help="up to K distinct converged answers from seeded starts, best first, as a table",
+    )  # fmt: skip
+    p.add_argument(
+        "--rank", default="margin",
+        help="with --solutions: margin (largest normalised margin), motion or bend (margin)",
+    )  # fmt: skip
+    p.add_argument("--starts", type=int, default=32, help="with --solutions: starts (32)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (a list)")
     leg_frames(p)
     p.set_defaults(run=_cmd_solve)
 

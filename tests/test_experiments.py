@@ -68,7 +68,7 @@ LAYERS = {
     "model": 0,  # every other module of hretr_bench/: robot, geometry, margins, targets, ...
     "records": 1,  # target, problem, result, and the package's face (hretr_bench/__init__)
     "solvers": 2,
-    "entry points": 3,  # api and the restart policy around its solves
+    "entry points": 3,  # api, the restart policy around its solves, redundancy's solutions
     "sweeps": 4,  # hretr_bench/sweep.py: tasks of the entry points on Dask
     "experiments": 5,
     "cli": 6,
@@ -94,7 +94,7 @@ def _layer(module: str) -> int:  # noqa: PLR0911 - one return per layer
         return LAYERS["solvers"]
     if parts[1] == "experiments":
         return LAYERS["experiments"]
-    if parts[1] in ("api", "restarts"):
+    if parts[1] in ("api", "restarts", "redundancy"):
         return LAYERS["entry points"]
     if parts[1] == "cli":
         return LAYERS["cli"]
