@@ -120,18 +120,37 @@ def relative_leg_rotations(robot, q) -> list:
     return out
 
 
-def module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
+def module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides", slack=None):
     """One module's mechanical constraints as (expressions, lower bounds, upper bounds).
 
     ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`);
     ``u_rows``: :data:`U_JOINT_ROWS` (``"sides"``: a row for each side of each U-joint
-    angle; ``"paired"``: one row for each angle, in squares).
+    angle; ``"paired"``: one row for each angle, in squares). ``slack``: a symbol t, the
+    least normalised margin every limit keeps (:func:`hretr_bench.redundancy.
+    normalised_margins`): each angle limit shrunk to (1 - t) of itself, each stroke by t
+    times its half-width from both ends (the ``"sides"`` rows only).
     """
-    exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
-    lower = [math.cos(module.theta_max_rad)]
+    if slack is None:
+        theta_max, u_max, s_max = (
+            module.theta_max_rad,
+            module.leg_u_max_rad,
+            module.spherical_max_rad,
+        )
+        exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
+        lower = [math.cos(theta_max)]
+    else:
+        theta_max = module.theta_max_rad * (1 - slack)
+        u_max = module.leg_u_max_rad * (1 - slack)
+        s_max = module.spherical_max_rad * (1 - slack)
+        exprs = [ca.cos(phi_x) * ca.cos(phi_y) - ca.cos(theta_max)]
+        lower = [0.0]
+        if u_rows != "sides":
+            raise ValueError("module_constraints: a slack needs the 'sides' U-joint rows")
     upper = [math.inf]
-    sin_u, cos_u = math.sin(module.leg_u_max_rad), math.cos(module.leg_u_max_rad)
-    cos_s = math.cos(module.spherical_max_rad)
+    trig = (math.sin, math.cos) if slack is None else (ca.sin, ca.cos)
+    sin_u, cos_u = trig[0](u_max), trig[1](u_max)
+    cos_s = trig[1](s_max)
+    half = (module.leg_max_m - module.leg_min_m) / 2.0
     g0 = module.gamma0_rad
     for beta in geo.LEG_ANGLES_RAD:
         u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
@@ -142,9 +161,14 @@ def module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
         )
         length = ca.sqrt(ca.dot(leg, leg))
         w = leg / length
-        exprs.append(length)  # Eq. (14)
-        lower.append(module.leg_min_m)
-        upper.append(module.leg_max_m)
+        if slack is None:
+            exprs.append(length)  # Eq. (14)
+            lower.append(module.leg_min_m)
+            upper.append(module.leg_max_m)
+        else:  # each end of the stroke, t half-widths in
+            exprs += [length - half * slack, length + half * slack]
+            lower += [module.leg_min_m, -math.inf]
+            upper += [math.inf, module.leg_max_m]
         # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
         w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
         if u_rows == "paired":
@@ -167,8 +191,12 @@ def module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides"):
         socket = R @ ca.DM(
             [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
         )
-        exprs.append(ca.dot(socket, w))
-        lower.append(cos_s)
+        if slack is None:
+            exprs.append(ca.dot(socket, w))
+            lower.append(cos_s)
+        else:
+            exprs.append(ca.dot(socket, w) - cos_s)
+            lower.append(0.0)
         upper.append(math.inf)
     return exprs, lower, upper
 
@@ -179,12 +207,13 @@ class Nlp:
 
     Attributes:
         q: The joint angles (SX, nq).
+        x: The decision variables: q, or (q, t) for the margin objective.
         params: The parameters (P_t, n_t, t1, t2, q0), 15 + nq (SX).
-        f: The least-motion objective ||q - q0||^2.
+        f: The objective (:func:`build_nlp`): least motion ||q - q0||^2 by default.
+        lbx, ubx: The bounds of x (the joint bounds, and [0, 1] for t).
         g: Every row, the n_eq equalities first, then the normal's sign, then the
             mechanical rows module by module.
         lbg, ubg: The rows' bounds (the mechanical ones backed off).
-        lbx, ubx: The joint bounds (infinite without constraints).
         n_eq: How many of the rows are equalities (the target's).
         n_task: How many rows are about the target (its equalities and the normal's sign);
             the mechanical rows follow them.
@@ -192,6 +221,7 @@ class Nlp:
     """
 
     q: ca.SX
+    x: ca.SX
     params: ca.SX
     f: ca.SX
     g: ca.SX
@@ -206,7 +236,7 @@ class Nlp:
 
     def as_dict(self) -> dict:
         """The ``{"x", "p", "f", "g"}`` dict that ``casadi.nlpsol`` takes."""
-        return {"x": self.q, "p": self.params, "f": self.f, "g": self.g}
+        return {"x": self.x, "p": self.params, "f": self.f, "g": self.g}
 
 
 def parameters(target, q0: np.ndarray) -> np.ndarray:
@@ -216,12 +246,40 @@ def parameters(target, q0: np.ndarray) -> np.ndarray:
     return np.concatenate([target.position, n_t, t1, t2, q0])
 
 
+OBJECTIVES = ("motion", "margin", "bend")
+# The weight of the least-motion term that makes the margin and bend optima unique (the
+# trunk's 7 redundant DOF leave them flat in some directions); small against their own.
+REGULARISATION = 1e-4
+BEND_SMOOTHING = 1e-2  # delta of sqrt(2 (1 - cos theta) + delta^2) ~ theta, smooth at 0: 20
+# random targets, delta 1e-3: total bend 1.2520 rad, 186 ms median; 1e-2: 1.2602 rad, 46 ms
+
+
 def build_nlp(
-    robot, with_normal: bool, constraints: bool, backoff: float, u_rows: str = "sides"
+    robot,
+    with_normal: bool,
+    constraints: bool,
+    backoff: float,
+    u_rows: str = "sides",
+    objective: str = "motion",
 ) -> Nlp:
-    """The NLP of the module docstring for ``robot``, in CasADi SX."""
+    """The NLP of the module docstring for ``robot``, in CasADi SX, with the objective:
+
+    - ``"motion"``: ||q - q0||^2 (the default);
+    - ``"bend"``: the total bend sum_k theta_k, as sum_k sqrt(2 (1 - cos theta_k) +
+      delta^2) (2 sin(theta/2), smoothed at 0 by :data:`BEND_SMOOTHING`), plus
+      :data:`REGULARISATION` ||q - q0||^2;
+    - ``"margin"``: the largest t such that every mechanical limit keeps a normalised
+      margin >= t (:func:`module_constraints`' slack; t a variable after q, 0 <= t <= 1),
+      that is -t + :data:`REGULARISATION` ||q - q0||^2. It needs the limits
+      (``constraints``) and the ``"sides"`` rows.
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"build_nlp: objective must be one of {OBJECTIVES}, got {objective!r}")
     nq = robot.nq
     q = ca.SX.sym("q", nq)
+    slack = ca.SX.sym("t") if objective == "margin" else None
+    if slack is not None and not constraints:
+        raise ValueError("build_nlp: the margin objective needs the limits (constraints)")
     p_t = ca.SX.sym("p_t", 3)
     n_t = ca.SX.sym("n_t", 3)
     t1 = ca.SX.sym("t1", 3)
@@ -249,22 +307,36 @@ def build_nlp(
     if constraints:
         rotations = relative_leg_rotations(robot, q)
         for k, m in enumerate(robot.modules):
-            exprs, lo, hi = module_constraints(m, q[2 * k], q[2 * k + 1], rotations[k], u_rows)
+            exprs, lo, hi = module_constraints(
+                m, q[2 * k], q[2 * k + 1], rotations[k], u_rows, slack
+            )
             g += exprs
             lbg += [v + backoff for v in lo]
             ubg += [v - backoff for v in hi]
         lbx, ubx = robot.joint_limits()
     else:
         lbx, ubx = np.full(nq, -np.inf), np.full(nq, np.inf)
+    motion = ca.sumsqr(q - q0)
+    x, lbx, ubx = q, np.asarray(lbx, dtype=float), np.asarray(ubx, dtype=float)
+    if objective == "motion":
+        f = motion
+    elif objective == "bend":
+        c = ca.cos(q[0::2]) * ca.cos(q[1::2])
+        f = ca.sum1(ca.sqrt(2.0 * (1.0 - c) + BEND_SMOOTHING**2)) + REGULARISATION * motion
+    else:
+        f = -slack + REGULARISATION * motion
+        x = ca.vertcat(q, slack)
+        lbx, ubx = np.append(lbx, 0.0), np.append(ubx, 1.0)
     return Nlp(
         q=q,
+        x=x,
         params=ca.vertcat(p_t, n_t, t1, t2, q0),
-        f=ca.sumsqr(q - q0),
+        f=f,
         g=ca.vertcat(*g),
         lbg=np.array(lbg, dtype=float),
         ubg=np.array(ubg, dtype=float),
-        lbx=np.asarray(lbx, dtype=float),
-        ubx=np.asarray(ubx, dtype=float),
+        lbx=lbx,
+        ubx=ubx,
         n_eq=n_eq,
         n_task=n_task,
         p_end=p_end,

@@ -28,7 +28,13 @@ import numpy as np
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
-from hretr_bench.solvers._nlp import U_JOINT_ROWS, IterateRecorder, build_nlp, parameters
+from hretr_bench.solvers._nlp import (
+    OBJECTIVES,
+    U_JOINT_ROWS,
+    IterateRecorder,
+    build_nlp,
+    parameters,
+)
 from hretr_bench.validation import InputError, as_choice, as_flag, as_non_negative, as_positive
 
 # IPOPT's linear solvers (its `linear_solver` option); only MUMPS ships with CasADi's wheel,
@@ -107,6 +113,12 @@ class IpoptSettings:
             of the 384 targets with a vertical normal, and on trajectory 1 one warm start
             on a limit takes 542 iterations. The default keeps the more robust form; the
             option run (``hretr-bench run ipopt_options``) finds the same 3 targets lost.
+        objective: Which of the target's answers to find (:func:`~hretr_bench.solvers.
+            _nlp.build_nlp`): ``"motion"``, the least motion from the start (default);
+            ``"margin"``, the largest worst normalised margin (a slack variable t that
+            every limit keeps, maximised; :func:`hretr_bench.redundancy.
+            normalised_margins`); ``"bend"``, the least total bend sum theta_k. The last
+            two add 1e-4 ||q - q0||^2, so that their optimum is unique.
     """
 
     optimality_tol: float = 1e-8
@@ -120,6 +132,7 @@ class IpoptSettings:
     warm_start: bool = True
     jit: bool = False
     u_joint_rows: str = "sides"
+    objective: str = "motion"
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -135,6 +148,9 @@ class IpoptSettings:
         object.__setattr__(self, "warm_start", as_flag("warm_start", self.warm_start))
         object.__setattr__(self, "jit", as_flag("jit", self.jit))
         as_choice("u_joint_rows", self.u_joint_rows, U_JOINT_ROWS)
+        as_choice("objective", self.objective, OBJECTIVES)
+        if self.objective == "margin" and self.u_joint_rows != "sides":
+            raise InputError("objective='margin' needs u_joint_rows='sides'")
         extra = self.ipopt_options
         try:
             pairs = tuple(sorted(dict(extra).items()))
@@ -188,7 +204,11 @@ def _build(
     """The NLP solver for these settings, built in CasADi SX (kept by the caller)."""
     check_available()
     start = time.perf_counter()
-    rows = build_nlp(robot, with_normal, constraints, settings.backoff, settings.u_joint_rows)
+    if settings.objective == "margin" and not constraints:
+        raise InputError("objective='margin' needs the limits (constraints=True)")
+    rows = build_nlp(
+        robot, with_normal, constraints, settings.backoff, settings.u_joint_rows, settings.objective
+    )
     nlp = rows.as_dict()
     viol = min(tol_m / 2.0, 1e-10)
     opts = {
@@ -208,7 +228,7 @@ def _build(
     }
     callback = None
     if settings.record_history:
-        callback = IterateRecorder(robot.nq, rows.lbg.size, rows.params.numel())
+        callback = IterateRecorder(rows.x.numel(), rows.lbg.size, rows.params.numel())
         opts["iteration_callback"] = callback
     jit, fallback = False, ""
     if settings.jit:
@@ -285,6 +305,8 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
         params = parameters(target, reference)
         if built.callback is not None:
             built.callback.iterates.clear()
+        if built.lbx.size > x0.size:  # the margin objective's slack t, from 0
+            x0 = np.append(x0, 0.0)
         start = time.perf_counter()
         sol = built.solver(
             x0=np.clip(x0, built.lbx, built.ubx),
@@ -296,8 +318,10 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
         )
         elapsed = time.perf_counter() - start
         stats = built.solver.stats()
-        iterates = [] if built.callback is None else list(built.callback.iterates[1:])
-        return np.array(sol["x"]).ravel(), stats, elapsed, _one_per_iteration(iterates, stats)
+        nq = robot.nq
+        iterates = [] if built.callback is None else [x[:nq] for x in built.callback.iterates[1:]]
+        x = np.array(sol["x"]).ravel()
+        return x[:nq], stats, elapsed, _one_per_iteration(iterates, stats)
 
     q, stats, call_time, iterates = call(problem.q0, problem.q0, built)
     return_status = stats.get("return_status", "unknown")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hretr_bench import Target, paper, solutions
+from hretr_bench import Target, paper, solutions, solve
 from hretr_bench.cli import main
 from hretr_bench.redundancy import normalised_margins, total_bend, worst_normalised_margin
 from hretr_bench.targets import random_targets
@@ -70,8 +70,6 @@ def test_the_answers_are_converged_distinct_and_ranked(robot, rank):
 def test_the_margin_first_answer_is_at_least_any_single_solves(robot):
     best = solutions(robot, TABLE3, 8, solver="fabrik-plus", tol=1e-6)[0]
     for name in ("fabrik", "fabrik-plus", "dls"):
-        from hretr_bench import solve  # noqa: PLC0415
-
         single = solve(robot, TABLE3, solver=name, tol=1e-6)
         if single.converged:
             assert _by_hand(robot, best.q) >= _by_hand(robot, single.q) - 1e-12
@@ -139,3 +137,35 @@ def test_the_command_line_prints_a_table_or_a_json_list(capsys):
     ]:
         assert main([*argv, *extra]) == 2
         assert says in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- IPOPT's objectives
+
+
+def test_ipopt_objectives_find_more_margin_and_less_bend(robot):
+    _, positions, normals = random_targets(robot, 6, seed=13)
+    for p, n in zip(positions, normals, strict=True):
+        target = Target(p, n)
+        motion = solve(robot, target, solver="ipopt", tol=1e-6)
+        margin = solve(robot, target, solver="ipopt", tol=1e-6, objective="margin")
+        bend = solve(robot, target, solver="ipopt", tol=1e-6, objective="bend")
+        assert motion.converged and margin.converged and bend.converged
+        assert _by_hand(robot, margin.q) >= _by_hand(robot, motion.q) - 1e-9
+        assert total_bend(bend.q)[0] <= total_bend(motion.q)[0] + 1e-9
+    # the paper's own target has an answer with slack at every limit
+    slack = solve(robot, TABLE3, solver="ipopt", tol=1e-6, objective="margin")
+    assert slack.converged and _by_hand(robot, slack.q) > 0.05
+    assert solve(robot, TABLE3, solver="ipopt", tol=1e-6).worst_margin < 1e-6  # on a limit
+
+
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [
+        ({"objective": "speed"}, "objective must be one of"),
+        ({"objective": "margin", "u_joint_rows": "paired"}, "needs u_joint_rows='sides'"),
+        ({"objective": "margin", "constraints": False}, "needs the limits"),
+    ],
+)
+def test_ipopt_objective_options_are_validated(robot, options, says):
+    with pytest.raises(ValueError, match=says):
+        solve(robot, TABLE3, solver="ipopt", **options)
