@@ -118,6 +118,12 @@ EXPERIMENTS: dict[str, Experiment] = {
             timing=True,
         ),
         Experiment(
+            "redundancy",
+            "distinct feasible answers per target, and where each solver's default lands",
+            full={},
+            quick={"n_targets": 2, "starts": 4, "solver_names": ("fabrik", "dls")},
+        ),
+        Experiment(
             "ipopt_options",
             "IPOPT's options measured on the random, near and trajectory sets",
             full={},

@@ -122,6 +122,17 @@ COLUMNS = {
     "setting": "an option setting measured (its name in the report)",
     "lost_converged": "targets the default setting converges on and this one does not",
     "same_as_default": "every solve took the default setting's iterations to its status",
+    "normalised_margin": "the worst of an answer's normalised margins (each limit's margin "
+    "over the half-width of its range: 1 mid-range, 0 on the limit)",
+    "min_normalised_margin": "the smallest worst normalised margin among the answers found",
+    "median_normalised_margin": "the median worst normalised margin",
+    "bend_rad": "total bend, the sum of the modules' central U-joint angles [rad]",
+    "motion_rad": "joint-space distance from the straight configuration [rad]",
+    "n_distinct": "distinct converged answers found (pairwise >= 0.05 rad apart)",
+    "median_n_distinct": "the median of n_distinct",
+    "n_distinct_8": "targets with at least 8 distinct converged answers",
+    "margin_percentile": "share of the distinct answers whose margin is at most this one's",
+    "median_margin_percentile": "the median of margin_percentile",
 }
 _PATTERNS = (re.compile(r"^q\d+$"), re.compile(r"^paper_(?P<column>\w+)$"))
 

@@ -93,6 +93,8 @@ class Solutions(Sequence):
         starts: The starts solved.
         converged: How many of them converged (before the distinct ones were taken).
         min_distance_rad: The least joint-space distance between two answers.
+        time_s: The solver's time over every start [s] (each answer's ``time_s`` is its
+            share, this over the starts).
     """
 
     results: tuple
@@ -103,6 +105,7 @@ class Solutions(Sequence):
     starts: int
     converged: int
     min_distance_rad: float
+    time_s: float = 0.0
 
     def __len__(self) -> int:
         return len(self.results)
@@ -236,6 +239,7 @@ def solutions(
         starts=starts,
         converged=int(ok.size),
         min_distance_rad=min_distance_rad,
+        time_s=float(batch.time_s),
     )
 
 

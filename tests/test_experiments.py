@@ -279,3 +279,21 @@ def test_the_ipopt_default_moves_only_for_a_gain_beyond_the_noise():
     assert ipopt_options.choice(summary(times, same, lost)) == "fast"
     builds = {"default": 0.1, "noop": 0.1, "fast": 5.0, "fastest": 0.1}  # its build counts
     assert ipopt_options.choice(summary(times, same, lost, builds)) == "default"
+
+
+def test_the_redundancy_run_counts_distinct_answers_and_ranks_the_default():
+    from hretr_bench.experiments import redundancy  # noqa: PLC0415
+
+    tables = redundancy.run(n_targets=2, starts=5, solver_names=("fabrik",), leg_frames=("chain",))
+    df = tables["redundancy"]
+    sol, dft = df[df["run"] == "solutions"], df[df["run"] == "default"]
+    assert len(sol) == len(dft) == 3  # Table III and 2 random targets
+    assert ((sol["n_distinct"] >= 0) & (sol["n_distinct"] <= 5)).all()
+    found = sol[sol["n_distinct"] > 0]
+    assert (found["normalised_margin"] >= found["min_normalised_margin"]).all()
+    share = dft["margin_percentile"].dropna()
+    assert ((share >= 0) & (share <= 1)).all()
+    # a default answer at least as good as every one found ranks at the top
+    merged = dft.merge(sol, on=["case", "target_id"], suffixes=("_d", "_s"))
+    top = merged["normalised_margin_d"] >= merged["normalised_margin_s"] - 1e-12
+    assert (merged.loc[top, "margin_percentile_d"].dropna() == 1.0).all()

@@ -1,0 +1,261 @@
+"""Redundancy: how many feasible answers each solver finds, and where its default lands.
+
+For the paper's Table III target and seeded random reachable targets, under both leg-frame
+models, each solver:
+
+- solves once from the straight start (its default answer, ``run = "default"``);
+- solves from ``STARTS`` seeded admissible starts (:func:`hretr_bench.redundancy.solutions`,
+  ``run = "solutions"``): how many distinct feasible answers (pairwise >= 0.05 rad apart)
+  it finds, and their spread of worst normalised margin, total bend and motion;
+- where its default answer ranks among them: ``margin_percentile``, the share of the
+  distinct answers whose worst normalised margin is at most the default's.
+
+IPOPT also runs its other objectives from the straight start (``run = "objective=margin"``
+and ``"objective=bend"``): what they buy over the least-motion answer, and at what time.
+Every answer is judged by the shared FK and ``Robot.check``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hretr_bench import paper
+from hretr_bench.api import solve
+from hretr_bench.experiments.plotting import draw_centre_line, plt, set_equal_3d
+from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.redundancy import solutions, total_bend, worst_normalised_margin
+from hretr_bench.robot import Robot
+from hretr_bench.target import Target
+from hretr_bench.targets import random_targets
+
+TITLE = "Redundancy: distinct feasible answers, and where each solver's default lands"
+SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
+OBJECTIVES = ("margin", "bend")  # IPOPT's, beside its least motion
+STARTS = 32
+TOL_M = 1e-6
+SEED = 23
+LEG_FRAMES = ("chain", "paper")
+
+
+def steps(leg_frames=LEG_FRAMES, solver_names=SOLVERS, **_) -> int:
+    return len(leg_frames) * len(solver_names)
+
+
+def _answer(robot, res) -> dict:
+    q = res.q[None, :]
+    return {
+        "converged": res.converged,
+        "normalised_margin": float(worst_normalised_margin(robot, q)[0]),
+        "bend_rad": float(total_bend(q)[0]),
+        "motion_rad": float(np.linalg.norm(res.q - robot.q_home())),
+        "time_s": res.time_s,
+    }
+
+
+def run(
+    n_targets: int = 200,
+    starts: int = STARTS,
+    solver_names=SOLVERS,
+    leg_frames=LEG_FRAMES,
+    robot: Robot | None = None,
+    progress=None,
+) -> dict:
+    """Every solver's default answer and distinct answers on every target; IPOPT's
+    objectives. One row per (model, target, solver, run) (``redundancy``) and a summary
+    (``redundancy_summary``)."""
+    base = Robot.paper() if robot is None else robot
+    rows = []
+    for model in leg_frames:
+        robot = base.with_leg_frames(model)
+        _, positions, normals = random_targets(robot, n_targets, SEED)
+        cases = [("table3", 0, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL))]
+        cases += [
+            ("random", i, Target(p, n))
+            for i, (p, n) in enumerate(zip(positions, normals, strict=True))
+        ]
+        for name in solver_names:
+            for case, i, target in cases:
+                key = {"leg_frames": model, "case": case, "target_id": i, "solver": name}
+                default = _answer(robot, solve(robot, target, solver=name, tol=TOL_M))
+                found = solutions(
+                    robot, target, starts, solver=name, starts=starts, tol=TOL_M, seed=SEED
+                )
+                margins = np.asarray(found.margins)
+                bends = total_bend(np.array([r.q for r in found])) if len(found) else np.zeros(0)
+                motions = np.array([np.linalg.norm(r.q - robot.q_home()) for r in found])
+                share = np.nan
+                if len(found) and default["converged"]:
+                    share = float(np.mean(margins <= default["normalised_margin"] + 1e-12))
+                rows.append(key | {"run": "default", **default, "margin_percentile": share})
+                rows.append(
+                    key
+                    | {
+                        "run": "solutions",
+                        "converged": len(found) > 0,
+                        "n_distinct": len(found),
+                        "normalised_margin": float(margins.max()) if len(found) else np.nan,
+                        "min_normalised_margin": float(margins.min()) if len(found) else np.nan,
+                        "bend_rad": float(bends.min()) if len(found) else np.nan,
+                        "motion_rad": float(motions.min()) if len(found) else np.nan,
+                        "time_s": found.time_s,
+                    }
+                )
+                if name == "ipopt":
+                    for objective in OBJECTIVES:
+                        res = solve(robot, target, solver=name, tol=TOL_M, objective=objective)
+                        rows.append(key | {"run": f"objective={objective}", **_answer(robot, res)})
+            if progress is not None:
+                progress()
+    df = pd.DataFrame(rows)
+    return {"redundancy": df, "redundancy_summary": summary(df)}
+
+
+def summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per model, case, solver and run: the targets, the converged share, the median
+    worst normalised margin, distinct answers (the ``solutions`` runs), the default's
+    median percentile, and the median time."""
+    out = []
+    for (model, case, solver, run_), g in df.groupby(
+        ["leg_frames", "case", "solver", "run"], sort=False
+    ):
+        row = {
+            "leg_frames": model,
+            "case": case,
+            "solver": solver,
+            "run": run_,
+            "n_targets": len(g),
+            "success_rate": g["converged"].mean(),
+            "median_normalised_margin": g["normalised_margin"].median(),
+            "median_time_s": g["time_s"].median(),
+        }
+        if run_ == "solutions":
+            row["median_n_distinct"] = g["n_distinct"].median()
+            row["n_distinct_8"] = int((g["n_distinct"] >= 8).sum())
+        if run_ == "default":
+            row["median_margin_percentile"] = g["margin_percentile"].median()
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def _m(x: float) -> str:
+    """A normalised margin to 3 decimals, a round-off below zero shown as 0."""
+    return f"{0.0 if abs(x) < 5e-4 else x:.3f}"
+
+
+def report(tables: dict, info: dict) -> str:
+    df, s = tables["redundancy"], tables["redundancy_summary"]
+    n = int(df[df["case"] == "random"]["target_id"].nunique())
+    lines = [markdown_header(TITLE, info)]
+    lines += [
+        f"The paper's Table III target and {n} seeded random reachable targets (seed {SEED}), "
+        f"under each leg-frame model, tolerance {TOL_M * 1e3:g} mm. `solutions`: "
+        f"`hretr_bench.solutions` from {STARTS} seeded admissible starts (the straight "
+        "configuration first), distinct answers pairwise >= 0.05 rad apart. `default`: one "
+        "solve from the straight start; its percentile is the share of the distinct answers "
+        "whose worst normalised margin (each limit's margin over the half-width of its "
+        "range: 1 in the middle, 0 on the limit) is at most its own. Every answer is judged "
+        "by the shared FK and `Robot.check`.",
+        "",
+    ]
+    for model in s["leg_frames"].unique():
+        part = df[df["leg_frames"] == model]
+        lines += [
+            f"## {model} leg frames",
+            "",
+            "| solver | distinct answers, median (>= 8 on) | best margin found, median "
+            "| default: converged / margin, median / percentile | solutions time, median "
+            "| Table III: distinct / best margin / default's margin |",
+            "|---|---|---|---|---|---|",
+        ]
+        for solver in part["solver"].unique():
+            r = part[(part["solver"] == solver) & (part["case"] == "random")]
+            sol, dft = r[r["run"] == "solutions"], r[r["run"] == "default"]
+            t3 = part[(part["solver"] == solver) & (part["case"] == "table3")]
+            t3s = t3[t3["run"] == "solutions"].iloc[0]
+            t3d = t3[t3["run"] == "default"].iloc[0]
+            lines.append(
+                f"| {solver} | {sol['n_distinct'].median():.0f} "
+                f"({int((sol['n_distinct'] >= 8).sum())} of {len(sol)}) "
+                f"| {_m(sol['normalised_margin'].median())} "
+                f"| {100 * dft['converged'].mean():.1f} % / "
+                f"{_m(dft['normalised_margin'].median())} / "
+                f"{dft['margin_percentile'].median():.2f} "
+                f"| {1e3 * sol['time_s'].median():.2f} ms "
+                f"| {int(t3s['n_distinct'])} / {_m(t3s['normalised_margin'])} / "
+                f"{_m(t3d['normalised_margin'])} |"
+            )
+        obj = part[
+            part["run"].str.startswith("objective=")
+            | ((part["run"] == "default") & (part["solver"] == "ipopt"))
+        ]
+        if len(obj):
+            lines += [
+                "",
+                "IPOPT's objectives from the straight start (random targets):",
+                "",
+                "| objective | converged | worst normalised margin, median | total bend "
+                "[rad], median | time, median |",
+                "|---|---|---|---|---|",
+            ]
+            for run_, g in obj[obj["case"] == "random"].groupby("run", sort=False):
+                label = "motion (default)" if run_ == "default" else run_.split("=")[1]
+                lines.append(
+                    f"| {label} | {100 * g['converged'].mean():.1f} % "
+                    f"| {_m(g['normalised_margin'].median())} | {g['bend_rad'].median():.3f} "
+                    f"| {1e3 * g['time_s'].median():.1f} ms |"
+                )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def figures(tables: dict, out_dir: Path) -> list[Path]:
+    """The Table III target's distinct answers (chain frames, the solver that found the
+    most) as centre lines coloured by worst normalised margin, and per solver the default
+    answer's margin against the best one found."""
+    df = tables["redundancy"]
+    robot = Robot.paper()
+    t3 = df[(df["case"] == "table3") & (df["leg_frames"] == "chain") & (df["run"] == "solutions")]
+    best = t3.sort_values("n_distinct", ascending=False).iloc[0]["solver"]
+    target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    found = solutions(robot, target, STARTS, solver=best, starts=STARTS, tol=TOL_M, seed=SEED)
+    fig = plt.figure(figsize=(12, 5.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    cmap = plt.get_cmap("viridis")
+    margins = np.asarray(found.margins)
+    lo, hi = (margins.min(), margins.max()) if len(found) else (0.0, 1.0)
+    points = [robot.points_geometric(np.zeros(robot.nq))]
+    for r, m in zip(found, margins, strict=True):
+        colour = cmap(0.0 if hi <= lo else (m - lo) / (hi - lo))
+        draw_centre_line(ax, robot, r.q, color=colour, alpha=0.85, lw=1.2)
+        points.append(robot.points_geometric(r.q))
+    set_equal_3d(ax, np.vstack(points))
+    ax.set_title(
+        f"Table III target: {len(found)} distinct answers ({best}),\n"
+        f"coloured by worst normalised margin {lo:.3f} (dark) to {hi:.3f} (light)",
+        fontsize=9,
+    )
+    ax2 = fig.add_subplot(1, 2, 2)
+    rnd = df[(df["case"] == "random") & (df["leg_frames"] == "chain")]
+    names = list(dict.fromkeys(rnd["solver"]))
+    for k, name in enumerate(names):
+        d = rnd[(rnd["solver"] == name) & (rnd["run"] == "default")]["normalised_margin"]
+        b = rnd[(rnd["solver"] == name) & (rnd["run"] == "solutions")]["normalised_margin"]
+        ax2.boxplot([d.dropna(), b.dropna()], positions=[3 * k, 3 * k + 1], widths=0.8,
+                    showfliers=False, patch_artist=True,
+                    boxprops={"facecolor": "0.85"}, medianprops={"color": "k"})  # fmt: skip
+    ax2.set_xticks([3 * k + 0.5 for k in range(len(names))], names, rotation=30, fontsize=8)
+    ax2.set_ylabel("worst normalised margin (1: mid-range, 0: on a limit)")
+    ax2.set_title(
+        "Random targets, chain frames: each solver's default answer (left box)\n"
+        f"against the best of its distinct answers from {STARTS} starts (right box)",
+        fontsize=9,
+    )
+    ax2.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    path = out_dir / "redundancy.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
