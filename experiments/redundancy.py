@@ -212,13 +212,15 @@ def report(tables: dict, info: dict) -> str:
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:
-    """The Table III target's distinct answers (chain frames, the solver that found the
-    most) as centre lines coloured by worst normalised margin, and per solver the default
-    answer's margin against the best one found."""
+    """The Table III target's distinct answers (chain frames, from the solver whose best
+    answer there has the largest margin, then the most answers) as centre lines coloured by
+    worst normalised margin, and per solver the default answer's margin against the best
+    one found."""
     df = tables["redundancy"]
     robot = Robot.paper()
     t3 = df[(df["case"] == "table3") & (df["leg_frames"] == "chain") & (df["run"] == "solutions")]
-    best = t3.sort_values("n_distinct", ascending=False).iloc[0]["solver"]
+    order = t3.sort_values(["normalised_margin", "n_distinct"], ascending=False, kind="stable")
+    best = order.iloc[0]["solver"]
     target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
     found = solutions(robot, target, STARTS, solver=best, starts=STARTS, tol=TOL_M, seed=SEED)
     fig = plt.figure(figsize=(12, 5.2))
