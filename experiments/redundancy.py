@@ -236,7 +236,7 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     set_equal_3d(ax, np.vstack(points))
     ax.set_title(
         f"Table III target: {len(found)} distinct answers ({best}),\n"
-        f"coloured by worst normalised margin {lo:.3f} (dark) to {hi:.3f} (light)",
+        f"coloured by worst normalised margin {_m(lo)} (dark) to {_m(hi)} (light)",
         fontsize=9,
     )
     ax2 = fig.add_subplot(1, 2, 2)
