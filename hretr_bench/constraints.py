@@ -12,7 +12,12 @@ from functools import lru_cache
 
 import numpy as np
 
-from hretr_bench.geometry import leg_values_local, leg_values_of_rotation, ry_rx
+from hretr_bench.geometry import (
+    leg_values_local,
+    leg_values_of_rotation,
+    relative_leg_rotations,
+    ry_rx,
+)
 
 LEG_KINDS = ("leg_length", "leg_u", "spherical")
 # Round-off allowance on every limit [rad or m]: Robot.check's default, and the batch judge's.
@@ -54,6 +59,24 @@ def leg_margins(leg_min, leg_max, u_max, s_max, lengths, leg_u, spherical) -> di
         "leg_u": np.asarray(u_max)[..., None, None] - np.abs(leg_u),
         "spherical": np.asarray(s_max)[..., None] - spherical,
     }
+
+
+def leg_values_many(robot, Q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every leg's length [m], U-joint angles and spherical-joint angle [rad] of N
+    configurations Q (N, 2n) in the robot's leg-frame model, as (N, n, 3), (N, n, 3, 2)
+    and (N, n, 3): :func:`~hretr_bench.geometry.leg_values_of_rotation`, vectorised."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    N, n = Q.shape[0], robot.n_modules
+    mods = robot.modules
+    R = relative_leg_rotations(Q, robot.twists_rad, robot.leg_frames)
+    lengths, leg_u, spherical = leg_values_of_rotation(
+        np.tile([m.link_length_m for m in mods], N),
+        np.tile([m.r_base_m for m in mods], N),
+        np.tile([m.r_moving_m for m in mods], N),
+        np.tile([m.gamma0_rad for m in mods], N),
+        R.reshape(N * n, 3, 3),
+    )
+    return lengths.reshape(N, n, 3), leg_u.reshape(N, n, 3, 2), spherical.reshape(N, n, 3)
 
 
 @dataclass(frozen=True)

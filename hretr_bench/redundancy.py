@@ -25,8 +25,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hretr_bench import geometry as geo
 from hretr_bench.api import solve_batch
+from hretr_bench.constraints import leg_values_many
 from hretr_bench.problem import DEFAULT_MAX_ITER, DEFAULT_TOL_M, Problem
 from hretr_bench.restarts import restart_starts
 from hretr_bench.result import SolverOutput, Status, judge
@@ -44,27 +44,18 @@ def normalised_margins(robot, Q) -> np.ndarray:
     |phi|) / u_max and the spherical joints' (s_max - s) / s_max, in the robot's leg-frame
     model. 1 at the middle of a range, 0 on its limit, negative past it."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    N, n = Q.shape[0], robot.n_modules
-    mods = robot.modules
-    R = geo.relative_leg_rotations(Q, robot.twists_rad, robot.leg_frames)
-    lengths, leg_u, spherical = geo.leg_values_of_rotation(
-        np.tile([m.link_length_m for m in mods], N),
-        np.tile([m.r_base_m for m in mods], N),
-        np.tile([m.r_moving_m for m in mods], N),
-        np.tile([m.gamma0_rad for m in mods], N),
-        R.reshape(N * n, 3, 3),
-    )
+    N, mods = Q.shape[0], robot.modules
+    lengths, leg_u, spherical = leg_values_many(robot, Q)
     theta_max = np.array([m.theta_max_rad for m in mods])
     lo = np.array([m.leg_min_m for m in mods])[:, None]
     hi = np.array([m.leg_max_m for m in mods])[:, None]
     u_max = np.array([m.leg_u_max_rad for m in mods])[:, None, None]
     s_max = np.array([m.spherical_max_rad for m in mods])[:, None]
     theta = np.arccos(np.clip(np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]), -1.0, 1.0))
-    lengths = lengths.reshape(N, n, 3)
     central = (theta_max - theta) / theta_max
     stroke = np.minimum(lengths - lo, hi - lengths) / ((hi - lo) / 2.0)
-    u = (u_max - np.abs(leg_u.reshape(N, n, 3, 2))) / u_max
-    sph = (s_max - spherical.reshape(N, n, 3)) / s_max
+    u = (u_max - np.abs(leg_u)) / u_max
+    sph = (s_max - spherical) / s_max
     return np.hstack([central, stroke.reshape(N, -1), u.reshape(N, -1), sph.reshape(N, -1)])
 
 

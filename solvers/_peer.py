@@ -27,9 +27,10 @@ import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import leg_margins
+from hretr_bench.constraints import leg_margins, leg_values_many
 from hretr_bench.problem import Problem
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
+from hretr_bench.validation import as_natural
 
 END_FRAME = "end"  # the URDF's last link, at P_n with the end normal as its z axis
 BASE_FRAME = "base"
@@ -74,6 +75,13 @@ def aim(problem: Problem) -> np.ndarray:
 errors = target_errors  # tip error [m] and normal error [rad] of q, by the shared FK
 
 
+def check_box_restarts(settings) -> None:
+    """Validate a peer's frozen settings' ``box_restarts`` and ``box_seed`` (integers >= 0),
+    in place, in its ``__post_init__``."""
+    object.__setattr__(settings, "box_restarts", as_natural("box_restarts", settings.box_restarts))
+    object.__setattr__(settings, "box_seed", as_natural("box_seed", settings.box_seed))
+
+
 def starts(problem: Problem, restarts: int, seed: int):
     """The problem's start, then ``restarts`` seeded draws uniform in the joint box."""
     yield problem.q0
@@ -89,16 +97,11 @@ def mechanism_margins(robot, Q) -> np.ndarray:
     strokes, leg U joints and spherical joints as :meth:`Robot.check` measures them, in the
     robot's leg-frame model. What a peer that accepts general constraints can be given."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    N, n = Q.shape[0], robot.n_modules
-    R = geo.relative_leg_rotations(Q, robot.twists_rad, robot.leg_frames)
-    mods = robot.modules
-    lengths, leg_u, spherical = geo.leg_values_of_rotation(
-        np.tile([m.link_length_m for m in mods], N),
-        np.tile([m.r_base_m for m in mods], N),
-        np.tile([m.r_moving_m for m in mods], N),
-        np.tile([m.gamma0_rad for m in mods], N),
-        R.reshape(N * n, 3, 3),
-    )
+    N, mods = Q.shape[0], robot.modules
+    lengths, leg_u, spherical = leg_values_many(robot, Q)
+    lengths = lengths.reshape(N * robot.n_modules, 3)
+    leg_u = leg_u.reshape(N * robot.n_modules, 3, 2)
+    spherical = spherical.reshape(N * robot.n_modules, 3)
     legs = leg_margins(
         np.tile([m.leg_min_m for m in mods], N),
         np.tile([m.leg_max_m for m in mods], N),

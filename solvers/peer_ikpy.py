@@ -19,7 +19,6 @@ from ikpy.chain import Chain
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_natural
 
 
 @dataclass(frozen=True)
@@ -37,9 +36,7 @@ class IkpySettings:
     box_seed: int = 0
 
     def __post_init__(self) -> None:
-        restarts = as_natural("box_restarts", self.box_restarts)
-        object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
+        _peer.check_box_restarts(self)
 
 
 def _chain(robot) -> Chain:

@@ -30,7 +30,7 @@ from pink.tasks import FrameTask
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, within_tolerance
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import InputError, as_flag, as_natural, as_positive
+from hretr_bench.validation import InputError, as_flag, as_positive
 
 INSTALL = 'pip install "hretr-bench[pink]"'
 
@@ -70,9 +70,7 @@ class PinkSettings:
         damping = self.lm_damping
         if isinstance(damping, bool) or not isinstance(damping, (int, float)) or damping < 0:
             raise InputError(f"lm_damping must be a number >= 0, got {damping!r}")
-        restarts = as_natural("box_restarts", self.box_restarts)
-        object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
+        _peer.check_box_restarts(self)
         object.__setattr__(
             self, "mechanism_limits", as_flag("mechanism_limits", self.mechanism_limits)
         )

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import atexit
 import json
+import math
 import os
 import select
 import subprocess
@@ -35,7 +36,6 @@ import numpy as np
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import PeerRunnerError, _peer
-from hretr_bench.validation import as_natural
 
 PYTHON_VARIABLE = "HRETR_PLACO_PYTHON"
 RUNNER = Path(__file__).with_name("placo_runner.py")
@@ -146,10 +146,10 @@ def _read_line(process, timeout_s: float) -> str | None:
     return process.stdout.readline() or None
 
 
-def _answer_q(exe: str, answer: dict, nq: int) -> tuple[np.ndarray, list[float]]:
+def _answer_q(exe: str, answer: dict, nq: int) -> tuple[np.ndarray, np.ndarray]:
     try:
         q = np.asarray(answer["q"], dtype=float)
-        errors = [float(e) for e in answer["errors"]]
+        tips = np.asarray(answer["tips"], dtype=float).reshape(-1, 3)
         float(answer["time_s"])
     except (KeyError, TypeError, ValueError):
         raise PeerRunnerError(
@@ -157,7 +157,7 @@ def _answer_q(exe: str, answer: dict, nq: int) -> tuple[np.ndarray, list[float]]
         ) from None
     if q.shape != (nq,):
         raise PeerRunnerError(f"placo runner ({exe}) answered {q.size} joint angles, not {nq}")
-    return q, errors
+    return q, tips
 
 
 @dataclass(frozen=True)
@@ -175,9 +175,7 @@ class PlacoSettings:
     box_seed: int = 0
 
     def __post_init__(self) -> None:
-        restarts = as_natural("box_restarts", self.box_restarts)
-        object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
+        _peer.check_box_restarts(self)
 
 
 def placo_solve_problem(problem: Problem, **options) -> SolverOutput:
@@ -199,8 +197,10 @@ def placo_solve_problem(problem: Problem, **options) -> SolverOutput:
                 "max_iter": int(problem.max_iter),
             }
         )
-        q, errors = _answer_q(exe, answer, robot.nq)
+        q, tips = _answer_q(exe, answer, robot.nq)
         library_time.append(float(answer["time_s"]))
+        goal = np.asarray(target.position, dtype=float)  # the real target, not the aim
+        errors = [math.hypot(*(tip - goal)) for tip in tips]
         return q, errors or [_peer.errors(problem, q)[0]], bool(answer.get("ok", True))
 
     info = {"peer": "placo", "placo_version": runner.version}

@@ -71,9 +71,7 @@ class PybulletSettings:
             object.__setattr__(self, "residual_threshold", threshold)
         object.__setattr__(self, "respins", as_natural("respins", self.respins))
         object.__setattr__(self, "null_space", as_flag("null_space", self.null_space))
-        restarts = as_natural("box_restarts", self.box_restarts)
-        object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
+        _peer.check_box_restarts(self)
 
 
 class _Client:

@@ -20,7 +20,7 @@ from trac_ik import TracIK
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
-from hretr_bench.validation import as_choice, as_natural, as_positive
+from hretr_bench.validation import as_choice, as_positive
 
 SOLVE_TYPES = ("Speed", "Distance", "Manip1", "Manip2")
 
@@ -46,9 +46,7 @@ class TracIkSettings:
     def __post_init__(self) -> None:
         object.__setattr__(self, "timeout_s", as_positive("timeout_s", self.timeout_s))
         as_choice("solve_type", self.solve_type, SOLVE_TYPES)
-        restarts = as_natural("box_restarts", self.box_restarts)
-        object.__setattr__(self, "box_restarts", restarts)
-        object.__setattr__(self, "box_seed", as_natural("box_seed", self.box_seed))
+        _peer.check_box_restarts(self)
 
 
 def _solver(robot, settings: TracIkSettings, epsilon: float) -> TracIK:

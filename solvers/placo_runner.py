@@ -12,8 +12,8 @@ The protocol is one JSON object a line. ``python placo_runner.py --probe`` print
 path, "joints": [names in q's order], "frame": end frame}``, answered with ``{"ready":
 true, "placo": version}``; then each line is a target, ``{"q0": [...], "position": [x, y,
 z], "normal": [x, y, z] or null, "tol": m, "normal_tol": rad, "max_iter": n}``, answered
-with ``{"q": [...], "iterations": k, "errors": [tip error after each step], "ok": bool,
-"time_s": s}`` (``time_s``: the solve in this process, without the pipe). A request that
+with ``{"q": [...], "iterations": k, "tips": [tip position after each step], "ok":
+bool, "time_s": s}`` (``time_s``: the solve in this process, without the pipe). A request that
 fails is answered ``{"error": message}``; end of input ends the runner.
 
 The solve is placo's own loop, as its documentation drives it: a fixed base, the URDF's
@@ -105,7 +105,7 @@ class _Solver:
             self.axis_weight = weight
         if normal is not None:
             self.axis.targetAxis_world = np.asarray(normal, dtype=float)
-        errors, ok, q = [], True, self.q()
+        tips, ok, q = [], True, self.q()
         for _ in range(int(request["max_iter"])):
             self.robot.update_kinematics()
             if not self._step(normal):
@@ -113,8 +113,8 @@ class _Solver:
                 break
             self.robot.update_kinematics()
             T = self.robot.get_T_world_frame(self.frame).tolist()
-            tip = math.dist((T[0][3], T[1][3], T[2][3]), target_list)
-            errors.append(tip)
+            tips.append((T[0][3], T[1][3], T[2][3]))
+            tip = math.dist(tips[-1], target_list)
             angle = 0.0
             if normal is not None:  # atan2(|z x n|, z . n), accurate for small angles
                 z, (n0, n1, n2) = (T[0][2], T[1][2], T[2][2]), normal
@@ -122,15 +122,15 @@ class _Solver:
                 angle = math.atan2(math.hypot(*c), z[0] * n0 + z[1] * n1 + z[2] * n2)
             if tip <= tol and angle <= normal_tol:
                 break
-            if len(errors) % STALL_EVERY == 0:  # the joints' motion, checked now and then
+            if len(tips) % STALL_EVERY == 0:  # the joints' motion, checked now and then
                 previous, q = q, self.q()
                 if float(np.max(np.abs(q - previous))) < 1e-12 * STALL_EVERY:
                     break
         q = self.q()
         return {
             "q": q.tolist(),
-            "iterations": len(errors),
-            "errors": errors,
+            "iterations": len(tips),
+            "tips": tips,
             "ok": ok,
             "time_s": time.perf_counter() - start,
         }

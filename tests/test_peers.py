@@ -244,7 +244,7 @@ def test_a_python_without_placo_is_named_in_one_line(placo_python, robot):
     [
         ("not json at all", "answered what is not its JSON: 'not json at all'"),
         ('{"q": [0.1, 0.2]}', "answered a malformed record"),
-        ('{"q": [0.1, 0.2], "errors": [], "time_s": 0.001}', "answered 2 joint angles, not 12"),
+        ('{"q": [0.1, 0.2], "tips": [], "time_s": 0.001}', "answered 2 joint angles, not 12"),
         ('{"error": "the QP broke"}', "the QP broke"),
     ],
 )
