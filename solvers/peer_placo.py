@@ -120,12 +120,22 @@ class _Runner:
                 self.process.stdin.write(json.dumps(request) + "\n")
                 self.process.stdin.flush()
             except OSError as exc:
-                raise PeerRunnerError(f"placo runner ({self.exe}) stopped reading: {exc}") from None
+                exited = self.process.wait(timeout=TIMEOUT_S)  # a closed pipe: it has gone
+                raise PeerRunnerError(
+                    f"placo runner ({self.exe}) has exited (status {exited}): {exc}"
+                ) from None
             line = _read_line(self.process, TIMEOUT_S)
-        if line is None:
+        if line is None:  # silent for the whole timeout
             self.close()
             raise PeerRunnerError(f"placo runner ({self.exe}) gave no answer in {TIMEOUT_S:g} s")
-        answer = _parse(self.exe, line)
+        if not line:  # end of its output: it has gone
+            exited = self.process.wait(timeout=TIMEOUT_S)
+            raise PeerRunnerError(f"placo runner ({self.exe}) has exited (status {exited})")
+        try:
+            answer = _parse(self.exe, line)
+        except PeerRunnerError:
+            self.close()  # out of step with its protocol: not asked again
+            raise
         if "error" in answer:
             raise PeerRunnerError(f"placo runner ({self.exe}): {answer['error']}")
         return answer
@@ -137,13 +147,14 @@ class _Runner:
 
 
 def _read_line(process, timeout_s: float) -> str | None:
-    """The runner's next line, or None if it sends none within the timeout (or exits)."""
+    """The runner's next line, "" at the end of its output (it has exited), or None if it
+    sends nothing within the timeout."""
     if sys.platform == "win32":  # no select on pipes: a blocking read
-        return process.stdout.readline() or None
+        return process.stdout.readline()
     ready, _, _ = select.select([process.stdout], [], [], timeout_s)
     if not ready:
         return None
-    return process.stdout.readline() or None
+    return process.stdout.readline()
 
 
 def _answer_q(exe: str, answer: dict, nq: int) -> tuple[np.ndarray, np.ndarray]:

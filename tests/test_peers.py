@@ -256,6 +256,8 @@ def test_a_malformed_answer_is_named_in_one_line(placo_python, tmp_path, robot, 
         solve(fresh, TABLE3, solver="placo")
     assert says in str(caught.value) and str(fake) in str(caught.value)
     assert "\n" not in str(caught.value)
+    with pytest.raises(PeerRunnerError, match="has exited"):  # and it is not asked again
+        solve(fresh, TABLE3, solver="placo")
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="a shell script as the interpreter")
