@@ -42,6 +42,19 @@ from hretr_bench.solvers.limits import project_modules
 from hretr_bench.validation import as_count, as_positive
 
 
+def check_damped_step(settings) -> None:
+    """Validate, in place, the damped step's settings that ``dls`` and ``dls-qp`` share
+    (``damping``, ``damping_bias``, ``max_step_rad`` > 0, ``normal_weight_m`` > 0 or None,
+    ``stall_iterations`` >= 1) in a frozen settings' ``__post_init__``."""
+    for name in ("damping", "damping_bias", "max_step_rad"):
+        object.__setattr__(settings, name, as_positive(name, getattr(settings, name)))
+    if settings.normal_weight_m is not None:
+        weight = as_positive("normal_weight_m", settings.normal_weight_m)
+        object.__setattr__(settings, "normal_weight_m", weight)
+    stall = as_count("stall_iterations", settings.stall_iterations)
+    object.__setattr__(settings, "stall_iterations", stall)
+
+
 @dataclass(frozen=True)
 class DlsSettings:
     """Settings of the damped-least-squares baseline.
@@ -65,13 +78,9 @@ class DlsSettings:
     projection_rounds: int = 6
 
     def __post_init__(self) -> None:
-        for name in ("damping", "damping_bias", "max_step_rad"):
-            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
-        if self.normal_weight_m is not None:
-            weight = as_positive("normal_weight_m", self.normal_weight_m)
-            object.__setattr__(self, "normal_weight_m", weight)
-        for name in ("stall_iterations", "projection_rounds"):
-            object.__setattr__(self, name, as_count(name, getattr(self, name)))
+        check_damped_step(self)
+        rounds = as_count("projection_rounds", self.projection_rounds)
+        object.__setattr__(self, "projection_rounds", rounds)
 
     @classmethod
     def from_options(cls, **options) -> DlsSettings:

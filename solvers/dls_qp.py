@@ -42,7 +42,8 @@ from numba import njit
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
-from hretr_bench.validation import as_choice, as_count, as_in_range, as_positive
+from hretr_bench.solvers.dls import check_damped_step
+from hretr_bench.validation import as_choice, as_in_range
 
 QP_SOLVERS = ("daqp", "casadi-daqp")  # DlsQpSettings.qp_solver
 _INF = 1e30  # DAQP's infinity
@@ -85,14 +86,8 @@ class DlsQpSettings:
     qp_solver: str = "daqp"
 
     def __post_init__(self) -> None:
-        for name in ("damping", "damping_bias", "max_step_rad"):
-            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
-        if self.normal_weight_m is not None:
-            weight = as_positive("normal_weight_m", self.normal_weight_m)
-            object.__setattr__(self, "normal_weight_m", weight)
+        check_damped_step(self)
         object.__setattr__(self, "limit_gain", as_in_range("limit_gain", self.limit_gain, 0, 1))
-        stall = as_count("stall_iterations", self.stall_iterations)
-        object.__setattr__(self, "stall_iterations", stall)
         as_choice("qp_solver", self.qp_solver, QP_SOLVERS)
 
     @classmethod
