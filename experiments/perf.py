@@ -3,7 +3,8 @@
 Measures, on this machine: the Table III solve at 0.1 mm (the paper's 0.145 s), the
 random-target set per solver (median and p95 per ``solve`` call, and the solver call alone
 without the framework's judging), IPOPT's one-off build, batch throughput of the compiled
-FABRIK, and trajectory 1 as a whole (the paper's Table IV). Written to ``perf.csv`` and
+FABRIK, trajectory 1 as a whole (the paper's Table IV), the margin polish and
+``solutions()`` (k answers from many starts, per target). Written to ``perf.csv`` and
 ``perf.md``; numbers go here, never into tests.
 """
 
@@ -18,6 +19,7 @@ import pandas as pd
 
 from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
+from hretr_bench.redundancy import solutions
 from hretr_bench.experiments.compare import TIMING_OPTIONS
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem, available_cores
@@ -40,7 +42,13 @@ RUNS = (
     ("dls-qp", "dls-qp", {}),
     ("sqp", "sqp", {}),
     ("fabrik-plus", "fabrik-plus", {}),
+    # the margin polish: null-space steps after convergence (hretr_bench.solvers._polish)
+    ("fabrik-polish", "fabrik", {"polish": "margin"}),
+    ("fabrik-plus-polish", "fabrik-plus", {"polish": "margin"}),
 )
+# solutions(): k distinct answers from a number of seeded starts, per target
+SOLUTIONS_K, SOLUTIONS_STARTS = 8, 32
+SOLUTIONS_RUNS = ("fabrik", "fabrik-plus")
 
 
 def _times(fn, repeats: int) -> np.ndarray:
@@ -157,6 +165,23 @@ def run(
                 time_per_iteration_s=float(np.median(np.array(times) / np.maximum(its, 1))),
             )
 
+    solutions_case = f"solutions(), k = {SOLUTIONS_K} from {SOLUTIONS_STARTS} starts"
+    for name in SOLUTIONS_RUNS:  # many answers to each target (hretr_bench.solutions)
+
+        def many(t, name=name):
+            return solutions(
+                robot, t, SOLUTIONS_K, solver=name, starts=SOLUTIONS_STARTS, tol=tol_m
+            )
+
+        many(targets[0])  # warm-up
+        times, complete = [], 0
+        for t in targets:
+            start = time.perf_counter()
+            found = many(t)
+            times.append(time.perf_counter() - start)
+            complete += found.complete
+        add(solutions_case, name, np.array(times), success_rate=complete / len(targets))
+
     for name in solvers.peers():  # the outside libraries installed here, same targets
         solver_of[name] = name
         solve(robot, targets[0], solver=name, tol=tol_m)
@@ -224,7 +249,7 @@ def run(
             _times(path, trajectory_repeats),
             total_iterations=its,
         )
-        if name == "fabrik":
+        if label == "fabrik":
             b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
             kernel_times = [
                 solve_batch(robot, tp, tn, tol=tol_m, chain=True).time_s for _ in range(50)
@@ -255,6 +280,14 @@ TARGETS = {
     ("random targets solve(), warm start", "ipopt"): (3e-3, "<= 3 ms per solve"),
     ("random targets solve()", "dls"): (0.25e-3, "<= 0.25 ms per solve"),
     ("command line: hretr-bench solve, a process", "fabrik"): (0.5, "<= 0.5 s"),
+    (f"solutions(), k = {SOLUTIONS_K} from {SOLUTIONS_STARTS} starts", "fabrik"): (
+        2e-3,
+        "<= 2 ms a target",
+    ),
+}
+# Goals relative to FABRIK's median in the same case: (case, run) -> (ratio at most, stated).
+RATIO_TARGETS = {
+    ("random targets solve()", "fabrik-polish"): (3.0, "<= 3x FABRIK's median"),
 }
 BATCH_GOAL_PER_S = 200_000  # judged targets/s on every core
 EFFICIENCY_GOAL = 0.8
@@ -271,7 +304,12 @@ def report(tables: dict, info: dict) -> str:
         "solver part, on one worker and on every core. `fabrik` is the compiled "
         "kernel, `fabrik-reference` the plain implementation it is tested against. Random "
         "targets start straight, or with `warm start` from a seeded start near the answer "
-        "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. The "
+        "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. "
+        "`fabrik-polish` and `fabrik-plus-polish` run with `polish=\"margin\"` (null-space "
+        "steps that raise the smallest normalised margin after convergence). The "
+        "`solutions()` rows are the time per target of `solutions(robot, target, 8, "
+        "solver=..., starts=32)`, and their success the share of targets with 8 distinct "
+        "answers. The "
         "paper's Table III time at 0.1 mm is 0.145 s and its trajectory 1 87.0 s (MATLAB, "
         "i7-7700). Regenerate with `hretr-bench run perf`.",
         "",
@@ -283,6 +321,9 @@ def report(tables: dict, info: dict) -> str:
         if (r["case"], r["run"]) in TARGETS:
             goal, text = TARGETS[(r["case"], r["run"])]
             note = f"goal {text}: {'met' if r['median_time_s'] <= goal else 'not met'}"
+        if (r["case"], r["run"]) in RATIO_TARGETS:
+            goal, text = RATIO_TARGETS[(r["case"], r["run"])]
+            note = f"goal {text}: {'met' if r['ratio_to_fabrik'] <= goal else 'not met'}"
         if not pd.isna(r.get("time_per_iteration_s", np.nan)) and pd.isna(
             r.get("throughput_per_s", np.nan)
         ):
@@ -317,7 +358,9 @@ def _ratios(df: pd.DataFrame) -> list[str]:
     lines = ["## Ratios, this run", ""]
     case = "random targets solve()"
     fabrik = _median(df, case, "fabrik")
-    for other in ("ipopt", "dls", "fabrik-plus"):
+    for other in ("ipopt", "dls", "fabrik-plus", "fabrik-polish", "fabrik-plus-polish"):
+        if not ((df["case"] == case) & (df["run"] == other)).any():
+            continue
         lines.append(
             f"- {case}: {other} takes {_median(df, case, other) / fabrik:.1f} times FABRIK's "
             "median."

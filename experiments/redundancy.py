@@ -12,7 +12,10 @@ models, each solver:
 
 IPOPT also runs its other objectives from the straight start (``run = "objective=margin"``
 and ``"objective=bend"``): what they buy over the least-motion answer, and at what time.
-Every answer is judged by the shared FK and ``Robot.check``.
+FABRIK and fabrik-plus run with their margin polish (``polish="margin"``): once from the
+straight start (``run = "polish=margin"``, beside the default it polishes) and from the
+starts (``run = "solutions, polish=margin"``). Every answer is judged by the shared FK and
+``Robot.check``.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ from hretr_bench.targets import random_targets
 TITLE = "Redundancy: distinct feasible answers, and where each solver's default lands"
 SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 OBJECTIVES = ("margin", "bend")  # IPOPT's, beside its least motion
+POLISHED = ("fabrik", "fabrik-plus")  # the solvers with polish="margin"
+POLISH_GOAL_SHARE, POLISH_GOAL_RATIO = 0.95, 3.0  # margin >= the default's; time
 STARTS = 32
 TOL_M = 1e-6
 SEED = 23
@@ -52,6 +57,24 @@ def _answer(robot, res) -> dict:
         "bend_rad": float(total_bend(q)[0]),
         "motion_rad": float(np.linalg.norm(res.q - robot.q_home())),
         "time_s": res.time_s,
+    }
+
+
+def _found(robot, run_: str, found) -> dict:
+    """A row for the distinct answers of one :func:`solutions` call: how many, and the
+    spread of their worst normalised margin, total bend and motion."""
+    margins = np.asarray(found.margins)
+    bends = total_bend(np.array([r.q for r in found])) if len(found) else np.zeros(0)
+    motions = np.array([np.linalg.norm(r.q - robot.q_home()) for r in found])
+    return {
+        "run": run_,
+        "converged": len(found) > 0,
+        "n_distinct": len(found),
+        "normalised_margin": float(margins.max()) if len(found) else np.nan,
+        "min_normalised_margin": float(margins.min()) if len(found) else np.nan,
+        "bend_rad": float(bends.min()) if len(found) else np.nan,
+        "motion_rad": float(motions.min()) if len(found) else np.nan,
+        "time_s": found.time_s,
     }
 
 
@@ -83,26 +106,24 @@ def run(
                 found = solutions(
                     robot, target, starts, solver=name, starts=starts, tol=TOL_M, seed=SEED
                 )
-                margins = np.asarray(found.margins)
-                bends = total_bend(np.array([r.q for r in found])) if len(found) else np.zeros(0)
-                motions = np.array([np.linalg.norm(r.q - robot.q_home()) for r in found])
                 share = np.nan
                 if len(found) and default["converged"]:
+                    margins = np.asarray(found.margins)
                     share = float(np.mean(margins <= default["normalised_margin"] + 1e-12))
                 rows.append(key | {"run": "default", **default, "margin_percentile": share})
-                rows.append(
-                    key
-                    | {
-                        "run": "solutions",
-                        "converged": len(found) > 0,
-                        "n_distinct": len(found),
-                        "normalised_margin": float(margins.max()) if len(found) else np.nan,
-                        "min_normalised_margin": float(margins.min()) if len(found) else np.nan,
-                        "bend_rad": float(bends.min()) if len(found) else np.nan,
-                        "motion_rad": float(motions.min()) if len(found) else np.nan,
-                        "time_s": found.time_s,
-                    }
-                )
+                rows.append(key | _found(robot, "solutions", found))
+                if name in POLISHED:
+                    res = solve(robot, target, solver=name, tol=TOL_M, polish="margin")
+                    rows.append(
+                        key
+                        | {"run": "polish=margin", **_answer(robot, res)}
+                        | {"polish_iterations": res.info.get("polish_iterations", 0)}
+                    )
+                    found = solutions(
+                        robot, target, starts, solver=name, starts=starts, tol=TOL_M,
+                        seed=SEED, polish="margin",
+                    )  # fmt: skip
+                    rows.append(key | _found(robot, "solutions, polish=margin", found))
                 if name == "ipopt":
                     for objective in OBJECTIVES:
                         res = solve(robot, target, solver=name, tol=TOL_M, objective=objective)
@@ -131,7 +152,7 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
             "median_normalised_margin": g["normalised_margin"].median(),
             "median_time_s": g["time_s"].median(),
         }
-        if run_ == "solutions":
+        if run_.startswith("solutions"):
             row["median_n_distinct"] = g["n_distinct"].median()
             row["n_distinct_8"] = int((g["n_distinct"] >= 8).sum())
         if run_ == "default":
@@ -207,8 +228,48 @@ def report(tables: dict, info: dict) -> str:
                     f"| {_m(g['normalised_margin'].median())} | {g['bend_rad'].median():.3f} "
                     f"| {1e3 * g['time_s'].median():.1f} ms |"
                 )
+        lines += _polish_lines(part)
         lines.append("")
     return "\n".join(lines)
+
+
+def _polish_lines(part: pd.DataFrame) -> list[str]:
+    """What the margin polish buys over each solver's default answer, and at what time."""
+    if not (part["run"] == "polish=margin").any():
+        return []
+    lines = [
+        "",
+        'The margin polish (`polish="margin"`) from the straight start (random targets; '
+        f"goals: a worst margin >= the default's, converged, on >= {POLISH_GOAL_SHARE:.0%} "
+        f"of the targets, at <= {POLISH_GOAL_RATIO:g}x the default's median time):",
+        "",
+        "| solver | converged | margin >= default's, converged | worst normalised margin, "
+        "median: default / polished | time, median: default / polished (ratio) | polish "
+        "tries, median | Table III: default / polished / best of the polished solutions |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for solver in part["solver"].unique():
+        r = part[(part["solver"] == solver) & (part["case"] == "random")]
+        pol = r[r["run"] == "polish=margin"].set_index("target_id")
+        if not len(pol):
+            continue
+        dft = r[r["run"] == "default"].set_index("target_id").loc[pol.index]
+        kept = pol["converged"] & (pol["normalised_margin"] >= dft["normalised_margin"] - 1e-12)
+        share = float(kept.mean())
+        t_d, t_p = dft["time_s"].median(), pol["time_s"].median()
+        t3 = part[(part["solver"] == solver) & (part["case"] == "table3")].set_index("run")
+        lines.append(
+            f"| {solver} | {100 * pol['converged'].mean():.1f} % "
+            f"| {100 * share:.1f} % ({'met' if share >= POLISH_GOAL_SHARE else 'not met'}) "
+            f"| {_m(dft['normalised_margin'].median())} / {_m(pol['normalised_margin'].median())} "
+            f"| {1e6 * t_d:.0f} / {1e6 * t_p:.0f} us ({t_p / t_d:.2f}x: "
+            f"{'met' if t_p / t_d <= POLISH_GOAL_RATIO else 'not met'}) "
+            f"| {pol['polish_iterations'].median():.0f} "
+            f"| {_m(t3.loc['default', 'normalised_margin'])} / "
+            f"{_m(t3.loc['polish=margin', 'normalised_margin'])} / "
+            f"{_m(t3.loc['solutions, polish=margin', 'normalised_margin'])} |"
+        )
+    return lines
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:

@@ -60,8 +60,15 @@ def normalised_margins(robot, Q) -> np.ndarray:
 
 
 def worst_normalised_margin(robot, Q) -> np.ndarray:
-    """The smallest of :func:`normalised_margins` of each configuration, (N,)."""
-    return normalised_margins(robot, Q).min(axis=1)
+    """The smallest of :func:`normalised_margins` of each configuration, (N,), compiled
+    (:func:`hretr_bench.margins.worst_normalised_many`, tested equal to this module's NumPy
+    :func:`normalised_margins`)."""
+    from hretr_bench import margins  # noqa: PLC0415 - numba, on first use
+
+    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+    worst = np.empty(Q.shape[0])
+    margins.worst_normalised_many(Q, robot.twist_rotations, robot.params, worst)
+    return worst
 
 
 def total_bend(Q) -> np.ndarray:
@@ -134,11 +141,12 @@ def _score(rank: str, Q, q_ref, margins) -> np.ndarray:
 def _distinct(order, Q, k: int, min_distance_rad: float) -> list[int]:
     """Greedily, in ``order``, the answers at least ``min_distance_rad`` from every one kept
     before them, ``k`` at most."""
+    far = np.linalg.norm(Q[:, None, :] - Q[None, :, :], axis=2) >= min_distance_rad
     chosen: list[int] = []
     for j in order:
         if len(chosen) == k:
             break
-        if not chosen or np.min(np.linalg.norm(Q[chosen] - Q[j], axis=1)) >= min_distance_rad:
+        if far[j, chosen].all():
             chosen.append(int(j))
     return chosen
 
@@ -176,7 +184,8 @@ def solutions(
             configuration if None), then ``starts - 1`` seeded admissible draws, module by
             module, as the restart policy draws them.
         max_iter: Iteration cap of each solve.
-        **options: The solver's settings.
+        **options: The solver's settings; with ``rank="margin"``, ``polish="margin"``
+            (fabrik, fabrik-plus) moves each converged answer off its limits first.
 
     Returns:
         :class:`Solutions`: fewer than ``k`` where fewer distinct converged answers were

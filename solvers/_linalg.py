@@ -53,21 +53,28 @@ def damped_normal_solve(J, e, lam, A, dq):
     then L^-1 J^T e, then the answer. Returns False, with ``dq`` undefined, if a pivot is
     not positive (lam too small for round-off, or not finite values).
     """
-    n = J.shape[1]
     damped_normal_equations(J, e, lam, A, dq)  # A = J^T J + lam I, dq = J^T e
     if not cholesky(A, A):  # A = L L^T, in place, column by column
         return False
-    for i in range(n):  # L y = J^T e
-        s = dq[i]
-        for k in range(i):
-            s -= A[i, k] * dq[k]
-        dq[i] = s / A[i, i]
-    for i in range(n - 1, -1, -1):  # L^T dq = y
-        s = dq[i]
-        for k in range(i + 1, n):
-            s -= A[k, i] * dq[k]
-        dq[i] = s / A[i, i]
+    cholesky_substitute(A, dq)
     return True
+
+
+@njit(cache=True, inline="always")
+def cholesky_substitute(L, x):
+    """x <- (L L^T)^-1 x, in place, for the Cholesky factor in ``L``'s lower triangle: the
+    forward substitution L y = x, then the backward L^T x = y."""
+    n = x.shape[0]
+    for i in range(n):  # L y = x
+        s = x[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
 
 
 @njit(cache=True)

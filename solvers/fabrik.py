@@ -25,7 +25,7 @@ pass applies which rule; :data:`VARIANTS` names the readings this module impleme
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -35,7 +35,8 @@ from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers import _fabrik_kernel as _kernel
-from hretr_bench.solvers._codes import STATUS_OF_CODE, STATUS_VALUES
+from hretr_bench.solvers import _polish
+from hretr_bench.solvers._codes import CONVERGED, STATUS_OF_CODE, STATUS_VALUES
 from hretr_bench.threads import machine_cores, run_chunks
 from hretr_bench.validation import InputError, as_choice, as_count, as_flag, as_positive
 
@@ -70,6 +71,14 @@ class FabrikSettings:
         backend: ``compiled`` (the numba kernel of ``_fabrik_kernel``) or
             ``reference`` (this module's plain implementation, which the kernel is tested
             against). ``refine=True`` always runs the reference.
+        polish: None (the paper's answer as it lands) or ``"margin"``: after convergence,
+            null-space steps that raise the answer's smallest normalised margin with the tip
+            and normal kept within tolerance (:mod:`hretr_bench.solvers._polish`, compiled
+            for either backend). Its tries are counted apart from the iterations, in
+            ``info["polish_iterations"]``.
+        polish_max_iter: The polish's tries at most.
+        polish_step_rad: The polish's first and largest step, the largest joint change
+            [rad] (at most pi).
     """
 
     variant: str = "both"
@@ -78,6 +87,9 @@ class FabrikSettings:
     leg_rules: tuple[str, ...] = LEG_KINDS
     stall_iterations: int = 25
     backend: str = "compiled"
+    polish: str | None = None
+    polish_max_iter: int = _polish.DEFAULT_MAX_ITER
+    polish_step_rad: float = _polish.DEFAULT_STEP_RAD
 
     def __post_init__(self) -> None:
         rules = self.leg_rules
@@ -96,6 +108,9 @@ class FabrikSettings:
         object.__setattr__(
             self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
         )
+        polish = _polish.check_polish(self.polish, self.polish_max_iter, self.polish_step_rad)
+        for name, value in zip(("polish", "polish_max_iter", "polish_step_rad"), polish):
+            object.__setattr__(self, name, value)
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:
@@ -312,7 +327,7 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
     """
     settings = FabrikSettings.from_options(**options)
     if settings.backend == "compiled" and not settings.refine:
-        return _solve_compiled(problem, settings)
+        return polished(problem, _solve_compiled(problem, settings), settings)
     robot = problem.robot
     chain = _Chain(problem, settings, problem.q0)
     # Eq. (6)-(7), whether the target is within reach, is judged by the framework.
@@ -346,7 +361,18 @@ def fabrik_solve_problem(problem: Problem, **options) -> SolverOutput:
             if since_best >= settings.stall_iterations:
                 status = Status.STALLED
                 break
-    return _output(chain, history, status, problem.target.position)
+    return polished(problem, _output(chain, history, status, problem.target.position), settings)
+
+
+def polished(problem: Problem, out: SolverOutput, settings) -> SolverOutput:
+    """``out`` with its answer polished where ``settings.polish`` asks for it and the solve
+    converged (:mod:`~hretr_bench.solvers._polish`); the polish's counts join ``info``."""
+    if settings.polish is None or out.status is not Status.CONVERGED:
+        return out
+    q, info = _polish.polish_answer(
+        problem, out.q, settings.polish_max_iter, settings.polish_step_rad
+    )
+    return replace(out, q=q, info={**out.info, **info})
 
 
 def _output(chain: _Chain, history: list[float], status: Status, target) -> SolverOutput:
@@ -453,13 +479,31 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
     positions = np.ascontiguousarray(geo.iteration_target(batch.positions, batch.robot.p1_m))
     q0 = batch.q0
 
-    def solve(lo: int, hi: int) -> None:  # the compiled loop, without the GIL
+    polish = None
+    if settings.polish is not None:
+        polish = _polish.config_of(batch, settings.polish_max_iter, settings.polish_step_rad)
+        robot = batch.robot
+        tries, kept = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
+
+    def solve(lo: int, hi: int, starts=q0, chain: bool = batch.chain) -> None:  # no GIL
         _kernel.fabrik_batch(
-            q0[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, batch.chain,
+            starts[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, chain,
             Q[lo:hi], iterations[lo:hi], codes[lo:hi],
         )  # fmt: skip
+        if polish is not None:  # the converged answers, to the targets themselves
+            _polish.polish_many(
+                Q[lo:hi], batch.positions[lo:hi], normals[lo:hi], robot.twist_rotations,
+                robot.link_lengths_m, robot.params, polish, codes[lo:hi] == CONVERGED,
+                tries[lo:hi], kept[lo:hi],
+            )  # fmt: skip
 
-    if batch.chain:  # a path: in order, each target from the previous answer
+    if batch.chain and polish is not None:  # a path: each target from the polished answer
+        starts = np.array(np.broadcast_to(q0, Q.shape))
+        for i in range(N):
+            if i:
+                starts[i] = Q[i - 1]
+            solve(i, i + 1, starts, False)
+    elif batch.chain:  # a path: in order, each target from the previous answer
         solve(0, N)
     else:
         run_chunks(solve, N, workers, min_per_thread=8)  # tens of us a target

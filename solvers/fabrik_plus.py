@@ -32,13 +32,31 @@ import numpy as np
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 from hretr_bench.solvers.dls import dls_solve_problem
-from hretr_bench.solvers.fabrik import fabrik_solve_problem
+from hretr_bench.solvers import _polish
+from hretr_bench.solvers.fabrik import fabrik_solve_problem, polished
 
 
 @dataclass(frozen=True)
 class FabrikPlusSettings:
-    """Settings of the composition: none of its own (each stage runs with its defaults;
-    the restarts are the framework's). Any option is refused, naming the known ones."""
+    """Settings of the composition. Each stage runs with its defaults; the restarts are
+    the framework's. Any other option is refused, naming the known ones.
+
+    Attributes:
+        polish: None or ``"margin"``: the converged answer, whichever stage gave it,
+            polished as FABRIK's ``polish`` (:mod:`hretr_bench.solvers._polish`); its tries
+            in ``info["polish_iterations"]``, apart from the stages' iterations.
+        polish_max_iter: The polish's tries at most.
+        polish_step_rad: The polish's first and largest step [rad].
+    """
+
+    polish: str | None = None
+    polish_max_iter: int = _polish.DEFAULT_MAX_ITER
+    polish_step_rad: float = _polish.DEFAULT_STEP_RAD
+
+    def __post_init__(self) -> None:
+        polish = _polish.check_polish(self.polish, self.polish_max_iter, self.polish_step_rad)
+        for name, value in zip(("polish", "polish_max_iter", "polish_step_rad"), polish):
+            object.__setattr__(self, name, value)
 
     @classmethod
     def from_options(cls, **options) -> FabrikPlusSettings:
@@ -59,7 +77,7 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
     tolerances), else the better of the two. ``iterations`` and ``history`` add up both
     stages'; ``info["stages"]`` lists them in order with their status and iterations.
     """
-    FabrikPlusSettings.from_options(**options)
+    settings = FabrikPlusSettings.from_options(**options)
     stages: list[dict] = []
     history: list[np.ndarray] = []
 
@@ -72,7 +90,9 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
 
     def done(out: SolverOutput, status: Status) -> SolverOutput:
         hist = history[0] if len(history) == 1 else np.concatenate(history)
-        return SolverOutput(out.q, len(hist), hist, status, {"stages": stages})
+        return polished(
+            problem, SolverOutput(out.q, len(hist), hist, status, {"stages": stages}), settings
+        )
 
     first = run("fabrik", fabrik_solve_problem, problem.q0)
     if first.status is Status.CONVERGED or reaches(problem, first.q):

@@ -12,6 +12,7 @@ import pytest
 
 from hretr_bench import experiments, solvers
 from hretr_bench.experiments.reporting import COLUMNS, unknown_columns, write_tables
+from tests.helpers import INFO
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
@@ -297,3 +298,10 @@ def test_the_redundancy_run_counts_distinct_answers_and_ranks_the_default():
     merged = dft.merge(sol, on=["case", "target_id"], suffixes=("_d", "_s"))
     top = merged["normalised_margin_d"] >= merged["normalised_margin_s"] - 1e-12
     assert (merged.loc[top, "margin_percentile_d"].dropna() == 1.0).all()
+    # the polish's rows: never below the default they polish, and the report says so
+    pol = df[df["run"] == "polish=margin"].merge(dft, on=["case", "target_id"], suffixes=("", "_d"))
+    assert len(pol) == 3 and pol["converged"].all()
+    assert (pol["normalised_margin"] >= pol["normalised_margin_d"] - 1e-12).all()
+    assert len(df[df["run"] == "solutions, polish=margin"]) == 3
+    text = redundancy.report(tables, INFO)
+    assert "| fabrik | 100.0 % | 100.0 % (met) |" in text

@@ -64,3 +64,30 @@ def test_the_batch_judge_is_pinocchio_and_check_row_by_row(leg_frames, rng):
         np.testing.assert_allclose(tips[i], points[-1], atol=1e-12)
         np.testing.assert_allclose(normals[i], normal, atol=1e-12)
         assert worst[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
+
+
+@pytest.mark.parametrize("make", [Robot.paper, lambda **kw: Robot.uniform(9, **kw)])
+def test_the_compiled_normalised_margins_are_the_numpy_reference(make, any_robot, rng):
+    from hretr_bench.margins import chain_work, normalised_margins, normalised_margins_from
+    from hretr_bench.redundancy import normalised_margins as reference
+
+    robot = make(leg_frames=any_robot.leg_frames)
+    Q = np.vstack([rng.uniform(-0.7, 0.7, (40, robot.nq)), random_configurations(robot, 8, 5)])
+    expected = reference(robot, Q)
+    n, tip, normal = robot.n_modules, np.empty(3), np.empty(3)
+    for q, want in zip(Q, expected, strict=True):
+        out = np.empty(13 * n)
+        worst = normalised_margins(q, robot.twist_rotations, robot.params, tip, normal, out)
+        np.testing.assert_allclose(out, want, rtol=0, atol=1e-12)
+        assert worst == pytest.approx(want.min(), abs=1e-12)
+        np.testing.assert_allclose(tip, robot.end_pose(q)[0], atol=1e-12)
+        # a change of one module's joints, evaluated from the stored frames: the same
+        work = chain_work(n)
+        normalised_margins_from(q, robot.twist_rotations, robot.params, out, 0, work, True)
+        k = int(rng.integers(n))
+        moved = q.copy()
+        moved[2 * k : 2 * k + 2] += rng.uniform(-0.2, 0.2, 2)
+        part = out.copy()
+        w = normalised_margins_from(moved, robot.twist_rotations, robot.params, part, k, work, False)
+        np.testing.assert_allclose(part, reference(robot, moved)[0], rtol=0, atol=1e-12)
+        assert w == pytest.approx(part.min(), abs=0)
