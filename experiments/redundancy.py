@@ -10,8 +10,9 @@ models, each solver:
 - where its default answer ranks among them: ``margin_percentile``, the share of the
   distinct answers whose worst normalised margin is at most the default's.
 
-IPOPT also runs its other objectives from the straight start (``run = "objective=margin"``
-and ``"objective=bend"``): what they buy over the least-motion answer, and at what time.
+IPOPT and the SQP also run their other objectives from the straight start (``run =
+"objective=margin"`` and ``"objective=bend"``): what they buy over the least-motion
+answer, and at what time.
 FABRIK and fabrik-plus run with their margin polish (``polish="margin"``): once from the
 straight start (``run = "polish=margin"``, beside the default it polishes) and from the
 starts (``run = "solutions, polish=margin"``). Every answer is judged by the shared FK and
@@ -36,9 +37,10 @@ from hretr_bench.targets import random_targets
 
 TITLE = "Redundancy: distinct feasible answers, and where each solver's default lands"
 SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
-OBJECTIVES = ("margin", "bend")  # IPOPT's, beside its least motion
+OBJECTIVES = ("margin", "bend")  # IPOPT's and the SQP's, beside their least motion
+OBJECTIVE_SOLVERS = ("sqp", "ipopt")
 POLISHED = ("fabrik", "fabrik-plus")  # the solvers with polish="margin"
-POLISH_GOAL_SHARE, POLISH_GOAL_RATIO = 0.95, 3.0  # margin >= the default's; time
+POLISH_GOAL_SHARE = 0.95  # of the targets: margin >= the default's, converged
 STARTS = 32
 TOL_M = 1e-6
 SEED = 23
@@ -87,7 +89,7 @@ def run(
     progress=None,
 ) -> dict:
     """Every solver's default answer and distinct answers on every target; IPOPT's
-    objectives. One row per (model, target, solver, run) (``redundancy``) and a summary
+    and the SQP's objectives, the FABRIKs' polish. One row per (model, target, solver, run) (``redundancy``) and a summary
     (``redundancy_summary``)."""
     base = Robot.paper() if robot is None else robot
     rows = []
@@ -124,7 +126,7 @@ def run(
                         seed=SEED, polish="margin",
                     )  # fmt: skip
                     rows.append(key | _found(robot, "solutions, polish=margin", found))
-                if name == "ipopt":
+                if name in OBJECTIVE_SOLVERS:
                     for objective in OBJECTIVES:
                         res = solve(robot, target, solver=name, tol=TOL_M, objective=objective)
                         rows.append(key | {"run": f"objective={objective}", **_answer(robot, res)})
@@ -210,23 +212,46 @@ def report(tables: dict, info: dict) -> str:
             )
         obj = part[
             part["run"].str.startswith("objective=")
-            | ((part["run"] == "default") & (part["solver"] == "ipopt"))
+            | ((part["run"] == "default") & part["solver"].isin(OBJECTIVE_SOLVERS))
         ]
         if len(obj):
             lines += [
                 "",
-                "IPOPT's objectives from the straight start (random targets):",
+                "The optimisers' objectives from the straight start (random targets; "
+                "`vs motion`: the share of the targets on which the objective converged with "
+                "a worst margin at least the least-motion answer's (`margin`, goal >= 95 %) "
+                "or a total bend at most its (`bend`)):",
                 "",
-                "| objective | converged | worst normalised margin, median | total bend "
-                "[rad], median | time, median |",
-                "|---|---|---|---|---|",
+                "| solver | objective | converged | worst normalised margin, median | "
+                "vs motion | total bend [rad], median | time, median "
+                "| Table III margin |",
+                "|---|---|---|---|---|---|---|---|",
             ]
-            for run_, g in obj[obj["case"] == "random"].groupby("run", sort=False):
+            for (solver, run_), g in obj[obj["case"] == "random"].groupby(
+                ["solver", "run"], sort=False
+            ):
                 label = "motion (default)" if run_ == "default" else run_.split("=")[1]
+                base = part[
+                    (part["solver"] == solver) & (part["case"] == "random")
+                    & (part["run"] == "default")
+                ].set_index("target_id")  # fmt: skip
+                mine = g.set_index("target_id")
+                ref = base.loc[mine.index]
+                if run_ == "objective=bend":
+                    better = mine["bend_rad"] <= ref["bend_rad"] + 1e-9
+                else:
+                    better = mine["normalised_margin"] >= ref["normalised_margin"] - 1e-9
+                kept = mine["converged"] & better
+                t3 = part[
+                    (part["solver"] == solver) & (part["case"] == "table3") & (part["run"] == run_)
+                ]
                 lines.append(
-                    f"| {label} | {100 * g['converged'].mean():.1f} % "
-                    f"| {_m(g['normalised_margin'].median())} | {g['bend_rad'].median():.3f} "
-                    f"| {1e3 * g['time_s'].median():.1f} ms |"
+                    f"| {solver} | {label} | {100 * g['converged'].mean():.1f} % "
+                    f"| {_m(g['normalised_margin'].median())} "
+                    f"| {'' if run_ == 'default' else f'{100 * kept.mean():.1f} %'} "
+                    f"| {g['bend_rad'].median():.3f} "
+                    f"| {1e3 * g['time_s'].median():.1f} ms "
+                    f"| {_m(t3['normalised_margin'].iloc[0]) if len(t3) else ''} |"
                 )
         lines += _polish_lines(part)
         lines.append("")
@@ -240,12 +265,14 @@ def _polish_lines(part: pd.DataFrame) -> list[str]:
     lines = [
         "",
         'The margin polish (`polish="margin"`) from the straight start (random targets; '
-        f"goals: a worst margin >= the default's, converged, on >= {POLISH_GOAL_SHARE:.0%} "
-        f"of the targets, at <= {POLISH_GOAL_RATIO:g}x the default's median time):",
+        f"goal: a worst margin >= the default's, converged, on >= {POLISH_GOAL_SHARE:.0%} "
+        "of the targets; its time goal, at most 3 times FABRIK's median `solve()`, is "
+        "judged in `perf.md`, where whole calls are timed; here the solver's own time):",
         "",
         "| solver | converged | margin >= default's, converged | worst normalised margin, "
-        "median: default / polished | time, median: default / polished (ratio) | polish "
-        "tries, median | Table III: default / polished / best of the polished solutions |",
+        "median: default / polished | solver time, median: default / polished (ratio) | "
+        "polish tries, median | Table III: default / polished / best of the polished "
+        "solutions |",
         "|---|---|---|---|---|---|---|",
     ]
     for solver in part["solver"].unique():
@@ -262,8 +289,7 @@ def _polish_lines(part: pd.DataFrame) -> list[str]:
             f"| {solver} | {100 * pol['converged'].mean():.1f} % "
             f"| {100 * share:.1f} % ({'met' if share >= POLISH_GOAL_SHARE else 'not met'}) "
             f"| {_m(dft['normalised_margin'].median())} / {_m(pol['normalised_margin'].median())} "
-            f"| {1e6 * t_d:.0f} / {1e6 * t_p:.0f} us ({t_p / t_d:.2f}x: "
-            f"{'met' if t_p / t_d <= POLISH_GOAL_RATIO else 'not met'}) "
+            f"| {1e6 * t_d:.0f} / {1e6 * t_p:.0f} us ({t_p / t_d:.2f}x) "
             f"| {pol['polish_iterations'].median():.0f} "
             f"| {_m(t3.loc['default', 'normalised_margin'])} / "
             f"{_m(t3.loc['polish=margin', 'normalised_margin'])} / "

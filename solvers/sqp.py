@@ -58,6 +58,7 @@ _INF = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense of an equality row
 _MAX_PENALTY = 1e6
 HESSIANS = ("exact", "target")  # SqpSettings.hessian
+_OBJECTIVES = ("motion", "margin", "bend")  # the NLP's (_nlp.OBJECTIVES, tested equal)
 
 
 def check_available() -> None:
@@ -94,6 +95,13 @@ class SqpSettings:
         fallback: Where the SQP does not reach the target: ``"dls-qp"``, the QP-step DLS
             from the problem's start, then the SQP again from its answer for the least
             motion (stages in ``info["stages"]``); None: the SQP's own answer.
+        objective: Which of the target's answers to find, as IPOPT's ``objective`` (the
+            NLP's, :func:`~hretr_bench.solvers._nlp.build_nlp`): ``"motion"`` (default),
+            ``"margin"`` (the largest worst normalised margin through the slack variable
+            t, a variable after q; after every accepted step t is capped at the margin q
+            keeps, so that its rows hold at every iterate) or ``"bend"`` (the least total
+            bend). The QP's Hessian is then that of the objective plus the rows', and the
+            merit's first term the objective.
     """
 
     step_tol_rad: float = 1e-6
@@ -105,6 +113,7 @@ class SqpSettings:
     hessian: str = "target"
     stall_iterations: int = 30
     fallback: str | None = "dls-qp"
+    objective: str = "motion"
 
     def __post_init__(self) -> None:
         for name in ("step_tol_rad", "radius_rad", "penalty", "elastic_weight"):
@@ -115,6 +124,7 @@ class SqpSettings:
         object.__setattr__(self, "stall_iterations", stall)
         if self.fallback is not None:
             as_choice("fallback", self.fallback, ("dls-qp",))
+        as_choice("objective", self.objective, _OBJECTIVES)
         backoff = self.backoff
         if (
             isinstance(backoff, bool)
@@ -134,41 +144,62 @@ class _Model:
     Hessian of lambda^T g (``derivatives``), from CasADi."""
 
     def __init__(
-        self, robot, with_normal: bool, constraints: bool, backoff: float, hessian: str
+        self,
+        robot,
+        with_normal: bool,
+        constraints: bool,
+        backoff: float,
+        hessian: str,
+        objective: str = "motion",
     ) -> None:
         import casadi as ca  # noqa: PLC0415
 
         from hretr_bench.solvers._nlp import BufferedFunction, build_nlp  # noqa: PLC0415
 
-        nlp = build_nlp(robot, with_normal, constraints, backoff)
+        nlp = build_nlp(robot, with_normal, constraints, backoff, objective=objective)
         self.nq, self.m, self.n_eq = robot.nq, nlp.g.numel(), nlp.n_eq
+        self.nx = nlp.x.numel()  # nq, and the margin objective's slack t after q
         self.lower = np.clip(nlp.lbg, -_INF, _INF)
         self.upper = np.clip(nlp.ubg, -_INF, _INF)
         self.lower_q = np.clip(nlp.lbx, -_INF, _INF)
         self.upper_q = np.clip(nlp.ubx, -_INF, _INF)
         lam = ca.SX.sym("lam", self.m)
-        jac = ca.jacobian(nlp.g, nlp.q)
+        jac = ca.jacobian(nlp.g, nlp.x)
         # "target": the curvature of the target rows only (the limits' rows enter the QP
-        # linearised, their curvature left out); "exact": of every row
+        # linearised, their curvature left out); "exact": of every row. The slack's rows
+        # are limits' rows: under "target" their curvature in t is left out too.
         rows = nlp.g if hessian == "exact" else nlp.g[: nlp.n_task]
-        hess = ca.hessian(ca.dot(lam[: rows.numel()], rows), nlp.q)[0]
-        self._rows = BufferedFunction("hretr_sqp_rows", [nlp.q, nlp.params], [nlp.g])
+        hess = ca.hessian(ca.dot(lam[: rows.numel()], rows), nlp.x)[0]
+        self._rows = BufferedFunction("hretr_sqp_rows", [nlp.x, nlp.params], [nlp.g])
         self._derivatives = BufferedFunction(
-            "hretr_sqp_derivatives", [nlp.q, nlp.params, lam], [jac, hess]
+            "hretr_sqp_derivatives", [nlp.x, nlp.params, lam], [jac, hess]
         )
+        self.objective = objective
+        if objective != "motion":  # its value, gradient and Hessian (motion's are 2 (q - q0), 2I)
+            grad_f = ca.gradient(nlp.f, nlp.x)
+            hess_f = ca.hessian(nlp.f, nlp.x)[0]
+            self._objective = BufferedFunction(
+                "hretr_sqp_objective", [nlp.x, nlp.params], [nlp.f, grad_f, hess_f]
+            )
+
+    def objective_terms(self, x, params) -> tuple[float, np.ndarray, np.ndarray]:
+        """(f, grad f, Hessian of f) at x, for an objective other than the least motion."""
+        f, grad, hess = self._objective(x, params)
+        return float(np.asarray(f).ravel()[0]), np.asarray(grad).ravel(), hess
 
     def rows(self, q: np.ndarray, params: np.ndarray) -> np.ndarray:
         return self._rows(q, params)[0]
 
     def derivatives(self, q, params, lam) -> tuple[np.ndarray, np.ndarray]:
-        """(J (m, nq), Hessian of lam^T g (nq, nq)) at q."""
+        """(J (m, nx), Hessian of lam^T g (nx, nx)) at x (q, then the slack if any)."""
         J, H = self._derivatives(q, params, lam)
         return J, H
 
 
 @njit(cache=True)
-def _regularise(HL, JE, H, scratch):
-    """H = 2 I + HL made positive definite for DAQP, changing the QP's answer as little as
+def _regularise(HL, JE, H, scratch, diagonal=2.0):
+    """H = 2 I + HL (``diagonal`` I + HL: an objective's own Hessian is then in HL) made
+    positive definite for DAQP, changing the QP's answer as little as
     possible: first plus sigma J_E^T J_E for sigma = 0, 1, 10, ... 1e6 (on the target rows'
     tangent space, where the step lies once they are met, this is H itself, so that the
     convergence stays quadratic wherever the reduced Hessian is positive definite), then
@@ -185,7 +216,7 @@ def _regularise(HL, JE, H, scratch):
                     for r in range(n_eq):
                         s += JE[r, i] * JE[r, j]
                 H[i, j] = HL[i, j] + sigma * s
-            H[i, i] += 2.0 + delta
+            H[i, i] += diagonal + delta
         if cholesky(H, scratch):
             return sigma, delta
         if sigma < 1e6 and n_eq > 0:
@@ -238,6 +269,35 @@ def _predicted(q, q0, d, H, g, J, n_eq, rho):
     for i in range(n_eq):
         lin = g[i]
         for k in range(nq):
+            lin += J[i, k] * d[k]
+        v += abs(g[i]) - abs(lin)
+    return -s + rho * v
+
+
+@njit(cache=True)
+def _merit_of(f, g, n_eq, rho):
+    """The exact penalty f + rho ||c_E||_1 of an objective's value f."""
+    v = 0.0
+    for i in range(n_eq):
+        v += abs(g[i])
+    return f + rho * v
+
+
+@njit(cache=True)
+def _predicted_of(grad, d, H, g, J, n_eq, rho):
+    """:func:`_predicted` for an objective's gradient ``grad``."""
+    n = d.shape[0]
+    s = 0.0
+    for j in range(n):
+        s += grad[j] * d[j]
+        t = 0.0
+        for k in range(n):
+            t += H[j, k] * d[k]
+        s += 0.5 * d[j] * t
+    v = 0.0
+    for i in range(n_eq):
+        lin = g[i]
+        for k in range(n):
             lin += J[i, k] * d[k]
         v += abs(g[i]) - abs(lin)
     return -s + rho * v
@@ -318,28 +378,51 @@ def _with_stages(out: SolverOutput, stages, outs, status: Status | None = None):
 
 
 def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
-    """The SQP iteration from ``start``, least motion from ``problem.q0``."""
+    """The SQP iteration from ``start``, least motion from ``problem.q0`` (or the
+    settings' other objective). The iterate is the NLP's x: q, then the margin objective's
+    slack t."""
     import daqp  # noqa: PLC0415
 
-    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - numba
+    from hretr_bench.margins import normalised_margins, worst_margin  # noqa: PLC0415 - numba
     from hretr_bench.solvers._nlp import parameters  # noqa: PLC0415
     from hretr_bench.solvers.limits import project_modules  # noqa: PLC0415
 
     robot, target = problem.robot, problem.target
     with_normal, constrained = target.normal is not None, problem.constraints
+    if settings.objective == "margin" and not constrained:
+        raise InputError("objective='margin' needs the limits (constraints=True)")
     key = (with_normal, constrained, settings.backoff, settings.hessian)
+    if settings.objective != "motion":  # the default's key as it was: one model for it
+        key += (settings.objective,)
     model = robot.memo(("sqp", *key), lambda: _Model(robot, *key))
     nq, m, n_eq = model.nq, model.m, model.n_eq
+    nv = model.nx  # the QP's step: q's, then the slack's if any
+    motion = settings.objective == "motion"
     params = parameters(target, np.asarray(problem.q0, dtype=float))
     q0 = np.asarray(problem.q0, dtype=float)
     twist_R, rparams = robot.twist_rotations, robot.params
     tol, normal_tol = problem.tol_m, problem.normal_tol_rad
 
-    def admissible(q) -> bool:
-        return not constrained or worst_margin(q, twist_R, rparams) >= 0.0
+    def admissible(x) -> bool:
+        return not constrained or worst_margin(x[:nq], twist_R, rparams) >= 0.0
 
-    def errors(q) -> tuple[float, float]:
-        tip, normal = robot.end_pose(q)
+    tip_, normal_, margins_ = np.empty(3), np.empty(3), np.empty(13 * robot.n_modules)
+
+    def capped(x):
+        """x with the slack t at most the worst normalised margin its q keeps (every slack
+        row then holds); x itself without a slack."""
+        if nv > nq:
+            worst = normalised_margins(x[:nq], twist_R, rparams, tip_, normal_, margins_)
+            x[nq] = min(x[nq], max(worst - 1e-9, 0.0))
+        return x
+
+    def merit(x, g, rho) -> float:
+        if motion:
+            return _merit(x, q0, g, n_eq, rho)
+        return _merit_of(model.objective_terms(x, params)[0], g, n_eq, rho)
+
+    def errors(x) -> tuple[float, float]:
+        tip, normal = robot.end_pose(x[:nq])
         e = tip - target.position
         pos = math.hypot(e[0], e[1], e[2])
         if not with_normal:
@@ -350,24 +433,26 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     if constrained and not admissible(q):  # a start past a limit: moved back, as DLS does
         raw, q = q, np.empty(nq)
         project_modules(raw, np.zeros(nq), twist_R, rparams, 6, q)
+    if nv > nq:  # the slack from the margin the start keeps
+        q = capped(np.append(q, 1.0))
     g = model.rows(q, params)
     lam = np.zeros(m)
     rho = settings.penalty
     radius = settings.radius_rad
     # the plain QP (the step d) and the elastic one (d and the target rows' slacks s+, s-)
-    H, scratch = np.empty((nq, nq)), np.empty((nq, nq))
-    nx = nq + 2 * n_eq
+    H, scratch = np.empty((nv, nv)), np.empty((nv, nv))
+    nx = nv + 2 * n_eq
     Hx = np.zeros((nx, nx))
-    Hx[nq:, nq:] = settings.elastic_weight * np.eye(2 * n_eq)
+    Hx[nv:, nv:] = settings.elastic_weight * np.eye(2 * n_eq)
     fx = np.zeros(nx)
     Ax = np.zeros((m, nx))
-    Ax[:n_eq, nq : nq + n_eq] = -np.eye(n_eq)
-    Ax[:n_eq, nq + n_eq :] = np.eye(n_eq)
-    upper, lower = np.empty(nq + m), np.empty(nq + m)
+    Ax[:n_eq, nv : nv + n_eq] = -np.eye(n_eq)
+    Ax[:n_eq, nv + n_eq :] = np.eye(n_eq)
+    upper, lower = np.empty(nv + m), np.empty(nv + m)
     upper_x, lower_x = np.empty(nx + m), np.empty(nx + m)
-    upper_x[nq:nx], lower_x[nq:nx] = _INF, 0.0
-    sense = np.zeros(nq + m, dtype=np.int32)
-    sense[nq : nq + n_eq] = _EQUALITY
+    upper_x[nv:nx], lower_x[nv:nx] = _INF, 0.0
+    sense = np.zeros(nv + m, dtype=np.int32)
+    sense[nv : nv + n_eq] = _EQUALITY
     sense_x = np.zeros(nx + m, dtype=np.int32)
     sense_x[nx : nx + n_eq] = _EQUALITY
     history: list[float] = []
@@ -379,26 +464,30 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     weight = float(robot.link_lengths_m[-1])
     checkpoint = pos + weight * ang
     for _ in range(problem.max_iter):
-        _regularise(HL, J[:n_eq], H, scratch)
-        grad = 2.0 * (q - q0)
+        if motion:
+            _regularise(HL, J[:n_eq], H, scratch)
+            grad = 2.0 * (q - q0)
+        else:  # the objective's own Hessian and gradient
+            _, grad, hess_f = model.objective_terms(q, params)
+            _regularise(HL + hess_f, J[:n_eq], H, scratch, 0.0)
         _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
-                lower, upper, nq)  # fmt: skip
+                lower, upper, nv)  # fmt: skip
         # the plain QP first; where the target rows' linearisation cannot be met in the
         # box (the straight start, among others), the elastic one
         d, x, flag, info = None, None, 0, None
         if not n_eq or np.max(np.abs(g[:n_eq])) < 0.5 * radius:
             x, _, flag, info = daqp.solve(H, grad, J, upper, lower, sense)
         if flag > 0:
-            d, qp_lam, slack = x, info["lam"][nq:], 0.0
+            d, qp_lam, slack = x, info["lam"][nv:], 0.0
         elif n_eq:
-            Hx[:nq, :nq] = H
-            fx[:nq], fx[nq:] = grad, rho
-            Ax[:, :nq] = J
-            upper_x[:nq], lower_x[:nq] = upper[:nq], lower[:nq]
-            upper_x[nx:], lower_x[nx:] = upper[nq:], lower[nq:]
+            Hx[:nv, :nv] = H
+            fx[:nv], fx[nv:] = grad, rho
+            Ax[:, :nv] = J
+            upper_x[:nv], lower_x[:nv] = upper[:nv], lower[:nv]
+            upper_x[nx:], lower_x[nx:] = upper[nv:], lower[nv:]
             x, _, flag, info = daqp.solve(Hx, fx, Ax, upper_x, lower_x, sense_x)
             if flag > 0:
-                d, qp_lam, slack = x[:nq], info["lam"][nx:], float(np.sum(x[nq:]))
+                d, qp_lam, slack = x[:nv], info["lam"][nx:], float(np.sum(x[nv:]))
                 elastic += 1
         reached = pos <= tol and ang <= normal_tol
         if d is None:  # never a step: a smaller box, and again
@@ -426,7 +515,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
         if step <= settings.step_tol_rad and reached:
             # the least motion to first order: the last step taken where it keeps every
             # limit and the target (it is the next iterate's, without another QP)
-            q_last = q + d
+            q_last = capped(q + d)
             pos_last, ang_last = errors(q_last)
             if admissible(q_last) and pos_last <= tol and ang_last <= normal_tol:
                 q, pos = q_last, pos_last
@@ -434,14 +523,17 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             history.append(pos)
             break
         # a backtracking line search on the merit, against the model's decrease
-        predicted = max(_predicted(q, q0, d, H, g, J, n_eq, rho), 0.0)
-        phi = _merit(q, q0, g, n_eq, rho)
+        if motion:
+            predicted = max(_predicted(q, q0, d, H, g, J, n_eq, rho), 0.0)
+        else:
+            predicted = max(_predicted_of(grad, d, H, g, J, n_eq, rho), 0.0)
+        phi = merit(q, g, rho)
         alpha, accepted = 1.0, False
         for k in range(settings.max_backtracks + 1):
-            q_try = q + alpha * d
+            q_try = capped(q + alpha * d)
             g_try = model.rows(q_try, params)
             ok = admissible(q_try)
-            if ok and _merit(q_try, q0, g_try, n_eq, rho) <= phi - 1e-4 * alpha * predicted:
+            if ok and merit(q_try, g_try, rho) <= phi - 1e-4 * alpha * predicted:
                 accepted = True
                 break
             if k == 0:
@@ -450,19 +542,21 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
                 # puts the target rows, and every row the step broke, back on their bounds
                 q_soc = _second_order_correction(q_try, g_try, J, n_eq, model, scratch)
                 if q_soc is not None and admissible(q_soc):
+                    q_soc = capped(q_soc)
                     g_soc = model.rows(q_soc, params)
-                    if _merit(q_soc, q0, g_soc, n_eq, rho) <= phi - 1e-4 * predicted:
+                    if merit(q_soc, g_soc, rho) <= phi - 1e-4 * predicted:
                         q_try, g_try, accepted = q_soc, g_soc, True
                         corrections += 1
                         break
             if not ok:
                 # each module that breaks a limit moves back along its step to the limit
-                raw, q_try = q_try, np.empty(nq)
-                project_modules(raw, q, twist_R, rparams, 6, q_try)
+                raw, q_try = q_try, q_try.copy()
+                project_modules(raw[:nq], q[:nq], twist_R, rparams, 6, q_try[:nq])
                 projected += 1
+                q_try = capped(q_try)
                 g_try = model.rows(q_try, params)
                 if admissible(q_try) and (
-                    _merit(q_try, q0, g_try, n_eq, rho) <= phi - 1e-4 * alpha * predicted
+                    merit(q_try, g_try, rho) <= phi - 1e-4 * alpha * predicted
                 ):
                     accepted = True
                     break
@@ -493,7 +587,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             else:
                 since_best += 1
         else:
-            value = _merit(q, q0, g, n_eq, rho)
+            value = merit(q, g, rho)
             if value < best_merit - 1e-3 * abs(best_merit) - 1e-12 or rho != best_rho:
                 best_merit, best_rho, since_best = value, rho, 0
             else:
@@ -503,8 +597,11 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             break
         if alpha == 1.0:
             radius = min(settings.radius_rad, 2.0 * radius)
+    info = {} if motion else {"objective": settings.objective}
+    if nv > nq:
+        info["slack"] = float(q[nq])
     return SolverOutput(
-        q=q,
+        q=q[:nq].copy() if nv > nq else q,
         iterations=len(history),
         history=np.array(history),
         status=status,
@@ -516,5 +613,6 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             "line_searches_failed": searches_failed,
             "penalty": rho,
             "stop": stop,
+            **info,
         },
     )

@@ -169,3 +169,44 @@ def test_ipopt_objectives_find_more_margin_and_less_bend(robot):
 def test_ipopt_objective_options_are_validated(robot, options, says):
     with pytest.raises(ValueError, match=says):
         solve(robot, TABLE3, solver="ipopt", **options)
+
+
+# ---------------------------------------------------------------- sqp's objectives
+
+
+def test_sqp_objectives_find_more_margin_and_less_bend(any_robot):
+    robot = any_robot
+    _, positions, normals = random_targets(robot, 6, seed=13)
+    for p, n in zip(positions, normals, strict=True):
+        target = Target(p, n)
+        motion = solve(robot, target, solver="sqp", tol=1e-6)
+        margin = solve(robot, target, solver="sqp", tol=1e-6, objective="margin")
+        bend = solve(robot, target, solver="sqp", tol=1e-6, objective="bend")
+        assert motion.converged and margin.converged and bend.converged
+        assert robot.check(margin.q).ok and robot.check(bend.q).ok
+        assert _by_hand(robot, margin.q) >= _by_hand(robot, motion.q) - 1e-9
+        assert total_bend(bend.q)[0] <= total_bend(motion.q)[0] + 1e-9
+        assert margin.info["objective"] == "margin" and bend.info["objective"] == "bend"
+        # the slack is a margin the answer keeps
+        assert 0.0 <= margin.info["slack"] <= _by_hand(robot, margin.q) + 1e-12
+    slack = solve(robot, TABLE3, solver="sqp", tol=1e-6, objective="margin")
+    assert slack.converged and _by_hand(robot, slack.q) > 0.05
+
+
+def test_sqp_takes_the_nlps_objectives():
+    from hretr_bench.solvers import _nlp, sqp
+
+    assert sqp._OBJECTIVES == _nlp.OBJECTIVES
+
+
+@pytest.mark.parametrize(
+    ("options", "says"),
+    [
+        ({"objective": "speed"}, "objective must be one of"),
+        ({"objective": 3}, "objective must be one of"),
+        ({"objective": "margin", "constraints": False}, "needs the limits"),
+    ],
+)
+def test_sqp_objective_options_are_validated(robot, options, says):
+    with pytest.raises(ValueError, match=says):
+        solve(robot, TABLE3, solver="sqp", **options)
