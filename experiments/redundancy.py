@@ -299,17 +299,24 @@ def _polish_lines(part: pd.DataFrame) -> list[str]:
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:
-    """The Table III target's distinct answers (chain frames, from the solver whose best
-    answer there has the largest margin, then the most answers) as centre lines coloured by
-    worst normalised margin, and per solver the default answer's margin against the best
-    one found."""
+    """The Table III target's distinct answers (chain frames, from the solver, polished or
+    not, whose best answer there has the largest margin, then the most answers) as centre
+    lines coloured by worst normalised margin, and per solver the default answer's margin
+    (and the polished one's) against the best one found."""
     df = tables["redundancy"]
     robot = Robot.paper()
-    t3 = df[(df["case"] == "table3") & (df["leg_frames"] == "chain") & (df["run"] == "solutions")]
+    t3 = df[
+        (df["case"] == "table3")
+        & (df["leg_frames"] == "chain")
+        & df["run"].isin(["solutions", "solutions, polish=margin"])
+    ]
     order = t3.sort_values(["normalised_margin", "n_distinct"], ascending=False, kind="stable")
-    best = order.iloc[0]["solver"]
+    best, polished = order.iloc[0]["solver"], order.iloc[0]["run"] != "solutions"
     target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
-    found = solutions(robot, target, STARTS, solver=best, starts=STARTS, tol=TOL_M, seed=SEED)
+    options = {"polish": "margin"} if polished else {}
+    found = solutions(
+        robot, target, STARTS, solver=best, starts=STARTS, tol=TOL_M, seed=SEED, **options
+    )
     fig = plt.figure(figsize=(12, 5.2))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     cmap = plt.get_cmap("viridis")
@@ -322,24 +329,36 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
         points.append(robot.points_geometric(r.q))
     set_equal_3d(ax, np.vstack(points))
     ax.set_title(
-        f"Table III target: {len(found)} distinct answers ({best}),\n"
+        f"Table III target: {len(found)} distinct answers ({best}"
+        f"{', polished' if polished else ''}),\n"
         f"coloured by worst normalised margin {_m(lo)} (dark) to {_m(hi)} (light)",
         fontsize=9,
     )
     ax2 = fig.add_subplot(1, 2, 2)
     rnd = df[(df["case"] == "random") & (df["leg_frames"] == "chain")]
     names = list(dict.fromkeys(rnd["solver"]))
+    ticks = []
     for k, name in enumerate(names):
-        d = rnd[(rnd["solver"] == name) & (rnd["run"] == "default")]["normalised_margin"]
-        b = rnd[(rnd["solver"] == name) & (rnd["run"] == "solutions")]["normalised_margin"]
-        ax2.boxplot([d.dropna(), b.dropna()], positions=[3 * k, 3 * k + 1], widths=0.8,
-                    showfliers=False, patch_artist=True,
-                    boxprops={"facecolor": "0.85"}, medianprops={"color": "k"})  # fmt: skip
-    ax2.set_xticks([3 * k + 0.5 for k in range(len(names))], names, rotation=30, fontsize=8)
+        mine = rnd[rnd["solver"] == name]
+        d = mine[mine["run"] == "default"]["normalised_margin"]
+        b = mine[mine["run"] == "solutions"]["normalised_margin"]
+        p = mine[mine["run"] == "polish=margin"]["normalised_margin"]
+        boxes, colours = [d.dropna(), b.dropna()], ["0.85", "0.85"]
+        if len(p):  # the polished default, between them
+            boxes.insert(1, p.dropna())
+            colours.insert(1, "#9ecae1")
+        at = [4 * k + j for j in range(len(boxes))]
+        parts = ax2.boxplot(boxes, positions=at, widths=0.8, showfliers=False,
+                            patch_artist=True, medianprops={"color": "k"})  # fmt: skip
+        for patch, colour in zip(parts["boxes"], colours, strict=True):
+            patch.set_facecolor(colour)
+        ticks.append(float(np.mean(at)))
+    ax2.set_xticks(ticks, names, rotation=30, fontsize=8)
     ax2.set_ylabel("worst normalised margin (1: mid-range, 0: on a limit)")
     ax2.set_title(
-        "Random targets, chain frames: each solver's default answer (left box)\n"
-        f"against the best of its distinct answers from {STARTS} starts (right box)",
+        "Random targets, chain frames: each solver's default answer (left box), polished\n"
+        f'(blue, polish="margin"), and the best of its distinct answers from {STARTS} starts '
+        "(right)",
         fontsize=9,
     )
     ax2.grid(True, axis="y", alpha=0.3)

@@ -61,7 +61,7 @@ PolishConfig = namedtuple(
         "corrections",  # Gauss-Newton corrections back onto the target per try
     ),
 )
-DEFAULT_MAX_ITER = 12
+DEFAULT_MAX_ITER = 8
 DEFAULT_STEP_RAD = 0.1
 MIN_STEP_RAD = 1e-3
 SHARPNESS = 40.0
