@@ -203,8 +203,21 @@ def settings_from_options(cls, solver: str, options: dict):
 
     Unknown names raise ``ValueError`` listing the known ones; the dataclass validates values.
     """
+    try:  # settings are frozen: the same options give the same, validated once
+        key = (cls, frozenset((k, type(v), v) for k, v in options.items()))  # True is not 1
+        return _SETTINGS[key]
+    except TypeError:  # an unhashable value (a list): validated each time
+        key = None
+    except KeyError:
+        pass
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(options) - known)
     if unknown:
         raise InputError(f"{solver}: unknown option(s) {unknown}; known: {sorted(known)}")
-    return cls(**options)
+    settings = cls(**options)
+    if key is not None and len(_SETTINGS) < 256:
+        _SETTINGS[key] = settings
+    return settings
+
+
+_SETTINGS: dict = {}  # (settings class, options) -> validated settings

@@ -21,7 +21,7 @@ The ranks:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,7 +29,6 @@ from hretr_bench.api import solve_batch
 from hretr_bench.constraints import leg_values_many
 from hretr_bench.problem import DEFAULT_MAX_ITER, DEFAULT_TOL_M, Problem
 from hretr_bench.restarts import restart_starts
-from hretr_bench.result import SolverOutput, Status, judge
 from hretr_bench.validation import as_choice, as_count, as_natural, as_non_negative
 
 RANKS = ("margin", "motion", "bend")
@@ -219,17 +218,10 @@ def solutions(
     chosen = _distinct(np.argsort(scores, kind="stable"), Q, k, min_distance_rad)
     share = batch.time_s / starts
     results = []
-    for j in chosen:
+    for j in chosen:  # as the batch judged them (a batch keeps no tip history)
         i = int(ok[j])
-        out = SolverOutput(
-            batch.q[i],
-            int(batch.iterations[i]),
-            np.zeros(0),  # a batch keeps no tip history
-            Status(batch.status[i]),
-            {"start": i, "start_q": Q0[i].tolist()},
-        )
-        start_problem = replace(problem, q0=Q0[i])
-        results.append(judge(start_problem, out, solver=solver, time_s=share))
+        info = {"start": i, "start_q": Q0[i].tolist()}
+        results.append(batch.result(i, robot, time_s=share, info=info))
     return Solutions(
         results=tuple(results),
         k=k,

@@ -231,6 +231,7 @@ class BatchResult:
         restart: Under the restart policy (``solve_batch(..., restarts=N)``), which attempt
             gave each answer, (N,) ints: 0 the target's own start, i the i-th restart; None
             without restarts.
+        end_normal: Each answer's end normal, (N, 3), as the judge computed it.
     """
 
     q: np.ndarray
@@ -243,10 +244,31 @@ class BatchResult:
     time_s: float
     solver: str = "fabrik"
     restart: np.ndarray | None = None
+    end_normal: np.ndarray | None = None
 
     @property
     def converged(self) -> np.ndarray:
         return self.status == Status.CONVERGED.value
+
+    def result(self, i: int, robot, *, time_s: float = 0.0, info: dict | None = None) -> Result:
+        """Answer i as a :class:`Result`, with the batch judge's verdict and values (the
+        judge of :func:`judge`, row by row: ``tests/test_batch.py``); no tip history."""
+        n_err = float(self.normal_error_rad[i])
+        return Result(
+            solver=self.solver,
+            status=Status(self.status[i]),
+            q=self.q[i].copy(),
+            normal=self.end_normal[i].copy(),
+            iterations=int(self.iterations[i]),
+            history=np.zeros(0),
+            time_s=float(time_s),
+            position_error_m=float(self.position_error_m[i]),
+            normal_error_rad=None if math.isnan(n_err) else n_err,
+            worst_margin=float(self.worst_margin[i]),
+            reached=bool(self.reached[i]),
+            info={} if info is None else dict(info),
+            robot=robot,
+        )
 
     def __len__(self) -> int:
         return self.status.shape[0]
@@ -379,4 +401,5 @@ def judge_batch(
         reached=reached,
         time_s=float(time_s),
         solver=solver,
+        end_normal=ends,
     )

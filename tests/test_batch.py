@@ -110,3 +110,30 @@ def test_bad_worker_counts_are_refused(robot):
     for workers, solver in ((0, "fabrik"), (2.5, "fabrik"), ("2", "dls"), (10**6, "fabrik")):
         with pytest.raises(ValueError, match="workers"):
             solve_batch(robot, [[0.4, 0.4, 0.9]], workers=workers, solver=solver)
+
+
+@pytest.mark.parametrize("with_normal", [True, False])
+def test_a_batch_row_as_a_result_is_the_one_target_judges(robot, with_normal):
+    from hretr_bench.problem import Problem
+    from hretr_bench.result import SolverOutput, Status, judge
+
+    _, P, N = random_targets(robot, 10, 4)
+    N = N if with_normal else None
+    batch = solve_batch(robot, P, N, tol=1e-6, constraints=True, variant="cone")
+    assert len(set(batch.status)) > 1  # some answers break a limit under the cone reading
+    for i in range(len(P)):
+        row = batch.result(i, robot, time_s=0.5, info={"k": i})
+        problem = Problem.make(robot, (P[i], N[i]) if with_normal else P[i], 1e-6)
+        out = SolverOutput(batch.q[i], int(batch.iterations[i]), np.zeros(0), Status.CONVERGED)
+        alone = judge(problem, out, solver="fabrik", time_s=0.5)
+        assert row.status == alone.status and row.reached == alone.reached
+        assert row.position_error_m == pytest.approx(alone.position_error_m, abs=1e-12)
+        if with_normal:
+            assert row.normal_error_rad == pytest.approx(alone.normal_error_rad, abs=1e-12)
+        else:
+            assert row.normal_error_rad is None and alone.normal_error_rad is None
+        assert row.worst_margin == pytest.approx(alone.worst_margin, abs=1e-12)
+        np.testing.assert_allclose(row.normal, alone.normal, atol=1e-12)
+        np.testing.assert_array_equal(row.q, alone.q)
+        assert row.info == {"k": i} and row.time_s == 0.5
+        assert row.constraints.ok == alone.constraints.ok  # the report, built from the robot

@@ -100,3 +100,13 @@ def test_a_solver_whose_dependency_is_missing_says_what_to_install(robot, monkey
     assert solvers.unavailable()["ipopt"].endswith("pip install casadi")
     with pytest.raises(solvers.UnknownSolverError, match="not available: it needs casadi"):
         solve(robot, TABLE3, solver="ipopt")
+
+
+def test_settings_validated_once_still_refuse_an_equal_value_of_another_type(robot):
+    # 1 is valid, True and 1.0 (equal to 1 as dictionary keys) are not
+    assert solve(robot, [0.4, 0.4, 0.9], stall_iterations=1).info["variant"] == "both"
+    for bad in (True, 1.0):
+        with pytest.raises(ValueError, match="stall_iterations must be an integer"):
+            solve(robot, [0.4, 0.4, 0.9], stall_iterations=bad)
+    # an unhashable value is validated each time
+    assert solve(robot, [0.4, 0.4, 0.9], leg_rules=["leg_length"]).iterations > 0
