@@ -19,10 +19,10 @@ import pandas as pd
 
 from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
-from hretr_bench.redundancy import solutions
 from hretr_bench.experiments.compare import TIMING_OPTIONS
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem, available_cores
+from hretr_bench.redundancy import solutions
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
@@ -169,9 +169,7 @@ def run(
     for name in SOLUTIONS_RUNS:  # many answers to each target (hretr_bench.solutions)
 
         def many(t, name=name):
-            return solutions(
-                robot, t, SOLUTIONS_K, solver=name, starts=SOLUTIONS_STARTS, tol=tol_m
-            )
+            return solutions(robot, t, SOLUTIONS_K, solver=name, starts=SOLUTIONS_STARTS, tol=tol_m)
 
         many(targets[0])  # warm-up
         times, complete = [], 0
@@ -305,7 +303,7 @@ def report(tables: dict, info: dict) -> str:
         "kernel, `fabrik-reference` the plain implementation it is tested against. Random "
         "targets start straight, or with `warm start` from a seeded start near the answer "
         "(`targets.nearby_starts`); IPOPT's NLP is built once, in SX, and reused. "
-        "`fabrik-polish` and `fabrik-plus-polish` run with `polish=\"margin\"` (null-space "
+        '`fabrik-polish` and `fabrik-plus-polish` run with `polish="margin"` (null-space '
         "steps that raise the smallest normalised margin after convergence). The "
         "`solutions()` rows are the time per target of `solutions(robot, target, 8, "
         "solver=..., starts=32)`, and their success the share of targets with 8 distinct "

@@ -89,7 +89,8 @@ def run(
     progress=None,
 ) -> dict:
     """Every solver's default answer and distinct answers on every target; IPOPT's
-    and the SQP's objectives, the FABRIKs' polish. One row per (model, target, solver, run) (``redundancy``) and a summary
+    and the SQP's objectives, the FABRIKs' polish. One row per (model, target, solver,
+    run) (``redundancy``) and a summary
     (``redundancy_summary``)."""
     base = Robot.paper() if robot is None else robot
     rows = []

@@ -133,7 +133,7 @@ COLUMNS = {
     "n_distinct_8": "targets with at least 8 distinct converged answers",
     "margin_percentile": "share of the distinct answers whose margin is at most this one's",
     "median_margin_percentile": "the median of margin_percentile",
-    "polish_iterations": "the margin polish's tries (polish=\"margin\"), apart from the "
+    "polish_iterations": 'the margin polish\'s tries (polish="margin"), apart from the '
     "solver's iterations",
 }
 _PATTERNS = (re.compile(r"^q\d+$"), re.compile(r"^paper_(?P<column>\w+)$"))

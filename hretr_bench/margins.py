@@ -219,7 +219,8 @@ def _chain(q, twist_R, params, tip, normal, out, first, work, store):
     normalised = out.shape[0] > 0
     base = work.shape[0] - _SCRATCH
     R, B, U, M = work[base], work[base + 1], work[base + 2], work[base + 3]
-    G, H, A_b, A_m, Rz = work[base + 4], work[base + 5], work[base + 6], work[base + 7], work[base + 8]
+    G, H, A_b = work[base + 4], work[base + 5], work[base + 6]
+    A_m, Rz = work[base + 7], work[base + 8]
     if first < 0 or store:
         first, last = 0, n
         for i in range(3):

@@ -70,15 +70,17 @@ _FD_STEP = 1e-7  # forward-difference step of the gradient [rad]
 _MU = 1e-12  # regularisation of J J^T [m^2]
 
 
-def check_polish(polish, polish_max_iter, polish_step_rad) -> tuple:
-    """The polish settings a solver takes, validated: (polish or None, tries, step [rad])."""
-    if polish is not None:
-        as_choice("polish", polish, POLISHES)
-    tries = as_count("polish_max_iter", polish_max_iter)
-    step = as_positive("polish_step_rad", polish_step_rad)
+def check_settings(settings) -> None:
+    """Validate the polish fields of a solver's frozen settings (``polish``,
+    ``polish_max_iter``, ``polish_step_rad``), storing them as validated."""
+    if settings.polish is not None:
+        as_choice("polish", settings.polish, POLISHES)
+    tries = as_count("polish_max_iter", settings.polish_max_iter)
+    step = as_positive("polish_step_rad", settings.polish_step_rad)
     if step > math.pi:
         raise InputError(f"polish_step_rad must be at most pi, got {step!r}")
-    return polish, tries, step
+    object.__setattr__(settings, "polish_max_iter", tries)
+    object.__setattr__(settings, "polish_step_rad", step)
 
 
 @njit(cache=True, inline="always")

@@ -108,9 +108,7 @@ class FabrikSettings:
         object.__setattr__(
             self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
         )
-        polish = _polish.check_polish(self.polish, self.polish_max_iter, self.polish_step_rad)
-        for name, value in zip(("polish", "polish_max_iter", "polish_step_rad"), polish):
-            object.__setattr__(self, name, value)
+        _polish.check_settings(self)
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:

@@ -31,8 +31,8 @@ import numpy as np
 
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
-from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers import _polish
+from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem, polished
 
 
@@ -54,9 +54,7 @@ class FabrikPlusSettings:
     polish_step_rad: float = _polish.DEFAULT_STEP_RAD
 
     def __post_init__(self) -> None:
-        polish = _polish.check_polish(self.polish, self.polish_max_iter, self.polish_step_rad)
-        for name, value in zip(("polish", "polish_max_iter", "polish_step_rad"), polish):
-            object.__setattr__(self, name, value)
+        _polish.check_settings(self)
 
     @classmethod
     def from_options(cls, **options) -> FabrikPlusSettings:

@@ -254,27 +254,6 @@ def _merit(q, q0, g, n_eq, rho):
 
 
 @njit(cache=True)
-def _predicted(q, q0, d, H, g, J, n_eq, rho):
-    """The QP model's decrease of the merit for the step d: -(grad f . d + d^T H d / 2) +
-    rho (||c_E||_1 - ||c_E + J_E d||_1), summed in order."""
-    nq = q.shape[0]
-    s = 0.0
-    for j in range(nq):
-        s += 2.0 * (q[j] - q0[j]) * d[j]
-        t = 0.0
-        for k in range(nq):
-            t += H[j, k] * d[k]
-        s += 0.5 * d[j] * t
-    v = 0.0
-    for i in range(n_eq):
-        lin = g[i]
-        for k in range(nq):
-            lin += J[i, k] * d[k]
-        v += abs(g[i]) - abs(lin)
-    return -s + rho * v
-
-
-@njit(cache=True)
 def _merit_of(f, g, n_eq, rho):
     """The exact penalty f + rho ||c_E||_1 of an objective's value f."""
     v = 0.0
@@ -284,8 +263,10 @@ def _merit_of(f, g, n_eq, rho):
 
 
 @njit(cache=True)
-def _predicted_of(grad, d, H, g, J, n_eq, rho):
-    """:func:`_predicted` for an objective's gradient ``grad``."""
+def _predicted(grad, d, H, g, J, n_eq, rho):
+    """The QP model's decrease of the merit for the step d: -(grad f . d + d^T H d / 2) +
+    rho (||c_E||_1 - ||c_E + J_E d||_1), summed in order (grad f = 2 (q - q0) for the least
+    motion)."""
     n = d.shape[0]
     s = 0.0
     for j in range(n):
@@ -523,10 +504,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             history.append(pos)
             break
         # a backtracking line search on the merit, against the model's decrease
-        if motion:
-            predicted = max(_predicted(q, q0, d, H, g, J, n_eq, rho), 0.0)
-        else:
-            predicted = max(_predicted_of(grad, d, H, g, J, n_eq, rho), 0.0)
+        predicted = max(_predicted(grad, d, H, g, J, n_eq, rho), 0.0)
         phi = merit(q, g, rho)
         alpha, accepted = 1.0, False
         for k in range(settings.max_backtracks + 1):

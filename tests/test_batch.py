@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 from hretr_bench import Robot, Target, solve, solve_batch
+from hretr_bench.problem import Problem
+from hretr_bench.result import SolverOutput, Status, judge
 from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 
@@ -114,9 +116,6 @@ def test_bad_worker_counts_are_refused(robot):
 
 @pytest.mark.parametrize("with_normal", [True, False])
 def test_a_batch_row_as_a_result_is_the_one_target_judges(robot, with_normal):
-    from hretr_bench.problem import Problem
-    from hretr_bench.result import SolverOutput, Status, judge
-
     _, P, N = random_targets(robot, 10, 4)
     N = N if with_normal else None
     batch = solve_batch(robot, P, N, tol=1e-6, constraints=True, variant="cone")

@@ -6,7 +6,15 @@ import pytest
 
 from hretr_bench import Robot, Target, paper, solve
 from hretr_bench.constraints import safe_bend_rad
-from hretr_bench.margins import judge_many, safe_bend, worst_margin
+from hretr_bench.margins import (
+    chain_work,
+    judge_many,
+    normalised_margins,
+    normalised_margins_from,
+    safe_bend,
+    worst_margin,
+)
+from hretr_bench.redundancy import normalised_margins as reference
 from hretr_bench.targets import random_configurations
 
 
@@ -68,9 +76,6 @@ def test_the_batch_judge_is_pinocchio_and_check_row_by_row(leg_frames, rng):
 
 @pytest.mark.parametrize("make", [Robot.paper, lambda **kw: Robot.uniform(9, **kw)])
 def test_the_compiled_normalised_margins_are_the_numpy_reference(make, any_robot, rng):
-    from hretr_bench.margins import chain_work, normalised_margins, normalised_margins_from
-    from hretr_bench.redundancy import normalised_margins as reference
-
     robot = make(leg_frames=any_robot.leg_frames)
     Q = np.vstack([rng.uniform(-0.7, 0.7, (40, robot.nq)), random_configurations(robot, 8, 5)])
     expected = reference(robot, Q)
@@ -88,6 +93,7 @@ def test_the_compiled_normalised_margins_are_the_numpy_reference(make, any_robot
         moved = q.copy()
         moved[2 * k : 2 * k + 2] += rng.uniform(-0.2, 0.2, 2)
         part = out.copy()
-        w = normalised_margins_from(moved, robot.twist_rotations, robot.params, part, k, work, False)
+        twist_R, params = robot.twist_rotations, robot.params
+        w = normalised_margins_from(moved, twist_R, params, part, k, work, False)
         np.testing.assert_allclose(part, reference(robot, moved)[0], rtol=0, atol=1e-12)
         assert w == pytest.approx(part.min(), abs=0)

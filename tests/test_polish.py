@@ -7,9 +7,9 @@ import pytest
 
 from hretr_bench import Target, paper, solve, solve_batch
 from hretr_bench.problem import default_normal_tol
-from hretr_bench.solvers import _polish
 from hretr_bench.redundancy import worst_normalised_margin
-from hretr_bench.targets import random_targets
+from hretr_bench.solvers import _polish
+from hretr_bench.targets import circle_path, random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 
@@ -71,12 +71,11 @@ def test_a_batch_polishes_each_answer_as_alone(any_robot):
         np.testing.assert_array_equal(batch.q[i], one.q)
         assert batch.status[i] == one.status.value
     plain = solve_batch(robot, P, N, solver="fabrik", tol=1e-6)
-    assert (worst_normalised_margin(robot, batch.q) >= worst_normalised_margin(robot, plain.q)).all()
+    raised = worst_normalised_margin(robot, batch.q) >= worst_normalised_margin(robot, plain.q)
+    assert raised.all()
 
 
 def test_a_polished_path_starts_each_point_from_the_polished_answer(robot):
-    from hretr_bench.targets import circle_path
-
     tp, tn = circle_path(6)
     path = solve_batch(robot, tp, tn, solver="fabrik", polish="margin", chain=True)
     q = robot.q_home()

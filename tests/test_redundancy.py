@@ -10,6 +10,7 @@ import pytest
 from hretr_bench import Target, paper, solutions, solve
 from hretr_bench.cli import main
 from hretr_bench.redundancy import normalised_margins, total_bend, worst_normalised_margin
+from hretr_bench.solvers import _nlp, sqp
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -139,74 +140,46 @@ def test_the_command_line_prints_a_table_or_a_json_list(capsys):
         assert says in capsys.readouterr().err
 
 
-# ---------------------------------------------------------------- IPOPT's objectives
+# ---------------------------------------------------------------- the optimisers' objectives
 
 
-def test_ipopt_objectives_find_more_margin_and_less_bend(robot):
-    _, positions, normals = random_targets(robot, 6, seed=13)
-    for p, n in zip(positions, normals, strict=True):
-        target = Target(p, n)
-        motion = solve(robot, target, solver="ipopt", tol=1e-6)
-        margin = solve(robot, target, solver="ipopt", tol=1e-6, objective="margin")
-        bend = solve(robot, target, solver="ipopt", tol=1e-6, objective="bend")
-        assert motion.converged and margin.converged and bend.converged
-        assert _by_hand(robot, margin.q) >= _by_hand(robot, motion.q) - 1e-9
-        assert total_bend(bend.q)[0] <= total_bend(motion.q)[0] + 1e-9
-    # the paper's own target has an answer with slack at every limit
-    slack = solve(robot, TABLE3, solver="ipopt", tol=1e-6, objective="margin")
-    assert slack.converged and _by_hand(robot, slack.q) > 0.05
-    assert solve(robot, TABLE3, solver="ipopt", tol=1e-6).worst_margin < 1e-6  # on a limit
-
-
-@pytest.mark.parametrize(
-    ("options", "says"),
-    [
-        ({"objective": "speed"}, "objective must be one of"),
-        ({"objective": "margin", "u_joint_rows": "paired"}, "needs u_joint_rows='sides'"),
-        ({"objective": "margin", "constraints": False}, "needs the limits"),
-    ],
-)
-def test_ipopt_objective_options_are_validated(robot, options, says):
-    with pytest.raises(ValueError, match=says):
-        solve(robot, TABLE3, solver="ipopt", **options)
-
-
-# ---------------------------------------------------------------- sqp's objectives
-
-
-def test_sqp_objectives_find_more_margin_and_less_bend(any_robot):
+@pytest.mark.parametrize("solver", ["ipopt", "sqp"])
+def test_the_objectives_find_more_margin_and_less_bend(any_robot, solver):
     robot = any_robot
     _, positions, normals = random_targets(robot, 6, seed=13)
     for p, n in zip(positions, normals, strict=True):
         target = Target(p, n)
-        motion = solve(robot, target, solver="sqp", tol=1e-6)
-        margin = solve(robot, target, solver="sqp", tol=1e-6, objective="margin")
-        bend = solve(robot, target, solver="sqp", tol=1e-6, objective="bend")
+        motion = solve(robot, target, solver=solver, tol=1e-6)
+        margin = solve(robot, target, solver=solver, tol=1e-6, objective="margin")
+        bend = solve(robot, target, solver=solver, tol=1e-6, objective="bend")
         assert motion.converged and margin.converged and bend.converged
         assert robot.check(margin.q).ok and robot.check(bend.q).ok
         assert _by_hand(robot, margin.q) >= _by_hand(robot, motion.q) - 1e-9
         assert total_bend(bend.q)[0] <= total_bend(motion.q)[0] + 1e-9
-        assert margin.info["objective"] == "margin" and bend.info["objective"] == "bend"
-        # the slack is a margin the answer keeps
-        assert 0.0 <= margin.info["slack"] <= _by_hand(robot, margin.q) + 1e-12
-    slack = solve(robot, TABLE3, solver="sqp", tol=1e-6, objective="margin")
+        if solver == "sqp":  # the slack is a margin the answer keeps
+            assert margin.info["objective"] == "margin" and bend.info["objective"] == "bend"
+            assert 0.0 <= margin.info["slack"] <= _by_hand(robot, margin.q) + 1e-12
+    # the paper's own target has an answer with slack at every limit
+    slack = solve(robot, TABLE3, solver=solver, tol=1e-6, objective="margin")
     assert slack.converged and _by_hand(robot, slack.q) > 0.05
-
-
-def test_sqp_takes_the_nlps_objectives():
-    from hretr_bench.solvers import _nlp, sqp
-
-    assert sqp._OBJECTIVES == _nlp.OBJECTIVES
+    assert solve(robot, TABLE3, solver=solver, tol=1e-6).worst_margin < 1e-6  # on a limit
 
 
 @pytest.mark.parametrize(
-    ("options", "says"),
+    ("solver", "options", "says"),
     [
-        ({"objective": "speed"}, "objective must be one of"),
-        ({"objective": 3}, "objective must be one of"),
-        ({"objective": "margin", "constraints": False}, "needs the limits"),
+        ("ipopt", {"objective": "speed"}, "objective must be one of"),
+        ("ipopt", {"objective": "margin", "u_joint_rows": "paired"}, "needs u_joint_rows='sides'"),
+        ("ipopt", {"objective": "margin", "constraints": False}, "needs the limits"),
+        ("sqp", {"objective": "speed"}, "objective must be one of"),
+        ("sqp", {"objective": 3}, "objective must be one of"),
+        ("sqp", {"objective": "margin", "constraints": False}, "needs the limits"),
     ],
 )
-def test_sqp_objective_options_are_validated(robot, options, says):
+def test_objective_options_are_validated(robot, solver, options, says):
     with pytest.raises(ValueError, match=says):
-        solve(robot, TABLE3, solver="sqp", **options)
+        solve(robot, TABLE3, solver=solver, **options)
+
+
+def test_sqp_takes_the_nlps_objectives():
+    assert sqp._OBJECTIVES == _nlp.OBJECTIVES
