@@ -107,6 +107,7 @@ def _cmd_solutions(args, robot: Robot, position, normal) -> int:
         max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
         seed=_count_or_zero("--seed", args.seed),
         starts=as_count("--starts", args.starts),
+        **_secondary(args),
     )
     q0 = robot.q_home()
     rows = []
@@ -137,6 +138,17 @@ def _cmd_solutions(args, robot: Robot, position, normal) -> int:
 _SOLUTION_KEYS = ("solver", "status", "q", "position_error_m", "normal_error_rad", "iterations")
 
 
+def _secondary(args) -> dict:
+    """``--objective`` and ``--polish`` as the solver's settings, where given (the solver
+    validates them: one that takes neither refuses them by name)."""
+    options = {}
+    if args.objective is not None:
+        options["objective"] = args.objective
+    if args.polish is not None:
+        options["polish"] = args.polish
+    return options
+
+
 def _cmd_solve(args, robot: Robot) -> int:
     position = _floats(args.target, "--target")
     normal = None if args.normal is None else _floats(args.normal, "--normal")
@@ -151,6 +163,7 @@ def _cmd_solve(args, robot: Robot) -> int:
         constraints=not args.no_constraints,
         restarts=_count_or_zero("--restarts", args.restarts),
         seed=_count_or_zero("--seed", args.seed),
+        **_secondary(args),
     )
     if args.json:
         keys = (
@@ -346,6 +359,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --solutions: margin (largest normalised margin), motion or bend (margin)",
     )  # fmt: skip
     p.add_argument("--starts", type=int, default=32, help="with --solutions: starts (32)")
+    p.add_argument(
+        "--objective", metavar="NAME",
+        help="ipopt and sqp: motion (least motion, default), margin (largest normalised "
+        "margin) or bend (least total bend)",
+    )  # fmt: skip
+    p.add_argument(
+        "--polish", metavar="NAME",
+        help="fabrik and fabrik-plus: margin (move the answer off its limits, the tip kept)",
+    )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object (a list)")
     leg_frames(p)
     p.set_defaults(run=_cmd_solve)

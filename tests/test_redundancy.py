@@ -135,9 +135,28 @@ def test_the_command_line_prints_a_table_or_a_json_list(capsys):
         (["--rank", "x"], "--rank must be one of"),
         (["--starts", "0"], "--starts must be at least 1"),
         (["--restarts", "2"], "--solutions takes no --restarts"),
+        (["--polish", "bend"], "polish must be one of"),
     ]:
         assert main([*argv, *extra]) == 2
         assert says in capsys.readouterr().err
+
+
+def test_the_command_line_passes_the_objective_and_the_polish(robot, capsys):
+    argv = ["solve", "--target", *map(str, TABLE3.position), "--normal"]
+    argv += [*map(str, TABLE3.normal), "--tol-mm", "1e-3", "--json"]
+    for extra, options in [
+        (["--solver", "sqp", "--objective", "margin"], {"solver": "sqp", "objective": "margin"}),
+        (["--polish", "margin"], {"polish": "margin"}),
+    ]:
+        assert main([*argv, *extra]) == 0
+        q = json.loads(capsys.readouterr().out)["q"]
+        expected = solve(robot, TABLE3, tol=1e-6, **options)
+        np.testing.assert_allclose(q, expected.q, rtol=0, atol=1e-12)
+        assert worst_normalised_margin(robot, [q])[0] > 0.03  # off the limits it had
+    # a solver that takes neither says so, by name, in one line
+    assert main([*argv, "--objective", "margin"]) == 2
+    err = capsys.readouterr().err
+    assert "fabrik: unknown option(s) ['objective']" in err and err.count("\n") == 1
 
 
 # ---------------------------------------------------------------- the optimisers' objectives
