@@ -221,31 +221,24 @@ def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
 
 
 @njit(cache=True, nogil=True)
-def polish_many(Q, P, N, twist_R, d, params, config, todo, tries, kept):
+def polish_many(Q, P, N, twist_R, d, params, config, todo):
     """:func:`polish_kernel` on each row i of Q (in place) with ``todo[i]``, to the target
-    (P[i], N[i]); the tries and kept steps into ``tries`` and ``kept``."""
+    (P[i], N[i])."""
     q_out = np.empty(Q.shape[1])
     for i in range(Q.shape[0]):
-        if not todo[i]:
-            tries[i], kept[i] = 0, 0
-            continue
-        t, k, _, _ = polish_kernel(Q[i], P[i], N[i], twist_R, d, params, config, q_out)
-        Q[i, :] = q_out
-        tries[i], kept[i] = t, k
+        if todo[i]:
+            polish_kernel(Q[i], P[i], N[i], twist_R, d, params, config, q_out)
+            Q[i, :] = q_out
 
 
-def config_of(problem, max_iter: int, step: float) -> PolishConfig:
-    """The polish's settings for a problem or a batch (its tolerances and task)."""
-    from hretr_bench.problem import Problem  # noqa: PLC0415 - kept off the kernels' import
-
-    if isinstance(problem, Problem):
-        has_normal = problem.target.normal is not None
-    else:
-        has_normal = problem.normals is not None
+def config_of(
+    has_normal: bool, tol: float, normal_tol: float, max_iter: int, step: float
+) -> PolishConfig:
+    """The polish's settings for a task (with a normal or not) and its tolerances."""
     return PolishConfig(
         has_normal=has_normal,
-        tol=problem.tol_m,
-        normal_tol=problem.normal_tol_rad,
+        tol=tol,
+        normal_tol=normal_tol,
         max_iter=max_iter,
         step=step,
         min_step=min(MIN_STEP_RAD, step),
@@ -271,7 +264,7 @@ def polish_answer(problem, q: np.ndarray, max_iter: int, step: float) -> tuple[n
         robot.twist_rotations,
         robot.link_lengths_m,
         robot.params,
-        config_of(problem, max_iter, step),
+        config_of(normal is not None, problem.tol_m, problem.normal_tol_rad, max_iter, step),
         out,
     )
     info = {

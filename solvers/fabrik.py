@@ -479,9 +479,11 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
 
     polish = None
     if settings.polish is not None:
-        polish = _polish.config_of(batch, settings.polish_max_iter, settings.polish_step_rad)
+        polish = _polish.config_of(
+            config.has_normal, config.tol, config.normal_tol,
+            settings.polish_max_iter, settings.polish_step_rad,
+        )  # fmt: skip
         robot = batch.robot
-        tries, kept = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
 
     def solve(lo: int, hi: int, starts=q0, chain: bool = batch.chain) -> None:  # no GIL
         _kernel.fabrik_batch(
@@ -492,7 +494,6 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
             _polish.polish_many(
                 Q[lo:hi], batch.positions[lo:hi], normals[lo:hi], robot.twist_rotations,
                 robot.link_lengths_m, robot.params, polish, codes[lo:hi] == CONVERGED,
-                tries[lo:hi], kept[lo:hi],
             )  # fmt: skip
 
     if batch.chain and polish is not None:  # a path: each target from the polished answer

@@ -181,11 +181,16 @@ class _Model:
             self._objective = BufferedFunction(
                 "hretr_sqp_objective", [nlp.x, nlp.params], [nlp.f, grad_f, hess_f]
             )
+            self._value = BufferedFunction("hretr_sqp_value", [nlp.x, nlp.params], [nlp.f])
 
     def objective_terms(self, x, params) -> tuple[float, np.ndarray, np.ndarray]:
         """(f, grad f, Hessian of f) at x, for an objective other than the least motion."""
         f, grad, hess = self._objective(x, params)
         return float(np.asarray(f).ravel()[0]), np.asarray(grad).ravel(), hess
+
+    def objective_value(self, x, params) -> float:
+        """f at x alone (a trial point's merit), for an objective other than the least motion."""
+        return float(np.asarray(self._value(x, params)[0]).ravel()[0])
 
     def rows(self, q: np.ndarray, params: np.ndarray) -> np.ndarray:
         return self._rows(q, params)[0]
@@ -400,7 +405,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     def merit(x, g, rho) -> float:
         if motion:
             return _merit(x, q0, g, n_eq, rho)
-        return _merit_of(model.objective_terms(x, params)[0], g, n_eq, rho)
+        return _merit_of(model.objective_value(x, params), g, n_eq, rho)
 
     def errors(x) -> tuple[float, float]:
         tip, normal = robot.end_pose(x[:nq])
@@ -449,7 +454,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             _regularise(HL, J[:n_eq], H, scratch)
             grad = 2.0 * (q - q0)
         else:  # the objective's own Hessian and gradient
-            _, grad, hess_f = model.objective_terms(q, params)
+            f_q, grad, hess_f = model.objective_terms(q, params)
             _regularise(HL + hess_f, J[:n_eq], H, scratch, 0.0)
         _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
                 lower, upper, nv)  # fmt: skip
@@ -505,7 +510,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             break
         # a backtracking line search on the merit, against the model's decrease
         predicted = max(_predicted(grad, d, H, g, J, n_eq, rho), 0.0)
-        phi = merit(q, g, rho)
+        phi = _merit(q, q0, g, n_eq, rho) if motion else _merit_of(f_q, g, n_eq, rho)
         alpha, accepted = 1.0, False
         for k in range(settings.max_backtracks + 1):
             q_try = capped(q + alpha * d)
