@@ -1,8 +1,9 @@
 """Pure-array kinematics of the trunk: rotations, the point chain, legs and joint angles.
 
-Everything here works on plain NumPy arrays in SI units (m, rad) so that the same
-functions serve the :class:`~hretr_bench.robot.Robot` wrapper, the solvers and any later
-compiled kernel. Frames follow the chain of SPEC §1 and the paper's Eq. (1)-(3):
+Everything here works on plain NumPy arrays in SI units (m, rad): the NumPy reference of
+the compiled geometry :mod:`hretr_bench.core`, which the :class:`~hretr_bench.robot.Robot`
+wrapper, the FABRIK reference and the tests use (``tests/test_one_geometry.py`` holds its
+chain, :func:`chain_frames`, equal to Pinocchio's). Frames follow the chain of SPEC §1 and the paper's Eq. (1)-(3):
 
 * ``B_k``: module k's base frame at ``P_{k-1}``, ``B_k = F_{k-1} @ Rz(twist_k)``
   (``F_0`` is the world frame).
@@ -92,8 +93,8 @@ def ry_rx(phi_y, phi_x) -> np.ndarray:
     """``Ry(phi_y) @ Rx(phi_x)``, broadcast over the angles' shape: (..., 3, 3).
 
     The rotation of a moving platform relative to its (twisted) base frame: the central U
-    joint turns "Y then X" (Eq. 1 with the Z term fixed to the twist). The one NumPy copy of
-    it; the compiled kernel has its own, tested equal.
+    joint turns "Y then X" (Eq. 1 with the Z term fixed to the twist). The NumPy reference
+    of :func:`hretr_bench.core.ry_rx`.
     """
     a, b = np.asarray(phi_y, dtype=float), np.asarray(phi_x, dtype=float)
     if a.shape != b.shape:
@@ -124,43 +125,50 @@ def yx_angles_of_direction(v_local: np.ndarray) -> tuple[float, float]:
     return float(np.arctan2(v_local[0], v_local[2])), float(-np.arcsin(vy))
 
 
-def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Base and moving frames of every module.
+def chain_frames(Q, twists_rad) -> tuple[np.ndarray, np.ndarray]:
+    """Base and moving frames of every module of one or N configurations: the chain's
+    forward kinematics, the NumPy reference of :func:`hretr_bench.core.frames_and_points`.
+
+    ``B_k = F_(k-1) Rz(twist_k)`` and ``F_k = B_k Ry(phi_y) Rx(phi_x)`` (``F_0`` the world
+    frame), each product by :func:`matmul`.
 
     Args:
-        q: Joint angles [rad], (2n,).
+        Q: Joint angles [rad], (2n,) or (N, 2n).
         twists_rad: Twist of each module's base frame about its parent's z axis, (n,).
 
     Returns:
-        ``(B, F)``: rotation matrices of the base frames and moving frames, each (n, 3, 3).
+        ``(B, F)``: the base and moving frames, each (n, 3, 3), or (N, n, 3, 3) for N rows.
     """
+    Q = np.asarray(Q, dtype=float)
     n = len(twists_rad)
-    B = np.empty((n, 3, 3))
-    F = np.empty((n, 3, 3))
-    R = np.eye(3)
+    rows = Q.reshape(-1, 2 * n)
+    B = np.empty((rows.shape[0], n, 3, 3))
+    F = np.empty((rows.shape[0], n, 3, 3))
+    R = np.broadcast_to(np.eye(3), (rows.shape[0], 3, 3))
     for k in range(n):
         R = matmul(R, rot_z(twists_rad[k]))
-        B[k] = R
-        R = matmul(R, u_joint_rotation(q[2 * k], q[2 * k + 1]))
-        F[k] = R
-    return B, F
+        B[:, k] = R
+        R = matmul(R, ry_rx(rows[:, 2 * k], rows[:, 2 * k + 1]))
+        F[:, k] = R
+    return (B[0], F[0]) if Q.ndim == 1 else (B, F)
+
+
+def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Base and moving frames ``(B, F)`` of every module, each (n, 3, 3), of joint angles q
+    (2n,) [rad] (:func:`chain_frames`)."""
+    return chain_frames(np.asarray(q, dtype=float).reshape(-1), twists_rad)
 
 
 def tips_and_normals(
     Q: np.ndarray, twists_rad: np.ndarray, link_lengths_m: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Tip positions P_n (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n).
-
-    The chain of :func:`frames`, vectorised over configurations.
-    """
-    N = Q.shape[0]
-    R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
-    p = np.zeros((N, 3))
+    """Tip positions P_n (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n):
+    ``P_k = P_(k-1) + d_k B_k e_z`` on the frames of :func:`chain_frames`."""
+    B, F = chain_frames(np.asarray(Q, dtype=float).reshape(-1, 2 * len(twists_rad)), twists_rad)
+    p = np.zeros((B.shape[0], 3))
     for k in range(len(twists_rad)):
-        R = matmul(R, rot_z(twists_rad[k]))
-        p += link_lengths_m[k] * R[:, :, 2]
-        R = matmul(R, ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1]))
-    return p, R[:, :, 2].copy()
+        p += link_lengths_m[k] * B[:, k, :, 2]
+    return p, F[:, -1, :, 2].copy()
 
 
 def points_from_frames(B: np.ndarray, link_lengths_m: np.ndarray) -> np.ndarray:
@@ -414,13 +422,10 @@ def chain_normals(Q, twists_rad) -> np.ndarray:
     """Normals of platforms 0..n of N configurations, (N, n+1, 3): ``e_z``, then the links'
     directions P_k -> P_{k+1}, then the end normal (the chain of :func:`frames`)."""
     Q = np.asarray(Q, dtype=float).reshape(-1, 2 * len(twists_rad))
-    N, n = Q.shape[0], len(twists_rad)
-    out = np.empty((N, n + 1, 3))
-    R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
+    _, F = chain_frames(Q, twists_rad)
+    out = np.empty((Q.shape[0], len(twists_rad) + 1, 3))
     out[:, 0] = (0.0, 0.0, 1.0)
-    for k in range(n):
-        R = matmul(matmul(R, rot_z(twists_rad[k])), ry_rx(Q[:, 2 * k], Q[:, 2 * k + 1]))
-        out[:, k + 1] = R[:, :, 2]
+    out[:, 1:] = F[:, :, :, 2]
     return out
 
 

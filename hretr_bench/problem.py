@@ -176,7 +176,7 @@ class BatchProblem:
 
     def target(self, i: int) -> Target:
         """Target ``i`` as a :class:`Target`."""
-        return Target(self.positions[i], None if self.normals is None else self.normals[i])
+        return Target._of_unit(self.positions[i], None if self.normals is None else self.normals[i])
 
     def problem(self, i: int, q0=None) -> Problem:
         """Target ``i`` as a one-target :class:`Problem` (start ``q0``, or its row of ``q0``)."""

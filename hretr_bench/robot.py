@@ -412,7 +412,7 @@ class Robot:
         """Tip positions (N, 3) [m] and end normals (N, 3) of N configurations Q (N, 2n).
 
         The point chain vectorised (:func:`geometry.tips_and_normals`), equal to Pinocchio's
-        FK to round-off (tests/test_robot.py); the batch judge uses it.
+        FK to round-off (tests/test_one_geometry.py).
         """
         Q = np.asarray(Q, dtype=float)
         return geo.tips_and_normals(Q, self.twists_rad, self.link_lengths_m)

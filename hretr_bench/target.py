@@ -38,6 +38,21 @@ class Target:
         object.__setattr__(self, "position", p)
         object.__setattr__(self, "normal", n)
 
+    @classmethod
+    def _of_unit(cls, position: np.ndarray, normal: np.ndarray | None) -> Target:
+        """A target from an already validated position and unit normal (a row of a
+        :class:`~hretr_bench.problem.BatchProblem`, normalised as here), stored as given:
+        normalising a unit vector again can move its last bit."""
+        target = object.__new__(cls)
+        p = np.array(position, dtype=float)
+        p.setflags(write=False)
+        n = None if normal is None else np.array(normal, dtype=float)
+        if n is not None:
+            n.setflags(write=False)
+        object.__setattr__(target, "position", p)
+        object.__setattr__(target, "normal", n)
+        return target
+
     def __repr__(self) -> str:
         n = None if self.normal is None else self.normal.tolist()
         return f"Target(position={self.position.tolist()}, normal={n})"

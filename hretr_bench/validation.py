@@ -72,8 +72,10 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
 
 
 def unit_rows(name: str, rows: np.ndarray) -> np.ndarray:
-    """``rows`` (N, 3) scaled to unit length; ``ValueError`` naming ``name`` for a zero row."""
-    norms = np.linalg.norm(rows, axis=1)
+    """``rows`` (N, 3) scaled to unit length; ``ValueError`` naming ``name`` for a zero row.
+    Each row is normalised as :class:`~hretr_bench.Target` normalises its normal: the sum
+    of squares in index order, no BLAS."""
+    norms = np.sqrt(rows[:, 0] * rows[:, 0] + rows[:, 1] * rows[:, 1] + rows[:, 2] * rows[:, 2])
     zero = norms < 1e-12
     if np.any(zero):
         raise InputError(f"{name} must be non-zero (rows {np.flatnonzero(zero)[:5].tolist()})")

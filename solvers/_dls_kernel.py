@@ -1,9 +1,9 @@
 """The damped-least-squares loop, compiled (numba): :mod:`hretr_bench.solvers.dls`'s
 iteration with the chain's FK and Jacobian written out.
 
-The chain is the robot's own (``Robot.forward``): F_k = F_(k-1) Rz(twist_k) Ry(phi_y)
-Rx(phi_x), P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end
-normal z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k)
+The chain is the robot's own (``Robot.forward``), walked by
+:func:`hretr_bench.core.frames_and_points`: F_k = F_(k-1) Rz(twist_k) Ry(phi_y) Rx(phi_x),
+P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end normal z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k)
 and then the x axis of that frame turned by Ry(phi_y), so that a joint of axis a at P
 moves the tip by a x (P_n - P) and turns the normal by a (the world-aligned frame
 Jacobian Pinocchio gives). The limit projection is
@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
+from hretr_bench.core import frames_and_points
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._linalg import damped_normal_solve, dot
 from hretr_bench.solvers.limits import project_modules
@@ -50,45 +51,25 @@ def _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T):
     returns (tip position error [m], normal error [rad])."""
     n = twist_R.shape[0]
     nq = 2 * n
-    F = np.eye(3)
-    G = np.empty((3, 3))
-    H = np.empty((3, 3))
-    P = np.zeros(3)
-    P[2] = d[0]
-    axes = np.empty((nq, 3))
-    points = np.empty((n, 3))
-    for k in range(n):
-        for i in range(3):  # G = F Rz(twist_k)
-            for j in range(3):
-                G[i, j] = F[i, 0] * twist_R[k, 0, j] + F[i, 1] * twist_R[k, 1, j]
-                G[i, j] += F[i, 2] * twist_R[k, 2, j]
-        cy, sy = math.cos(q[2 * k]), math.sin(q[2 * k])
-        cx, sx = math.cos(q[2 * k + 1]), math.sin(q[2 * k + 1])
-        for i in range(3):  # H = G Ry(phi_y), then F = H Rx(phi_x)
-            H[i, 0] = G[i, 0] * cy - G[i, 2] * sy
-            H[i, 1] = G[i, 1]
-            H[i, 2] = G[i, 0] * sy + G[i, 2] * cy
-        for i in range(3):
-            F[i, 0] = H[i, 0]
-            F[i, 1] = H[i, 1] * cx + H[i, 2] * sx
-            F[i, 2] = -H[i, 1] * sx + H[i, 2] * cx
-            axes[2 * k, i] = G[i, 1]
-            axes[2 * k + 1, i] = H[i, 0]
-            points[k, i] = P[i]
-        if k < n - 1:
-            for i in range(3):
-                P[i] += d[k + 1] * F[i, 2]
-    normal = F[:, 2]
+    Bs, Fs, P = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n + 1, 3))
+    frames_and_points(q, twist_R, d, Bs, Fs, P)
+    tip, normal = P[n], Fs[n - 1, :, 2]
     for i in range(3):
-        e[i] = p_t[i] - P[i]
+        e[i] = p_t[i] - tip[i]
+    # module k's joints at P_(k+1): about the y axis of B_k, then the x axis of B_k Ry,
+    # which Rx keeps: F_k's
     for j in range(nq):
-        a = axes[j]
-        r0 = P[0] - points[j // 2, 0]
-        r1 = P[1] - points[j // 2, 1]
-        r2 = P[2] - points[j // 2, 2]
-        J[0, j] = a[1] * r2 - a[2] * r1
-        J[1, j] = a[2] * r0 - a[0] * r2
-        J[2, j] = a[0] * r1 - a[1] * r0
+        k = j // 2
+        if j % 2 == 0:
+            a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
+        else:
+            a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+        r0 = tip[0] - P[k + 1, 0]
+        r1 = tip[1] - P[k + 1, 1]
+        r2 = tip[2] - P[k + 1, 2]
+        J[0, j] = a1 * r2 - a2 * r1
+        J[1, j] = a2 * r0 - a0 * r2
+        J[2, j] = a0 * r1 - a1 * r0
     pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     if not has_normal:
         return pos_err, 0.0
@@ -121,8 +102,12 @@ def _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T):
     for i in range(2):
         e[3 + i] = w * (T[i, 0] * r0 + T[i, 1] * r1 + T[i, 2] * r2)
         for j in range(nq):
-            a = axes[j]
-            J[3 + i, j] = w * (T[i, 0] * a[0] + T[i, 1] * a[1] + T[i, 2] * a[2])
+            k = j // 2
+            if j % 2 == 0:
+                a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
+            else:
+                a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+            J[3 + i, j] = w * (T[i, 0] * a0 + T[i, 1] * a1 + T[i, 2] * a2)
     return pos_err, angle
 
 

@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.margins import mul3
+from hretr_bench.core import direction_frame, frames_and_points, mul3, twist_step
 from hretr_bench.parameters import (
     COS_FAST,
     COS_THETA_MAX,
@@ -76,49 +76,6 @@ CONFIG_FIELDS = (
     "stall_iterations",  # iterations without progress before "stalled"
 )
 FabrikConfig = namedtuple("FabrikConfig", CONFIG_FIELDS)
-
-
-@njit(cache=True, inline="always")
-def _ry_rx(phi_y, phi_x, out):
-    cy, sy, cx, sx = math.cos(phi_y), math.sin(phi_y), math.cos(phi_x), math.sin(phi_x)
-    # Ry(phi_y) @ Rx(phi_x)
-    out[0, 0], out[0, 1], out[0, 2] = cy, sy * sx, sy * cx
-    out[1, 0], out[1, 1], out[1, 2] = 0.0, cx, -sx
-    out[2, 0], out[2, 1], out[2, 2] = -sy, cy * sx, cy * cx
-
-
-@njit(cache=True, inline="always")
-def _turned_frame(B, lx, ly, lz, out):
-    """out = B Ry(phi_y) Rx(phi_x) for the angles with Ry Rx e_z = l (a unit local direction).
-
-    phi_y = atan2(lx, lz) and phi_x = -asin(ly) (geometry.yx_angles_of_direction), whose
-    sines and cosines are ratios of l's components: no trigonometric function is needed.
-    """
-    cx = math.sqrt(lx * lx + lz * lz)
-    sx = -ly
-    if cx > 0.0:
-        cy, sy = lz / cx, lx / cx
-    else:  # atan2(0, 0) = 0
-        cy, sy = 1.0, 0.0
-    m00, m01, m02 = cy, sy * sx, lx
-    m11, m12 = cx, ly
-    m20, m21, m22 = -sy, cy * sx, lz
-    for i in range(3):
-        b0, b1, b2 = B[i, 0], B[i, 1], B[i, 2]
-        out[i, 0] = b0 * m00 + b2 * m20
-        out[i, 1] = b0 * m01 + b1 * m11 + b2 * m21
-        out[i, 2] = b0 * m02 + b1 * m12 + b2 * m22
-
-
-@njit(cache=True, inline="always")
-def _matmul_twist(A, twist_R, k, out):
-    """out = A @ twist_R[k] (a rotation about z: its third column is e_z)."""
-    c, s = twist_R[k, 0, 0], twist_R[k, 1, 0]
-    for i in range(3):
-        a0, a1 = A[i, 0], A[i, 1]
-        out[i, 0] = a0 * c + a1 * s
-        out[i, 1] = a1 * c - a0 * s
-        out[i, 2] = A[i, 2]
 
 
 @njit(cache=True, inline="always")
@@ -279,8 +236,10 @@ def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, 
 
 @njit(cache=True)
 def _workspace(n):
-    """Work arrays of one run: frames (n, 3, 3), bends (n, 3), points and old points."""
-    return np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    """Work arrays of one run: base and moving frames (n, 3, 3), bends (n, 3), points and
+    old points (n + 1, 3)."""
+    frames, points = (np.empty((n, 3, 3)), np.empty((n, 3, 3))), np.empty((n + 1, 3))
+    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3))
 
 
 @njit(cache=True)
@@ -305,28 +264,18 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     stall_iterations = config.stall_iterations
     n = twist_R.shape[0]
     if workspace is None:
-        Bs, L, P, old = _workspace(n)
+        Bs, Fs, L, P, old = _workspace(n)
     else:
-        Bs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
-    R, tmpR, rot = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+        Bs, Fs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
+    R, tmpR = np.empty((3, 3)), np.empty((3, 3))
+    d = params[:, D]
     S = np.empty((4, 3))  # scratch for _limit: the bend axis and three vectors
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     cand, loc = np.empty(3), np.empty(3)
 
-    def start_chain(qs):
-        Rl = R
-        Rl[:, :] = 0.0
-        Rl[0, 0], Rl[1, 1], Rl[2, 2] = 1.0, 1.0, 1.0
-        for k in range(n):
-            mul3(Rl, twist_R[k], tmpR)
-            Bs[k] = tmpR
-            _ry_rx(qs[2 * k], qs[2 * k + 1], rot)
-            mul3(tmpR, rot, Rl)
-        P[0, :] = 0.0
-        for k in range(n):
-            dk = params[k, D]
-            for i in range(3):
-                P[k + 1, i] = P[k, i] + dk * Bs[k, i, 2]
+    def start_chain(qs):  # the chain at qs; R its end frame
+        frames_and_points(qs, twist_R, d, Bs, Fs, P)
+        R[:, :] = Fs[n - 1]
 
     q_out[:] = q0
     start_chain(q0)
@@ -423,8 +372,9 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
             # the error along the chain (it overflowed on a 96-module trunk)
             _local_unit(R, u, loc)
             L[k, 0], L[k, 1], L[k, 2] = loc[0], loc[1], loc[2]
-            _turned_frame(R, loc[0], loc[1], loc[2], tmpR)
-            _matmul_twist(tmpR, twist_R, k + 1, R)
+            # the next base frame R Ry Rx Rz(twist_(k+1)), Ry Rx from the bend by square roots
+            mul3(R, direction_frame(loc[0], loc[1], loc[2]), tmpR)
+            twist_step(tmpR, twist_R, k + 1, R)
         for i in range(3):
             for m in range(3):
                 Bs[n - 1, i, m] = R[i, m]

@@ -56,16 +56,17 @@ def _axis_rotation(kind: str, angle):
     raise ValueError(f"casadi_fk: joint type {kind} is not supported (revolute x/y/z only)")
 
 
-def casadi_fk(model, frame_id: int, q):
-    """Placement of frame ``frame_id`` as CasADi expressions, walking the Pinocchio model.
+def casadi_placements(model, q) -> list:
+    """Every joint's placement in the world as CasADi expressions in q, walking the
+    Pinocchio model: the chain's forward kinematics, written once for every NLP.
 
     Args:
         model: A ``pinocchio.Model`` of revolute joints about x, y or z.
-        frame_id: The frame whose placement is wanted.
         q: A CasADi vector (SX or MX) of the model's ``nq`` joint positions.
 
     Returns:
-        ``(R, p)``: the frame's rotation (3x3) and position (3) in the world frame.
+        ``[(R, p), ...]``, joint by joint (the universe first): each joint's rotation (3x3)
+        and position (3) in the world frame.
     """
     oMi = [(ca.SX.eye(3) if isinstance(q, ca.SX) else ca.MX.eye(3), ca.DM.zeros(3))]
     for j in range(1, model.njoints):
@@ -75,6 +76,22 @@ def casadi_fk(model, frame_id: int, q):
         p = p_parent + R_parent @ ca.DM(M.translation)
         R = R_parent @ ca.DM(M.rotation) @ _axis_rotation(joint.shortname(), q[joint.idx_q])
         oMi.append((R, p))
+    return oMi
+
+
+def casadi_fk(model, frame_id: int, q, placements=None):
+    """Placement of frame ``frame_id`` as CasADi expressions (:func:`casadi_placements`).
+
+    Args:
+        model: A ``pinocchio.Model`` of revolute joints about x, y or z.
+        frame_id: The frame whose placement is wanted.
+        q: A CasADi vector (SX or MX) of the model's ``nq`` joint positions.
+        placements: The joints' placements at q, if already built.
+
+    Returns:
+        ``(R, p)``: the frame's rotation (3x3) and position (3) in the world frame.
+    """
+    oMi = casadi_placements(model, q) if placements is None else placements
     frame = model.frames[frame_id]
     R_joint, p_joint = oMi[frame.parentJoint]
     return (
@@ -85,9 +102,13 @@ def casadi_fk(model, frame_id: int, q):
 
 def _normal_frame(n):
     """The paper's platform frame A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y) of a unit normal
-    (geometry.normal_frames), from ratios of its components."""
+    (geometry.normal_frames, core.direction_frame), from ratios of its components; at
+    n_x = n_z = 0, atan2(0, 0) = 0."""
     cx = ca.sqrt(n[0] ** 2 + n[2] ** 2)
-    cy, sy, sx = n[2] / cx, n[0] / cx, -n[1]
+    tilted = cx > 0
+    cy = ca.if_else(tilted, n[2] / cx, 1.0)
+    sy = ca.if_else(tilted, n[0] / cx, 0.0)
+    sx = -n[1]
     return ca.vertcat(
         ca.horzcat(cy, sy * sx, n[0]),
         ca.horzcat(0, cx, n[1]),
@@ -95,25 +116,24 @@ def _normal_frame(n):
     )
 
 
-def relative_leg_rotations(robot, q) -> list:
+def relative_leg_rotations(robot, q, placements=None) -> list:
     """Each module's moving leg frame relative to its base leg frame, as CasADi expressions
     in q: the U joint's Ry Rx under the ``"chain"`` leg frames; under ``"paper"``,
-    Rz(-tau) A(n_{k-1})^T A(n_k) Rz(tau) of the chain's platform normals
-    (geometry.relative_leg_rotations)."""
+    Rz(-tau) A(n_{k-1})^T A(n_k) Rz(tau) of the chain's platform normals, the z axes of the
+    modules' moving frames (:func:`casadi_placements`, or ``placements`` if already built;
+    geometry.relative_leg_rotations)."""
     turns = [
         _axis_rotation("JointModelRY", q[2 * k]) @ _axis_rotation("JointModelRX", q[2 * k + 1])
         for k in range(robot.n_modules)
     ]
     if robot.leg_frames == "chain":
         return turns
+    oMi = casadi_placements(robot.model, q) if placements is None else placements
     out = []
-    R = ca.SX.eye(3)
     base_normal = ca.DM([0.0, 0.0, 1.0])
-    for k, (twist, tau) in enumerate(
-        zip(robot.twists_rad, geo.cumulative_twists(robot.twists_rad), strict=True)
-    ):
-        R = R @ ca.DM(geo.rot_z(twist)) @ turns[k]
-        normal = R[:, 2]
+    for k, tau in enumerate(geo.cumulative_twists(robot.twists_rad)):
+        # module k's moving frame F_k: the placement of its second joint (Rx)
+        normal = oMi[robot.model.getJointId(f"module{k + 1}_x")][0][:, 2]
         spin = ca.DM(geo.rot_z(tau))
         out.append(spin.T @ _normal_frame(base_normal).T @ _normal_frame(normal) @ spin)
         base_normal = normal
@@ -285,7 +305,8 @@ def build_nlp(
     t1 = ca.SX.sym("t1", 3)
     t2 = ca.SX.sym("t2", 3)
     q0 = ca.SX.sym("q0", nq)
-    R_end, p_end = casadi_fk(robot.model, robot.end_frame_id, q)
+    placements = casadi_placements(robot.model, q)
+    R_end, p_end = casadi_fk(robot.model, robot.end_frame_id, q, placements)
     normal = R_end[:, 2]
     # The tip's position equalities, unless the tip does not move at all (one module: the
     # tip is P1, fixed). Constant rows would leave more equalities than variables; the
@@ -305,7 +326,7 @@ def build_nlp(
         ubg.append(math.inf)
     n_task = len(lbg)
     if constraints:
-        rotations = relative_leg_rotations(robot, q)
+        rotations = relative_leg_rotations(robot, q, placements)
         for k, m in enumerate(robot.modules):
             exprs, lo, hi = module_constraints(
                 m, q[2 * k], q[2 * k + 1], rotations[k], u_rows, slack

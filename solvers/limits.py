@@ -4,21 +4,19 @@ A module's limits -- the central U-joint cone (Eq. 15), leg strokes (Eq. 14), le
 (Eq. 20-23) and spherical joints (Eq. 24-25) -- depend on its own two angles only under the
 ``"chain"`` leg frames, and on its base normal too under ``"paper"``. These
 functions decide whether they hold, for the FABRIK kernel's Delta-theta rule and the DLS
-projection; answers are still judged by :meth:`hretr_bench.robot.Robot.check`. The
+projection, on the legs of :mod:`hretr_bench.core`; answers are still judged by
+:meth:`hretr_bench.robot.Robot.check`. The
 module's numbers travel as one row of the robot's parameter array (``Robot.params``, columns
 in :mod:`hretr_bench.parameters`).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.geometry import LEG_ANGLES_RAD
-from hretr_bench.margins import normal_frame
+from hretr_bench.core import direction_frame, leg_vector, mul3, paper_relative, ry_rx, twist_step
 from hretr_bench.parameters import (
     COS_GAMMA0,
     COS_S_MAX,
@@ -28,41 +26,30 @@ from hretr_bench.parameters import (
     LEG_MAX,
     LEG_MIN,
     PAPER_FRAMES,
-    R_BASE,
-    R_MOVING,
     SIN_GAMMA0,
     SIN_TAU,
     SIN_U_MAX,
-    D,
 )
 
-_COS_BETA = np.cos(LEG_ANGLES_RAD)
-_SIN_BETA = np.sin(LEG_ANGLES_RAD)
 _ALL_RULES = np.array([True, True, True])  # leg_length, leg_u, spherical
 
 
 @njit(cache=True, inline="always")
-def _legs_fit_rotation(k, m00, m01, m02, m10, m11, m12, m20, m21, m22, params, rules):
+def _legs_fit_rotation(k, M, params, rules):
     """Whether module k's enforced leg rules hold, its moving leg frame being the rotation
-    M (rows m0., m1., m2.) in its base leg frame (constraints.module_leg_margins >= 0).
+    M (a 9-tuple, :mod:`hretr_bench.core`) in its base leg frame
+    (constraints.module_leg_margins >= 0).
 
-    Eq. (5), (20-22) and (24-25) in the base leg frame, as geometry.leg_values_of_rotation
-    evaluates them. Limits are compared as sines and cosines, unnormalised:
-    |asin(y/|w|)| <= u_max is |y| <= sin(u_max) |w| (u_max <= pi/2), |atan2(x, z)| <= u_max
-    is z sin(u_max) >= |x| cos(u_max), and acos(c/|w|) <= s_max is c >= cos(s_max) |w|.
+    The legs of :func:`hretr_bench.core.leg_vector`, their limits compared as sines and
+    cosines, unnormalised: |asin(y/|w|)| <= u_max is |y| <= sin(u_max) |w| (u_max <= pi/2),
+    |atan2(x, z)| <= u_max is z sin(u_max) >= |x| cos(u_max), and acos(c/|w|) <= s_max is
+    c >= cos(s_max) |w|.
     """
     p = params[k]
-    d, r_b, r_m = p[D], p[R_BASE], p[R_MOVING]
     sg, cg = p[SIN_GAMMA0], p[COS_GAMMA0]
     su, cu = p[SIN_U_MAX], p[COS_U_MAX]
     for i in range(3):
-        cb, sb = _COS_BETA[i], _SIN_BETA[i]
-        # M u with u = (cb, sb, 0); the leg w = d e_z + r_m M u - r_b u
-        a0, a1, a2 = m00 * cb + m01 * sb, m10 * cb + m11 * sb, m20 * cb + m21 * sb
-        w0 = r_m * a0 - r_b * cb
-        w1 = r_m * a1 - r_b * sb
-        w2 = d + r_m * a2
-        length = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        cb, sb, a0, a1, a2, w0, w1, w2, length = leg_vector(p, M, i)
         if rules[0] and (length < p[LEG_MIN] or length > p[LEG_MAX]):
             return False
         if rules[1]:
@@ -73,7 +60,7 @@ def _legs_fit_rotation(k, m00, m01, m02, m10, m11, m12, m20, m21, m22, params, r
                 return False
         if rules[2]:
             # the socket axis M s_local, s_local = (-sg cb, -sg sb, cg)
-            dot = cg * (m02 * w0 + m12 * w1 + m22 * w2) - sg * (a0 * w0 + a1 * w1 + a2 * w2)
+            dot = cg * (M[2] * w0 + M[5] * w1 + M[8] * w2) - sg * (a0 * w0 + a1 * w1 + a2 * w2)
             if dot < p[COS_S_MAX] * length:
                 return False
     return True
@@ -85,56 +72,20 @@ def legs_fit(k, lx, ly, lz, params, rules):
 
     ``l`` is the unit direction of the module's next link in its own base frame: a module's
     legs are fixed in that frame, by the U joint's rotation M = Ry(phi_y) Rx(phi_x) with
-    M e_z = l (see _fabrik_kernel._turned_frame), built here from l by square roots.
+    M e_z = l, built from l by square roots (:func:`hretr_bench.core.direction_frame`).
     """
-    cx = math.sqrt(lx * lx + lz * lz)
-    if cx > 0.0:
-        cy, sy = lz / cx, lx / cx
-    else:
-        cy, sy = 1.0, 0.0
-    sx = -ly
-    return _legs_fit_rotation(k, cy, sy * sx, lx, 0.0, cx, ly, -sy, cy * sx, lz, params, rules)
+    return _legs_fit_rotation(k, direction_frame(lx, ly, lz), params, rules)
 
 
 @njit(cache=True, inline="always")
 def legs_fit_paper(k, b0, b1, b2, m0, m1, m2, params, rules):
     """Whether module k's enforced leg rules hold under the ``"paper"`` leg frames.
 
-    ``b`` and ``m`` are the unit normals of its base and moving platforms in the world. Its
-    leg frames are A(b) Rz(tau_k) and A(m) Rz(tau_k), so the moving one relative to the base
-    one is M = Rz(-tau) A(b)^T A(m) Rz(tau) (geometry.paper_relative_rotations).
+    ``b`` and ``m`` are the unit normals of its base and moving platforms in the world
+    (:func:`hretr_bench.core.paper_relative`).
     """
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = normal_frame(b0, b1, b2)
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = normal_frame(m0, m1, m2)
-    # G = A(b)^T A(m)
-    g00 = a00 * c00 + a10 * c10 + a20 * c20
-    g01 = a00 * c01 + a10 * c11 + a20 * c21
-    g02 = a00 * c02 + a10 * c12 + a20 * c22
-    g10 = a01 * c00 + a11 * c10 + a21 * c20
-    g11 = a01 * c01 + a11 * c11 + a21 * c21
-    g12 = a01 * c02 + a11 * c12 + a21 * c22
-    g20 = a02 * c00 + a12 * c10 + a22 * c20
-    g21 = a02 * c01 + a12 * c11 + a22 * c21
-    g22 = a02 * c02 + a12 * c12 + a22 * c22
-    c, s = params[k, COS_TAU], params[k, SIN_TAU]
-    # H = G Rz(tau), then M = Rz(-tau) H
-    h00, h01 = g00 * c + g01 * s, g01 * c - g00 * s
-    h10, h11 = g10 * c + g11 * s, g11 * c - g10 * s
-    h20, h21 = g20 * c + g21 * s, g21 * c - g20 * s
-    return _legs_fit_rotation(
-        k,
-        c * h00 + s * h10,
-        c * h01 + s * h11,
-        c * g02 + s * g12,
-        c * h10 - s * h00,
-        c * h11 - s * h01,
-        c * g12 - s * g02,
-        h20,
-        h21,
-        g22,
-        params,
-        rules,
-    )
+    M = paper_relative(b0, b1, b2, m0, m1, m2, params[k, COS_TAU], params[k, SIN_TAU])
+    return _legs_fit_rotation(k, M, params, rules)
 
 
 @njit(cache=True)
@@ -144,8 +95,8 @@ def module_admissible(k, phi_y, phi_x, params, base):
     ``base`` is the module's base frame in the chain (3, 3); only the ``"paper"`` leg
     frames read it (its z axis, the base normal).
     """
-    ca, sa, cb, sb = math.cos(phi_y), math.sin(phi_y), math.cos(phi_x), math.sin(phi_x)
-    lx, ly, lz = sa * cb, -sb, ca * cb  # the next link Ry Rx e_z; cos(theta) = lz
+    U = ry_rx(phi_y, phi_x)
+    lx, ly, lz = U[2], U[5], U[8]  # the next link Ry Rx e_z; cos(theta) = lz
     if lz < params[k, COS_THETA_MAX]:
         return False
     if params[k, PAPER_FRAMES] == 0.0:
@@ -158,19 +109,11 @@ def module_admissible(k, phi_y, phi_x, params, base):
 
 @njit(cache=True)
 def _advance(base, twist_R, k, phi_y, phi_x, out):
-    """out = base Ry(phi_y) Rx(phi_x) Rz(twist_{k+1}): the next module's base frame."""
-    cy, sy, cx, sx = math.cos(phi_y), math.sin(phi_y), math.cos(phi_x), math.sin(phi_x)
-    M = np.empty((3, 3))
-    for i in range(3):
-        b0, b1, b2 = base[i, 0], base[i, 1], base[i, 2]
-        M[i, 0] = b0 * cy - b2 * sy
-        M[i, 1] = b0 * sy * sx + b1 * cx + b2 * cy * sx
-        M[i, 2] = b0 * sy * cx - b1 * sx + b2 * cy * cx
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = (
-                M[i, 0] * twist_R[k, 0, j] + M[i, 1] * twist_R[k, 1, j] + M[i, 2] * twist_R[k, 2, j]
-            )
+    """out = base Ry(phi_y) Rx(phi_x) Rz(twist_k): the next module's base frame
+    (:func:`hretr_bench.core.frames_and_points`' step)."""
+    F = np.empty((3, 3))
+    mul3(base, ry_rx(phi_y, phi_x), F)
+    twist_step(F, twist_R, k, out)
 
 
 @njit(cache=True)

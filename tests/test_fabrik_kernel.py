@@ -5,12 +5,8 @@ import pytest
 
 from hretr_bench import Problem, Robot, Status, Target, paper
 from hretr_bench import geometry as geo
-from hretr_bench.solvers._fabrik_kernel import (
-    _local_aligned,
-    _local_unit,
-    _matmul_twist,
-    _turned_frame,
-)
+from hretr_bench.core import direction_frame, mul3, twist_step
+from hretr_bench.solvers._fabrik_kernel import _local_aligned, _local_unit
 from hretr_bench.solvers.fabrik import fabrik_solve_problem
 from hretr_bench.targets import (
     circle_path,
@@ -133,8 +129,8 @@ def test_long_trunk_frames_stay_orthonormal():
         for k in range(r.n_modules - 1):
             u = (chain[k + 2] - chain[k + 1]) / r.link_lengths_m[k + 1]
             _local_unit(R, u, loc)
-            _turned_frame(R, loc[0], loc[1], loc[2], turned)
-            _matmul_twist(turned, r.twist_rotations, k + 1, R)
+            mul3(R, direction_frame(loc[0], loc[1], loc[2]), turned)
+            twist_step(turned, r.twist_rotations, k + 1, R)
             np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-13)
             np.testing.assert_allclose(R[:, 2], u, atol=1e-9)  # the frame follows the link
         assert np.all(np.isfinite(fast.q))

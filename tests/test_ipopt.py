@@ -12,17 +12,15 @@ TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
 
 
 @pytest.mark.parametrize("robot_", [Robot.paper(), Robot.uniform(9)], ids=["paper", "uniform9"])
-def test_symbolic_fk_and_jacobian_equal_pinocchio(robot_, rng):
+def test_symbolic_jacobian_equals_pinocchio(robot_, rng):
+    # the symbolic chain itself is held equal to Pinocchio in tests/test_one_geometry.py
     q = ca.SX.sym("q", robot_.nq)
     R, p = _nlp.casadi_fk(robot_.model, robot_.end_frame_id, q)
     task = ca.vertcat(p, R[:, 2])
-    f = ca.Function("f", [q], [task, ca.jacobian(task, q)])
+    f = ca.Function("f", [q], [ca.jacobian(task, q)])
     for _ in range(20):
         qv = rng.uniform(-1.2, 1.2, robot_.nq)
-        value, jac = (np.array(v) for v in f(qv))
-        points, normal = robot_.forward(qv)
-        np.testing.assert_allclose(value.ravel(), np.r_[points[-1], normal], atol=1e-12)
-        np.testing.assert_allclose(jac, robot_.jacobian(qv), atol=1e-12)
+        np.testing.assert_allclose(np.array(f(qv)), robot_.jacobian(qv), atol=1e-12)
 
 
 def _module_worst(report, k: int) -> float:

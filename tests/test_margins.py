@@ -62,15 +62,13 @@ def test_the_compiled_safe_bend_is_the_numpy_scan(robot_):
 
 
 @pytest.mark.parametrize("leg_frames", ["chain", "paper"])
-def test_the_batch_judge_is_pinocchio_and_check_row_by_row(leg_frames, rng):
+def test_the_batch_judge_is_check_row_by_row(leg_frames, rng):
+    # its tips and normals are Pinocchio's: tests/test_one_geometry.py
     robot = Robot.paper(leg_frames=leg_frames)
     Q = rng.uniform(-0.7, 0.7, (64, robot.nq))
     tips, normals, worst = np.empty((64, 3)), np.empty((64, 3)), np.empty(64)
     judge_many(Q, robot.twist_rotations, robot.params, tips, normals, worst)
     for i, q in enumerate(Q):
-        points, normal = robot.forward(q)
-        np.testing.assert_allclose(tips[i], points[-1], atol=1e-12)
-        np.testing.assert_allclose(normals[i], normal, atol=1e-12)
         assert worst[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
 
 

@@ -7,14 +7,10 @@ from hretr_bench import Module, Robot, paper
 from hretr_bench import geometry as geo
 
 
-def test_pinocchio_fk_equals_point_chain(robot, rng):
+def test_links_keep_their_lengths_and_p1_is_fixed(robot, rng):
+    # the chain's centres equal in every implementation: tests/test_one_geometry.py
     for _ in range(50):
-        q = rng.uniform(-1.2, 1.2, robot.nq)
-        points, normal = robot.forward(q)
-        B, F = robot.frames(q)
-        np.testing.assert_allclose(points, robot.points_geometric(q), atol=1e-12)
-        np.testing.assert_allclose(normal, F[-1][:, 2], atol=1e-12)
-        # links keep their lengths and P1 is fixed
+        points, _ = robot.forward(rng.uniform(-1.2, 1.2, robot.nq))
         np.testing.assert_allclose(np.linalg.norm(np.diff(points, axis=0), axis=1), 0.2)
         np.testing.assert_allclose(points[1], [0, 0, 0.2])
 
