@@ -22,8 +22,6 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tqdm import tqdm
-
 from hretr_bench import paper
 from hretr_bench.experiments.reporting import provenance, write_tables
 from hretr_bench.validation import InputError
@@ -184,6 +182,8 @@ class Progress:
         stream = sys.stderr if stream is None else stream
         if enabled is None:
             enabled = bool(getattr(stream, "isatty", lambda: False)())
+        from tqdm import tqdm  # noqa: PLC0415 - only runs draw bars: a solve need not load it
+
         self._bar = tqdm(
             total=total, file=stream, disable=not enabled, unit="step", leave=True,
             dynamic_ncols=True, bar_format="{desc:<24} {bar} {n_fmt}/{total_fmt} {elapsed}",

@@ -10,6 +10,7 @@ FABRIK, trajectory 1 as a whole (the paper's Table IV), the margin polish and
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -72,6 +73,30 @@ def _process_times(repeats: int) -> np.ndarray:
         subprocess.run(argv, capture_output=True, check=False)
         out[i] = time.perf_counter() - start
     return out
+
+
+_FIRST_SOLVE = (
+    "import json, time\n"
+    "start = time.perf_counter()\n"
+    "from hretr_bench import Robot, Target, paper, solve\n"
+    "imported = time.perf_counter()\n"
+    "robot = Robot.paper()\n"
+    "solve(robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), tol=1e-4, **OPTIONS)\n"
+    "print(json.dumps([imported - start, time.perf_counter() - imported]))\n"
+)
+
+
+def _first_solve_times(repeats: int, options: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A newcomer's first minute, each in a fresh process (numba's cache warm): the time
+    of ``from hretr_bench import Robot, Target, paper, solve``, and of building the robot
+    and the first ``solve()`` of Table III after it, with ``options``."""
+    code = _FIRST_SOLVE.replace("OPTIONS", repr(options))
+    subprocess.run([sys.executable, "-c", code], capture_output=True, check=True)  # caches
+    times = np.empty((max(repeats, 1), 2))
+    for i in range(times.shape[0]):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, check=True)
+        times[i] = json.loads(out.stdout)
+    return times[:, 0], times[:, 1]
 
 
 def _ran(label: str, res) -> str:
@@ -192,6 +217,11 @@ def run(
         add("random targets solve()", name, np.array(times), success_rate=ok / len(targets))
 
     add("command line: hretr-bench solve, a process", "fabrik", _process_times(process_repeats))
+    for label, options in (("fabrik", {}), ("fabrik-reference", {"backend": "reference"})):
+        imported, first = _first_solve_times(process_repeats, options)
+        if label == "fabrik":
+            add("first minute: import hretr_bench, a process", label, imported)
+        add("first minute: the first solve() after import", label, first)
 
     fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
     r = solve(fresh, table3, solver="ipopt", tol=tol_m)
@@ -278,6 +308,8 @@ TARGETS = {
     ("random targets solve(), warm start", "ipopt"): (3e-3, "<= 3 ms per solve"),
     ("random targets solve()", "dls"): (0.25e-3, "<= 0.25 ms per solve"),
     ("command line: hretr-bench solve, a process", "fabrik"): (0.5, "<= 0.5 s"),
+    ("first minute: the first solve() after import", "fabrik"): (0.2, "<= 0.2 s"),
+    ("first minute: the first solve() after import", "fabrik-reference"): (0.2, "<= 0.2 s"),
     (f"solutions(), k = {SOLUTIONS_K} from {SOLUTIONS_STARTS} starts", "fabrik"): (
         2e-3,
         "<= 2 ms a target",
@@ -307,7 +339,11 @@ def report(tables: dict, info: dict) -> str:
         "steps that raise the smallest normalised margin after convergence). The "
         "`solutions()` rows are the time per target of `solutions(robot, target, 8, "
         "solver=..., starts=32)`, and their success the share of targets with 8 distinct "
-        "answers. The "
+        "answers. The `first minute` rows are fresh processes (numba's cache warm): the "
+        "package's import, then the robot and the first Table III `solve()`, compiled or "
+        'with FABRIK\'s NumPy reference (`backend="reference"`, which loads no numba); '
+        "the command line's single FABRIK solve runs that reference for up to 100 "
+        "iterations before it hands a longer solve to the kernel. The "
         "paper's Table III time at 0.1 mm is 0.145 s and its trajectory 1 87.0 s (MATLAB, "
         "i7-7700). Regenerate with `hretr-bench run perf`.",
         "",

@@ -139,9 +139,12 @@ _SOLUTION_KEYS = ("solver", "status", "q", "position_error_m", "normal_error_rad
 
 
 def _secondary(args) -> dict:
-    """``--objective`` and ``--polish`` as the solver's settings, where given (the solver
-    validates them: one that takes neither refuses them by name)."""
+    """``--objective``, ``--polish`` (and with ``--solutions``, ``--backend``) as the
+    solver's settings, where given (the solver validates them: one that takes none of them
+    refuses them by name)."""
     options = {}
+    if args.solutions is not None and args.backend is not None:
+        options["backend"] = args.backend
     if args.objective is not None:
         options["objective"] = args.objective
     if args.polish is not None:
@@ -149,17 +152,54 @@ def _secondary(args) -> dict:
     return options
 
 
+# A single FABRIK solve runs its NumPy reference for up to this many iterations first.
+QUICK_ITERATIONS = 100
+
+
+def _solve_one(robot, target, solver: str, max_iter: int, backend, **common):
+    """``hretr-bench solve``'s solve (the library checks the solver name and every setting).
+
+    With ``--backend`` unset, FABRIK alone (no restarts, no polish) first runs its NumPy
+    reference (``backend="reference"``, judged by the NumPy evaluator) for up to
+    :data:`QUICK_ITERATIONS` iterations: a process that loads no numba answers most targets
+    in a fraction of the compiled kernel's start-up. A solve that needs more iterations is
+    solved again by the compiled kernel from the same start, which gives the answer the
+    reference would have (the two are tested equal to round-off, iteration by iteration).
+    """
+    options = {} if backend is None else {"backend": backend}
+    quick = (
+        backend is None
+        and solver == "fabrik"
+        and common.get("restarts", 0) == 0
+        and "polish" not in common
+        and "objective" not in common
+    )
+    if quick:
+        first = solve(
+            robot,
+            target,
+            solver=solver,
+            max_iter=min(max_iter, QUICK_ITERATIONS),
+            backend="reference",
+            **common,
+        )
+        if first.converged or first.iterations < QUICK_ITERATIONS or max_iter <= QUICK_ITERATIONS:
+            return first
+    return solve(robot, target, solver=solver, max_iter=max_iter, **common, **options)
+
+
 def _cmd_solve(args, robot: Robot) -> int:
     position = _floats(args.target, "--target")
     normal = None if args.normal is None else _floats(args.normal, "--normal")
     if args.solutions is not None:
         return _cmd_solutions(args, robot, position, normal)
-    result = solve(  # the library checks the solver name and every setting
+    result = _solve_one(
         robot,
         (position, normal),
-        solver=args.solver,
+        args.solver,
+        as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
+        args.backend,
         tol=as_positive("--tol-mm", args.tol_mm) * 1e-3,
-        max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
         constraints=not args.no_constraints,
         restarts=_count_or_zero("--restarts", args.restarts),
         seed=_count_or_zero("--seed", args.seed),
@@ -181,12 +221,17 @@ def _cmd_solve(args, robot: Robot) -> int:
             "history",
         )
         data = result.as_dict()
-        print(json.dumps({"leg_frames": robot.leg_frames, **{k: data[k] for k in keys}}))
+        backend = {"backend": result.info["backend"]} if "backend" in result.info else {}
+        print(json.dumps({"leg_frames": robot.leg_frames, **{k: data[k] for k in keys}, **backend}))
     else:
+        how = (
+            "its NumPy reference, no compiled code loaded"
+            if result.info.get("backend") == "reference"
+            else "a first call: with the one-off loading of compiled code or building of the NLP"
+        )
         print(
             f"{result.solver}: {result.status} after {result.iterations} iterations "
-            f"in {result.time_s * 1e3:.3f} ms (a first call: with the one-off loading of "
-            "compiled code or building of the NLP; `hretr-bench perf` times warm calls)"
+            f"in {result.time_s * 1e3:.3f} ms ({how}; `hretr-bench perf` times warm calls)"
         )
         print(f"position error: {result.position_error_m * 1e3:.3g} mm", end="")
         if result.normal_error_rad is not None:
@@ -367,6 +412,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--polish", metavar="NAME",
         help="fabrik and fabrik-plus: margin (move the answer off its limits, the tip kept)",
+    )  # fmt: skip
+    p.add_argument(
+        "--backend", choices=("compiled", "reference"),
+        help="fabrik: compiled (the numba kernel) or reference (its NumPy implementation); "
+        f"unset, a single fabrik solve runs the reference for up to {QUICK_ITERATIONS} "
+        "iterations, then the kernel",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object (a list)")
     leg_frames(p)

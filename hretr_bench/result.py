@@ -304,7 +304,10 @@ def reaches(problem, q: np.ndarray) -> bool:
 
 def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     """Judge a solver's answer to ``problem`` with Pinocchio FK and the constraint
-    evaluator's worst margin (``Robot.check``'s, compiled; the full report on demand).
+    evaluator's worst margin (``Robot.check``'s, compiled; the full report on demand). An
+    answer of a plain NumPy implementation (``info["backend"] == "reference"``: FABRIK's)
+    is judged by the evaluator itself, equal to the compiled one to round-off
+    (``tests/test_margins.py``), so that a NumPy solve loads no numba.
 
     The target counts as reached with the position within ``problem.tol_m`` and the normal
     (if any) within ``problem.normal_tol_rad``; the status follows :func:`decide_status`.
@@ -315,7 +318,10 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     e = tip - target.position
     pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
-    worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
+    if out.info.get("backend") == "reference":
+        worst = float(robot.check(q).worst_margin)
+    else:
+        worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
     reached = within_tolerance(problem, pos_err, 0.0 if n_err is None else n_err)
     feasible = worst >= -FEASIBLE_TOL
     status = decide_status(reached, feasible, problem.constraints, problem.unreachable, out.status)

@@ -3,13 +3,13 @@ iteration with the chain's FK and Jacobian written out.
 
 The chain is the robot's own (``Robot.forward``), walked by
 :func:`hretr_bench.core.frames_and_points`: F_k = F_(k-1) Rz(twist_k) Ry(phi_y) Rx(phi_x),
-P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end normal z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k)
-and then the x axis of that frame turned by Ry(phi_y), so that a joint of axis a at P
-moves the tip by a x (P_n - P) and turns the normal by a (the world-aligned frame
-Jacobian Pinocchio gives). The limit projection is
-:func:`hretr_bench.solvers.limits.project_modules`, the same compiled function the Python
-loop calls. ``tests/test_dls.py`` holds the kernel equal to that loop (statuses, iterations
-and q to round-off).
+P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end normal
+z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k) and then
+the x axis of that frame turned by Ry(phi_y), so that a joint of axis a at P moves the tip
+by a x (P_n - P) and turns the normal by a (the world-aligned frame Jacobian Pinocchio
+gives). The limit projection is :func:`hretr_bench.solvers.limits.project_modules`, the
+same compiled function the Python loop calls. ``tests/test_dls.py`` holds the kernel equal
+to that loop (statuses, iterations and q to round-off).
 """
 
 from __future__ import annotations

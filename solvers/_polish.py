@@ -44,9 +44,8 @@ from hretr_bench.margins import chain_work, normalised_margins_from
 from hretr_bench.parameters import PAPER_FRAMES
 from hretr_bench.solvers._dls_kernel import _task
 from hretr_bench.solvers._linalg import cholesky, cholesky_substitute
-from hretr_bench.validation import InputError, as_choice, as_count, as_positive
+from hretr_bench.solvers._shared import POLISHES  # noqa: F401 - the polishes, by name
 
-POLISHES = ("margin",)
 # The polish's settings, by name (numba reads a named tuple's fields by name).
 PolishConfig = namedtuple(
     "PolishConfig",
@@ -61,26 +60,11 @@ PolishConfig = namedtuple(
         "corrections",  # Gauss-Newton corrections back onto the target per try
     ),
 )
-DEFAULT_MAX_ITER = 8
-DEFAULT_STEP_RAD = 0.1
 MIN_STEP_RAD = 1e-3
 SHARPNESS = 40.0
 CORRECTIONS = 4
 _FD_STEP = 1e-7  # forward-difference step of the gradient [rad]
 _MU = 1e-12  # regularisation of J J^T [m^2]
-
-
-def check_settings(settings) -> None:
-    """Validate the polish fields of a solver's frozen settings (``polish``,
-    ``polish_max_iter``, ``polish_step_rad``), storing them as validated."""
-    if settings.polish is not None:
-        as_choice("polish", settings.polish, POLISHES)
-    tries = as_count("polish_max_iter", settings.polish_max_iter)
-    step = as_positive("polish_step_rad", settings.polish_step_rad)
-    if step > math.pi:
-        raise InputError(f"polish_step_rad must be at most pi, got {step!r}")
-    object.__setattr__(settings, "polish_max_iter", tries)
-    object.__setattr__(settings, "polish_step_rad", step)
 
 
 @njit(cache=True, inline="always")

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -34,9 +34,13 @@ from hretr_bench import geometry as geo
 from hretr_bench.constraints import LEG_KINDS, module_leg_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
-from hretr_bench.solvers import _fabrik_kernel as _kernel
-from hretr_bench.solvers import _polish
 from hretr_bench.solvers._codes import CONVERGED, STATUS_OF_CODE, STATUS_VALUES
+from hretr_bench.solvers._shared import (
+    POLISH_MAX_ITER,
+    POLISH_STEP_RAD,
+    SYMMETRY_BREAK_RAD,
+    check_polish_settings,
+)
 from hretr_bench.threads import machine_cores, run_chunks
 from hretr_bench.validation import InputError, as_choice, as_count, as_flag, as_positive
 
@@ -88,8 +92,8 @@ class FabrikSettings:
     stall_iterations: int = 25
     backend: str = "compiled"
     polish: str | None = None
-    polish_max_iter: int = _polish.DEFAULT_MAX_ITER
-    polish_step_rad: float = _polish.DEFAULT_STEP_RAD
+    polish_max_iter: int = POLISH_MAX_ITER
+    polish_step_rad: float = POLISH_STEP_RAD
 
     def __post_init__(self) -> None:
         rules = self.leg_rules
@@ -108,7 +112,7 @@ class FabrikSettings:
         object.__setattr__(
             self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
         )
-        _polish.check_settings(self)
+        check_polish_settings(self)
 
     @classmethod
     def from_options(cls, **options) -> FabrikSettings:
@@ -119,9 +123,22 @@ class FabrikSettings:
 
 _DEFAULT_SETTINGS = FabrikSettings()
 
-# Bend added to every joint of a straight start whose target lies on the chain's axis
-# (one value for both implementations).
-SYMMETRY_BREAK_RAD = _kernel.SYMMETRY_BREAK_RAD
+
+@cache
+def _kernel():
+    """The compiled kernel's module, imported on first use: it loads numba, which the
+    reference implementation does not need."""
+    from hretr_bench.solvers import _fabrik_kernel  # noqa: PLC0415
+
+    return _fabrik_kernel
+
+
+@cache
+def _polisher():
+    """The compiled margin polish's module, imported on first use (it loads numba)."""
+    from hretr_bench.solvers import _polish  # noqa: PLC0415
+
+    return _polish
 
 
 def _collinear(robot, q0: np.ndarray, target: np.ndarray) -> bool:
@@ -367,7 +384,7 @@ def polished(problem: Problem, out: SolverOutput, settings) -> SolverOutput:
     converged (:mod:`~hretr_bench.solvers._polish`); the polish's counts join ``info``."""
     if settings.polish is None or out.status is not Status.CONVERGED:
         return out
-    q, info = _polish.polish_answer(
+    q, info = _polisher().polish_answer(
         problem, out.q, settings.polish_max_iter, settings.polish_step_rad
     )
     return replace(out, q=q, info={**out.info, **info})
@@ -379,7 +396,7 @@ def _output(chain: _Chain, history: list[float], status: Status, target) -> Solv
         iterations=len(history),
         history=np.array(history) + geo.far_target_shift(target, chain.robot.p1_m),
         status=status,
-        info={"variant": chain.settings.variant},
+        info={"variant": chain.settings.variant, "backend": "reference"},
     )
 
 
@@ -405,7 +422,7 @@ def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> 
         else problem.normals is not None
     )
     legs_on, legs_forward, rules = _rules(problem.constraints, settings)
-    config = _kernel.FabrikConfig(
+    config = _kernel().FabrikConfig(
         has_normal=has_normal,
         tol=problem.tol_m,
         normal_tol=problem.normal_tol_rad,
@@ -438,8 +455,8 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     p1 = problem.robot.p1_m
     aim = geo.iteration_target(position, p1)
     q = np.empty(problem.robot.nq)
-    history = np.empty(min(problem.max_iter, _kernel.HISTORY_START))
-    iterations, code, history = _kernel.fabrik_kernel(
+    history = np.empty(min(problem.max_iter, _kernel().HISTORY_START))
+    iterations, code, history = _kernel().fabrik_kernel(
         problem.q0, aim, _ZERO3 if normal is None else normal, arrays, config, q, history
     )
     history = history[:iterations].copy()
@@ -479,19 +496,19 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
 
     polish = None
     if settings.polish is not None:
-        polish = _polish.config_of(
+        polish = _polisher().config_of(
             config.has_normal, config.tol, config.normal_tol,
             settings.polish_max_iter, settings.polish_step_rad,
         )  # fmt: skip
         robot = batch.robot
 
     def solve(lo: int, hi: int, starts=q0, chain: bool = batch.chain) -> None:  # no GIL
-        _kernel.fabrik_batch(
+        _kernel().fabrik_batch(
             starts[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, chain,
             Q[lo:hi], iterations[lo:hi], codes[lo:hi],
         )  # fmt: skip
         if polish is not None:  # the converged answers, to the targets themselves
-            _polish.polish_many(
+            _polisher().polish_many(
                 Q[lo:hi], batch.positions[lo:hi], normals[lo:hi], robot.twist_rotations,
                 robot.link_lengths_m, robot.params, polish, codes[lo:hi] == CONVERGED,
             )  # fmt: skip

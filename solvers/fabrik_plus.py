@@ -31,7 +31,7 @@ import numpy as np
 
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
-from hretr_bench.solvers import _polish
+from hretr_bench.solvers._shared import POLISH_MAX_ITER, POLISH_STEP_RAD, check_polish_settings
 from hretr_bench.solvers.dls import dls_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem, polished
 
@@ -50,11 +50,11 @@ class FabrikPlusSettings:
     """
 
     polish: str | None = None
-    polish_max_iter: int = _polish.DEFAULT_MAX_ITER
-    polish_step_rad: float = _polish.DEFAULT_STEP_RAD
+    polish_max_iter: int = POLISH_MAX_ITER
+    polish_step_rad: float = POLISH_STEP_RAD
 
     def __post_init__(self) -> None:
-        _polish.check_settings(self)
+        check_polish_settings(self)
 
     @classmethod
     def from_options(cls, **options) -> FabrikPlusSettings:

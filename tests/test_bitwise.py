@@ -37,7 +37,9 @@ OFFENCES = re.compile(
     r"|@llvm\.fma\.|@llvm\.fmuladd\."
 )
 KERNEL_MODULES = (
+    "hretr_bench.core",
     "hretr_bench.margins",
+    "hretr_bench.solvers._polish",
     "hretr_bench.solvers._fabrik_kernel",
     "hretr_bench.solvers._dls_kernel",
     "hretr_bench.solvers._linalg",
@@ -93,6 +95,9 @@ def probe(path: str, inspect: bool = False) -> None:
             for p, n in zip(positions, normals, strict=True):
                 res = solve(robot, Target(p, n), solver=solver, tol=tol, max_iter=400)
                 rows.append([*res.q, res.iterations, res.worst_margin, res.position_error_m])
+        for p, n in zip(positions, normals, strict=True):  # the margin polish
+            res = solve(robot, Target(p, n), tol=1e-4, polish="margin")
+            rows.append([*res.q, res.info.get("polish_iterations", -1), res.worst_margin, 0.0])
         out[f"{frames}/local"] = np.array(rows)
     np.savez(path, **out)
     if inspect:

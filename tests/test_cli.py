@@ -10,7 +10,7 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from hretr_bench import Robot, paper, solvers
+from hretr_bench import Robot, cli, paper, solve, solvers
 from hretr_bench.cli import main
 from hretr_bench.jit import NOTICE
 
@@ -147,6 +147,44 @@ def test_solve_json_has_the_documented_keys(capsys):
     assert data["position_error_m"] <= 1e-6  # --tol-mm defaults to 1e-3
     assert len(data["q"]) == 12 and len(data["history"]) == data["iterations"]
     np.testing.assert_allclose(data["points"][-1], [0.4, 0.4, 0.9], atol=1e-6)
+
+
+def test_a_single_fabrik_solve_runs_the_reference_without_numba():
+    # a fresh process: the default solve loads no compiled code, and answers as the
+    # reference does (judged by the NumPy evaluator)
+    code = (
+        "import json, sys; from hretr_bench.cli import main; "
+        "main(['solve', '--target', '0.4', '0.4', '0.9', '--normal', '0', '0', '1', '--json']); "
+        "print(json.dumps('numba' in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    lines = out.stdout.strip().splitlines()
+    data, numba_loaded = json.loads(lines[0]), json.loads(lines[1])
+    assert data["backend"] == "reference" and data["status"] == "converged"
+    assert numba_loaded is False
+    robot, target = Robot.paper(), (paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    want = solve(robot, target, tol=1e-6, backend="reference")
+    assert data["q"] == want.q.tolist() and data["iterations"] == want.iterations
+    assert want.worst_margin == robot.check(want.q).worst_margin  # the evaluator's own
+
+
+@pytest.mark.parametrize("quick", [5, 100])
+def test_a_longer_solve_is_handed_to_the_kernel(capsys, monkeypatch, quick):
+    # beyond QUICK_ITERATIONS the compiled kernel solves again from the start: the
+    # answer is exactly solve()'s; within them, the reference's
+    monkeypatch.setattr(cli, "QUICK_ITERATIONS", quick)
+    argv = ["solve", "--target", "0.4", "0.4", "0.9", "--normal", "0", "0", "1", "--json"]
+    code, out, _ = run(capsys, *argv)
+    data = json.loads(out)
+    robot, target = Robot.paper(), (paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    backend = "compiled" if quick < 19 else "reference"  # Table III takes 19 iterations
+    want = solve(robot, target, tol=1e-6, backend=backend)
+    assert want.iterations == 19
+    assert data["q"] == want.q.tolist() and data.get("backend") == want.info.get("backend")
+    code, out, _ = run(capsys, *argv, "--backend", "compiled")
+    assert json.loads(out)["q"] == solve(robot, target, tol=1e-6).q.tolist()
+    code, _, err = run(capsys, *argv, "--solver", "dls", "--backend", "reference")
+    assert code == 2 and "backend" in err
 
 
 def test_solve_unreachable_is_reported_not_raised(capsys):

@@ -8,7 +8,7 @@ import pytest
 from hretr_bench import Target, paper, solve, solve_batch
 from hretr_bench.problem import default_normal_tol
 from hretr_bench.redundancy import worst_normalised_margin
-from hretr_bench.solvers import _polish
+from hretr_bench.solvers._shared import POLISH_MAX_ITER
 from hretr_bench.targets import circle_path, random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -36,7 +36,7 @@ def test_the_polish_raises_the_margin_and_keeps_the_target(any_robot, solver, to
         assert info["polish"] == "margin"
         assert info["polish_margin_before"] == pytest.approx(before, abs=1e-12)
         assert info["polish_margin_after"] == pytest.approx(after, abs=1e-12)
-        assert 1 <= info["polish_iterations"] <= _polish.DEFAULT_MAX_ITER
+        assert 1 <= info["polish_iterations"] <= POLISH_MAX_ITER
         assert 0 <= info["polish_steps"] <= info["polish_iterations"]
         assert (info["polish_steps"] == 0) == np.array_equal(polished.q, plain.q)
         assert polished.iterations == plain.iterations  # counted apart
