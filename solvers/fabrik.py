@@ -74,7 +74,8 @@ class FabrikSettings:
             this many iterations in a row.
         backend: ``compiled`` (the numba kernel of ``_fabrik_kernel``) or
             ``reference`` (this module's plain implementation, which the kernel is tested
-            against). ``refine=True`` always runs the reference.
+            against; its answers are judged by the NumPy constraint evaluator, so that it
+            loads no numba). ``refine=True`` always runs the reference.
         polish: None (the paper's answer as it lands) or ``"margin"``: after convergence,
             null-space steps that raise the answer's smallest normalised margin with the tip
             and normal kept within tolerance (:mod:`hretr_bench.solvers._polish`, compiled
