@@ -3,7 +3,8 @@
 Everything here works on plain NumPy arrays in SI units (m, rad): the NumPy reference of
 the compiled geometry :mod:`hretr_bench.core`, which the :class:`~hretr_bench.robot.Robot`
 wrapper, the FABRIK reference and the tests use (``tests/test_one_geometry.py`` holds its
-chain, :func:`chain_frames`, equal to Pinocchio's). Frames follow the chain of SPEC §1 and the paper's Eq. (1)-(3):
+chain, :func:`chain_frames`, equal to Pinocchio's). Frames follow the chain of SPEC §1
+and the paper's Eq. (1)-(3):
 
 * ``B_k``: module k's base frame at ``P_{k-1}``, ``B_k = F_{k-1} @ Rz(twist_k)``
   (``F_0`` is the world frame).
