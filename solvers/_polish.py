@@ -44,7 +44,6 @@ from hretr_bench.margins import chain_work, normalised_margins_from
 from hretr_bench.parameters import PAPER_FRAMES
 from hretr_bench.solvers._dls_kernel import _task
 from hretr_bench.solvers._linalg import cholesky, cholesky_substitute
-from hretr_bench.solvers._shared import POLISHES  # noqa: F401 - the polishes, by name
 
 # The polish's settings, by name (numba reads a named tuple's fields by name).
 PolishConfig = namedtuple(
