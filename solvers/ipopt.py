@@ -85,9 +85,6 @@ class IpoptSettings:
         mu_strategy: IPOPT's barrier update; ``adaptive`` needs fewer iterations here than
             ``monotone`` (Table III: 44 against 65; 100 random targets: median 10 vs 12).
         hessian_approximation: ``exact`` (CasADi's exact Hessian) or ``limited-memory``.
-        retry_from_straight: When a solve from a warm start fails, solve again as from the
-            straight configuration (initial point and least-motion objective): on
-            trajectory 1, warm starts on an active leg limit otherwise fail.
         ipopt_options: Further IPOPT options, as a mapping or (name, value) pairs (e.g.
             ``{"mu_init": 1e-3}``); they override the ones above. Kept as sorted pairs.
         record_history: Keep the iterate of each IPOPT iteration to report the tip error
@@ -128,7 +125,6 @@ class IpoptSettings:
     hessian_approximation: str = "exact"
     record_history: bool = True
     ipopt_options: tuple = ()
-    retry_from_straight: bool = True
     warm_start: bool = True
     jit: bool = False
     u_joint_rows: str = "sides"
@@ -143,8 +139,6 @@ class IpoptSettings:
         as_choice("mu_strategy", self.mu_strategy, ("adaptive", "monotone"))
         as_choice("hessian_approximation", self.hessian_approximation, ("exact", "limited-memory"))
         object.__setattr__(self, "record_history", as_flag("record_history", self.record_history))
-        retry = as_flag("retry_from_straight", self.retry_from_straight)
-        object.__setattr__(self, "retry_from_straight", retry)
         object.__setattr__(self, "warm_start", as_flag("warm_start", self.warm_start))
         object.__setattr__(self, "jit", as_flag("jit", self.jit))
         as_choice("u_joint_rows", self.u_joint_rows, U_JOINT_ROWS)
@@ -279,82 +273,57 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     Returns IPOPT's iterate, its iteration count, the tip error of each iterate (if
     ``record_history``), and in ``info`` IPOPT's return status, the time of the nlpsol call
     alone (``ipopt_time_s``) and of its function evaluations (``nlp_eval_time_s``), and
-    the NLP build time (``build_time_s``, 0 when a built solver was reused). A retry from
-    the straight configuration (``retry_from_straight``) adds its iterations and times and
-    records the first call's status as ``first_ipopt_status``.
+    the NLP build time (``build_time_s``, 0 when a built solver was reused). One call from
+    the problem's start: a failed warm start is the framework's to restart
+    (``solve(..., restarts=N)``), as for every solver.
     """
     settings = IpoptSettings.from_options(**options)
     robot = problem.robot
     target = problem.target
     with_normal = target.normal is not None
     key = (settings, problem.tol_m, problem.max_iter, with_normal, problem.constraints)
-    built_now = []  # filled when this call builds an NLP (once per robot, key and start kind)
-    home = robot.q_home()
-    warm = settings.warm_start and not np.array_equal(problem.q0, home)
+    warm = settings.warm_start and not np.array_equal(problem.q0, robot.q_home())
+    built_now = []  # filled when this call builds the NLP (once per robot, key and start kind)
 
-    def solver_for(warm_start: bool):
-        def build():
-            built_now.append(_build(robot, *key, warm_start=warm_start))
-            return built_now[-1]
+    def build():
+        built_now.append(_build(robot, *key, warm_start=warm))
+        return built_now[-1]
 
-        return robot.memo(("ipopt", *key, warm_start), build)
-
-    built = solver_for(warm)
-
-    def call(x0, reference, built):
-        params = parameters(target, reference)
-        if built.callback is not None:
-            built.callback.iterates.clear()
-        if built.lbx.size > x0.size:  # the margin objective's slack t, from 0
-            x0 = np.append(x0, 0.0)
-        start = time.perf_counter()
-        sol = built.solver(
-            x0=np.clip(x0, built.lbx, built.ubx),
-            p=params,
-            lbg=built.lbg,
-            ubg=built.ubg,
-            lbx=built.lbx,
-            ubx=built.ubx,
-        )
-        elapsed = time.perf_counter() - start
-        stats = built.solver.stats()
-        nq = robot.nq
-        iterates = [] if built.callback is None else [x[:nq] for x in built.callback.iterates[1:]]
-        x = np.array(sol["x"]).ravel()
-        return x[:nq], stats, elapsed, _one_per_iteration(iterates, stats)
-
-    q, stats, call_time, iterates = call(problem.q0, problem.q0, built)
+    built = robot.memo(("ipopt", *key, warm), build)
+    if built.callback is not None:
+        built.callback.iterates.clear()
+    x0 = problem.q0
+    if built.lbx.size > x0.size:  # the margin objective's slack t, from 0
+        x0 = np.append(x0, 0.0)
+    start = time.perf_counter()
+    sol = built.solver(
+        x0=np.clip(x0, built.lbx, built.ubx),
+        p=parameters(target, problem.q0),
+        lbg=built.lbg,
+        ubg=built.ubg,
+        lbx=built.lbx,
+        ubx=built.ubx,
+    )
+    call_time = time.perf_counter() - start
+    stats = built.solver.stats()
+    nq = robot.nq
+    iterates = [] if built.callback is None else [x[:nq] for x in built.callback.iterates[1:]]
+    iterates = _one_per_iteration(iterates, stats)
+    q = np.array(sol["x"]).ravel()[:nq]
     return_status = stats.get("return_status", "unknown")
-    iterations = int(stats.get("iter_count", 0))
-    eval_time = _eval_time(stats)
     info = {"warm_start_options": warm, "jit": built.jit}
     if built.jit_fallback:
         info["jit_fallback"] = built.jit_fallback
-    if (
-        settings.retry_from_straight
-        and _STATUS.get(return_status) is not Status.CONVERGED
-        and not np.array_equal(problem.q0, home)
-    ):
-        # A warm start can sit where IPOPT cannot leave (on an active limit, or past one),
-        # and the least motion from it may not exist: solve again as from the straight
-        # configuration (initial point and objective), as a cold start would.
-        info["first_ipopt_status"] = return_status
-        q, stats, again_time, again = call(home, home, solver_for(False))
-        return_status = stats.get("return_status", "unknown")
-        iterations += int(stats.get("iter_count", 0))
-        call_time += again_time
-        eval_time += _eval_time(stats)
-        iterates += again
     history = np.array([geo.norm3(robot.end_position(x) - target.position) for x in iterates])
     return SolverOutput(
         q=q,
-        iterations=iterations,
+        iterations=int(stats.get("iter_count", 0)),
         history=history,
         status=_STATUS.get(return_status, Status.FAILED),
         info={
             "ipopt_status": return_status,
             "ipopt_time_s": call_time,
-            "nlp_eval_time_s": eval_time,
+            "nlp_eval_time_s": _eval_time(stats),
             "build_time_s": sum(b.build_time_s for b in built_now),
             **info,
         },
