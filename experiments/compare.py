@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
@@ -27,7 +28,6 @@ from hretr_bench.targets import (
 )
 
 TITLE = "Cross-method benchmark on random reachable targets"
-SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 # Every solver is reported as a local method (``restarts`` 0) and under the framework's
 # restart policy with RESTARTS seeded admissible starts; one solve gives both, the first
 # attempt being the local method's answer (hretr_bench.restarts).
@@ -36,8 +36,6 @@ RESTARTS = 8
 # on which FABRIK crawls, and a normal to turn with the tip already in place.
 HARD_SETS = {"near-full-reach": near_full_reach_targets, "normal-only": normal_only_targets}
 TOL_M = 1e-6
-# Solver options for timing runs: IPOPT without the per-iteration history callback.
-TIMING_OPTIONS = {"ipopt": {"record_history": False}}
 
 
 LEG_FRAMES = ("chain", "paper")
@@ -46,9 +44,10 @@ LEG_FRAMES = ("chain", "paper")
 def steps(
     n_targets: int = 1000,
     n_hard: int = 200,
-    solvers: tuple[str, ...] = SOLVERS,
+    solvers: tuple[str, ...] | None = None,
     leg_frames: tuple[str, ...] = LEG_FRAMES,
 ) -> int:
+    solvers = registry.ours() if solvers is None else solvers
     return len(leg_frames) * len(solvers) * (n_targets + len(HARD_SETS) * n_hard)
 
 
@@ -56,7 +55,7 @@ def run(
     n_targets: int = 1000,
     n_hard: int = 200,
     seed: int = 2022,
-    solvers: tuple[str, ...] = SOLVERS,
+    solvers: tuple[str, ...] | None = None,
     tol_m: float = TOL_M,
     max_iter: int = 500,
     leg_frames: tuple[str, ...] = LEG_FRAMES,
@@ -74,6 +73,7 @@ def run(
     ``progress`` is called after each target of each solver.
     """
     base = Robot.paper() if robot is None else robot
+    solvers = registry.ours() if solvers is None else solvers
     rows = []
     for model in leg_frames:
         robot = base.with_leg_frames(model)
@@ -116,7 +116,7 @@ def _solve_set(
                     max_iter=max_iter,
                     q0=q0[i],
                     restarts=RESTARTS,
-                    **TIMING_OPTIONS.get(solver, {}),
+                    **registry.declaration(solver).timing_options,
                 )
                 key = {
                     "leg_frames": model,
@@ -401,8 +401,6 @@ def pareto(summary: pd.DataFrame, out_dir: Path) -> Path:
 def _peer_points(out_dir: Path) -> dict:
     """The peers' (median ms, p95 ms, success %) on their random set, from the peers run's
     summary in ``out_dir`` (none where it has not run)."""
-    from hretr_bench import solvers as registry  # noqa: PLC0415
-
     path = Path(out_dir) / "peers_summary.csv"
     if not path.exists():
         return {}

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from hretr_bench import paper
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
@@ -23,7 +24,6 @@ from hretr_bench.targets import random_targets
 
 TITLE = "Convergence of every solver"
 FINEST_TOL_M = 1e-13  # the paper's 1e-10 mm
-SOLVERS = ("fabrik", "ipopt", "sqp", "dls", "dls-qp", "fabrik-plus")
 
 
 def cases(robot: Robot, n_random: int = 3, seed: int = 7) -> dict[str, Target]:
@@ -35,13 +35,13 @@ def cases(robot: Robot, n_random: int = 3, seed: int = 7) -> dict[str, Target]:
     return out
 
 
-def steps(n_random: int = 3, solvers: tuple[str, ...] = SOLVERS) -> int:
-    return (1 + n_random) * len(solvers)
+def steps(n_random: int = 3, solvers: tuple[str, ...] | None = None) -> int:
+    return (1 + n_random) * len(registry.ours() if solvers is None else solvers)
 
 
 def run(
     n_random: int = 3,
-    solvers: tuple[str, ...] = SOLVERS,
+    solvers: tuple[str, ...] | None = None,
     seed: int = 7,
     eps_mm: tuple[float, ...] = paper.TABLE3_EPS_MM,
     max_iter: int = 1000,
@@ -50,6 +50,7 @@ def run(
 ) -> dict:
     """Error histories at the finest tolerance, and iterations for each epsilon."""
     robot = Robot.paper() if robot is None else robot
+    solvers = registry.ours() if solvers is None else solvers
     history_rows, eps_rows = [], []
     for name, target in cases(robot, n_random, seed).items():
         for solver in solvers:

@@ -37,7 +37,6 @@ from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
 
 TITLE = "Peers: outside IK libraries on the same robot, judged by the same model"
-OURS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 TOL_M = 1e-6
 SEED = 7
 # What each peer is told and what it cannot know, for the report.
@@ -111,9 +110,9 @@ def _direct_pink(robot, positions, normals, tol_m, normal_tol, max_iter):
 
 
 def _direct_ikpy(robot, positions, normals, tol_m, normal_tol, max_iter):
-    from hretr_bench.solvers.peer_ikpy import _chain  # noqa: PLC0415 - the same URDF chain
+    from hretr_bench.solvers.peer_ikpy import ikpy_chain  # noqa: PLC0415 - the same URDF chain
 
-    chain = _chain(robot)
+    chain = ikpy_chain(robot)
     for p, n in zip(positions, normals, strict=True):
         q, t = _timed(
             lambda p=p, n=n: chain.inverse_kinematics(
@@ -155,9 +154,9 @@ def _direct_rtb(robot, positions, normals, tol_m, normal_tol, max_iter):
 
 
 def _direct_pybullet(robot, positions, normals, tol_m, normal_tol, max_iter):
-    from hretr_bench.solvers.peer_pybullet import _Client, _xyzw, pybullet  # noqa: PLC0415
+    from hretr_bench.solvers.peer_pybullet import Client, pybullet, xyzw  # noqa: PLC0415
 
-    client = _Client(robot)
+    client = Client(robot)
     for p, n in zip(positions, normals, strict=True):
 
         def call(p=p, n=n):
@@ -167,7 +166,7 @@ def _direct_pybullet(robot, positions, normals, tol_m, normal_tol, max_iter):
                 client.body,
                 client.end,
                 list(map(float, p)),
-                _xyzw(_full_pose(robot, n)),
+                xyzw(_full_pose(robot, n)),
                 maxNumIterations=5000,
                 residualThreshold=tol_m,
                 physicsClientId=client.id,
@@ -177,9 +176,9 @@ def _direct_pybullet(robot, positions, normals, tol_m, normal_tol, max_iter):
 
 
 def rtb_robot(robot):
-    from hretr_bench.solvers.peer_rtb import _robot  # noqa: PLC0415 - an optional extra
+    from hretr_bench.solvers.peer_rtb import rtb_robot  # noqa: PLC0415 - an optional extra
 
-    return _robot(robot)
+    return rtb_robot(robot)
 
 
 # Peer -> its direct call: yields (q, seconds) per target, from the straight start.
@@ -195,7 +194,7 @@ DIRECT = {
 def _solvers(names) -> list[str]:
     if names is not None:
         return list(names)
-    return [*OURS, *solvers.peers()]
+    return [*solvers.ours(), *solvers.peers()]
 
 
 def steps(n_targets: int = 1000, solver_names=None) -> int:

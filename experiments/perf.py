@@ -20,7 +20,6 @@ import pandas as pd
 
 from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
-from hretr_bench.experiments.compare import TIMING_OPTIONS
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem, available_cores
 from hretr_bench.redundancy import solutions
@@ -30,26 +29,30 @@ from hretr_bench.targets import circle_path, nearby_starts, random_targets
 
 TITLE = "Performance"
 FLOAT_FORMAT = "%.6g"
-RUNS = (
-    ("fabrik", "fabrik", {}),
-    ("fabrik-reference", "fabrik", {"backend": "reference"}),
-    ("ipopt", "ipopt", TIMING_OPTIONS["ipopt"]),
-    # IPOPT with its functions compiled by CasADi's JIT; labelled `ipopt-vm` where no C
-    # compiler ran it (the SX virtual machine instead)
-    ("ipopt-jit", "ipopt", TIMING_OPTIONS["ipopt"] | {"jit": True}),
-    # IPOPT with each leg U joint's two-sided limits as one row each
-    ("ipopt-paired", "ipopt", TIMING_OPTIONS["ipopt"] | {"u_joint_rows": "paired"}),
-    ("dls", "dls", {}),
-    ("dls-qp", "dls-qp", {}),
-    ("sqp", "sqp", {}),
-    ("fabrik-plus", "fabrik-plus", {}),
-    # the margin polish: null-space steps after convergence (hretr_bench.solvers._polish)
-    ("fabrik-polish", "fabrik", {"polish": "margin"}),
-    ("fabrik-plus-polish", "fabrik-plus", {"polish": "margin"}),
-)
+
+
+def timing_runs() -> list[tuple[str, str, dict]]:
+    """(run label, solver, options) of every timed run: each solver of ours (the
+    registry's, in its order) with its timing options, each of its declared variants as
+    ``<name>-<variant>`` (FABRIK's NumPy reference, IPOPT's JIT and paired rows), and the
+    margin polish as ``<name>-polish`` for those that take it."""
+    runs = []
+    for name in solvers.ours():
+        declared = solvers.declaration(name)
+        base = dict(declared.timing_options)
+        runs.append((name, name, base))
+        runs += [(f"{name}-{v}", name, base | dict(o)) for v, o in declared.variants.items()]
+        if "polish" in declared.takes:
+            runs.append((f"{name}-polish", name, base | {"polish": "margin"}))
+    return runs
+
+
+# Runs timed on fewer samples (a plain NumPy loop), and runs left off the path (too slow, or
+# the same solver's numbers): the reference, and IPOPT with its functions compiled.
+FEW_SAMPLES = ("fabrik-reference",)
+OFF_THE_PATH = ("fabrik-reference", "ipopt-jit")
 # solutions(): k distinct answers from a number of seeded starts, per target
 SOLUTIONS_K, SOLUTIONS_STARTS = 8, 32
-SOLUTIONS_RUNS = ("fabrik", "fabrik-plus")
 
 
 def _times(fn, repeats: int) -> np.ndarray:
@@ -124,15 +127,42 @@ def run(
 ) -> dict:
     """Time every solver; one row per (case, run) with median and p95 [s]."""
     robot = Robot.paper() if robot is None else robot
-    rows = []
-    solver_of = {label: name for label, name, _ in RUNS} | {"ipopt-vm": "ipopt"}
+    runs = timing_runs()
+    rows = _Rows({label: name for label, name, _ in runs} | {"ipopt-vm": "ipopt"})
+    _table3(rows, robot, runs, repeats, tol_m)
+    q_true, positions, normals = random_targets(robot, n_targets, seed)
+    targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
+    _random(rows, robot, runs, targets, nearby_starts(robot, q_true, seed=seed + 2), tol_m)
+    _solutions(rows, robot, targets, tol_m)
+    _peers(rows, robot, targets, tol_m)
+    _first_minute(rows, process_repeats)
+    fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
+    r = solve(fresh, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL), solver="ipopt", tol=tol_m)
+    rows.add("ipopt build (once)", "ipopt", np.array([r.info["build_time_s"]]))
+    _batches(rows, robot, random_targets(robot, batch_targets, seed + 1)[1:], repeats, tol_m)
+    _path(rows, robot, runs, circle_path(trajectory_points), trajectory_repeats, tol_m)
+    df = pd.DataFrame(rows.rows)
+    base = df[df["run"] == "fabrik"].set_index("case")["median_time_s"]
+    df["ratio_to_fabrik"] = [
+        r.median_time_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
+    ]
+    if progress is not None:
+        progress()
+    return {"perf": df}
 
-    def add(case, label, times, **extra):
-        rows.append(
+
+class _Rows:
+    """The perf table's rows: one per (case, run), its median and p95 over the samples."""
+
+    def __init__(self, solver_of: dict) -> None:
+        self.solver_of, self.rows = dict(solver_of), []
+
+    def add(self, case: str, label: str, times, **extra) -> None:
+        self.rows.append(
             {
                 "case": case,
                 "run": label,
-                "solver": solver_of[label],
+                "solver": self.solver_of.get(label, label),
                 "median_time_s": float(np.median(times)),
                 "p95_time_s": float(np.percentile(times, 95)),
                 "n_samples": len(times),
@@ -140,39 +170,35 @@ def run(
             }
         )
 
+
+def _table3(rows: _Rows, robot, runs, repeats: int, tol_m: float) -> None:
+    """The Table III solve: the solver call alone and the whole ``solve()``, per run."""
     table3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
-    for label, name, options in RUNS:
-        reps = max(5, repeats // 10) if label == "fabrik-reference" else repeats
-        problem = Problem.make(robot, table3, tol_m)
+    problem = Problem.make(robot, table3, tol_m)
+    for label, name, options in runs:
+        reps = max(5, repeats // 10) if label in FEW_SAMPLES else repeats
         fn = solvers.get(name).solve
         res = solve(robot, table3, solver=name, tol=tol_m, **options)
-        ran = _ran(label, res)
-        add(
-            "table3 solver call",
-            ran,
-            _times(lambda fn=fn, p=problem, o=options: fn(p, **o), reps),
-            median_iterations=res.iterations,
-            status=str(res.status),
+        ran, extra = _ran(label, res), {"median_iterations": res.iterations}
+        extra["status"] = str(res.status)
+        call = _times(lambda fn=fn, o=options: fn(problem, **o), reps)
+        rows.add("table3 solver call", ran, call, **extra)
+        whole = _times(
+            lambda n=name, o=options: solve(robot, table3, solver=n, tol=tol_m, **o), reps
         )
-        add(
-            "table3 solve()",
-            ran,
-            _times(lambda n=name, o=options: solve(robot, table3, solver=n, tol=tol_m, **o), reps),
-            median_iterations=res.iterations,
-            status=str(res.status),
-        )
+        rows.add("table3 solve()", ran, whole, **extra)
 
-    q_true, positions, normals = random_targets(robot, n_targets, seed)
-    targets = [Target(p, n) for p, n in zip(positions, normals, strict=True)]
-    near = nearby_starts(robot, q_true, seed=seed + 2)
+
+def _random(rows: _Rows, robot, runs, targets, near, tol_m: float) -> None:
+    """Every run on the random targets, from the straight start and from nearby ones."""
+    n_targets = len(targets)
     for case, starts in (
         ("random targets solve()", [None] * n_targets),
         ("random targets solve(), warm start", near),
     ):
-        for label, name, options in RUNS:
-            count = n_targets // 10 if label == "fabrik-reference" else n_targets
+        for label, name, options in runs:
+            count = n_targets // 10 if label in FEW_SAMPLES else n_targets
             first = solve(robot, targets[0], solver=name, tol=tol_m, **options)  # warm-up
-            ran = _ran(label, first)
             times, its, ok = [], [], 0
             for t, q0 in zip(targets[:count], starts[:count], strict=True):
                 start = time.perf_counter()
@@ -180,9 +206,9 @@ def run(
                 times.append(time.perf_counter() - start)
                 its.append(res.iterations)
                 ok += res.converged
-            add(
+            rows.add(
                 case,
-                ran,
+                _ran(label, first),
                 np.array(times),
                 median_iterations=float(np.median(its)),
                 success_rate=ok / count,
@@ -190,8 +216,12 @@ def run(
                 time_per_iteration_s=float(np.median(np.array(times) / np.maximum(its, 1))),
             )
 
-    solutions_case = f"solutions(), k = {SOLUTIONS_K} from {SOLUTIONS_STARTS} starts"
-    for name in SOLUTIONS_RUNS:  # many answers to each target (hretr_bench.solutions)
+
+def _solutions(rows: _Rows, robot, targets, tol_m: float) -> None:
+    """``solutions()``: k answers to each target from many starts, with the solvers that
+    take the margin polish (the fast compiled ones, whose answers it ranks)."""
+    case = f"solutions(), k = {SOLUTIONS_K} from {SOLUTIONS_STARTS} starts"
+    for name in solvers.select(takes="polish"):
 
         def many(t, name=name):
             return solutions(robot, t, SOLUTIONS_K, solver=name, starts=SOLUTIONS_STARTS, tol=tol_m)
@@ -203,10 +233,12 @@ def run(
             found = many(t)
             times.append(time.perf_counter() - start)
             complete += found.complete
-        add(solutions_case, name, np.array(times), success_rate=complete / len(targets))
+        rows.add(case, name, np.array(times), success_rate=complete / len(targets))
 
-    for name in solvers.peers():  # the outside libraries installed here, same targets
-        solver_of[name] = name
+
+def _peers(rows: _Rows, robot, targets, tol_m: float) -> None:
+    """The outside libraries installed here, on the same targets through ``solve()``."""
+    for name in solvers.peers():
         solve(robot, targets[0], solver=name, tol=tol_m)
         times, ok = [], 0
         for t in targets:
@@ -214,22 +246,42 @@ def run(
             res = solve(robot, t, solver=name, tol=tol_m)
             times.append(time.perf_counter() - start)
             ok += res.converged
-        add("random targets solve()", name, np.array(times), success_rate=ok / len(targets))
+        rows.add("random targets solve()", name, np.array(times), success_rate=ok / len(targets))
 
-    add("command line: hretr-bench solve, a process", "fabrik", _process_times(process_repeats))
+
+def _first_minute(rows: _Rows, process_repeats: int) -> None:
+    """A newcomer's first minute: the command line's solve, the import and the first
+    ``solve()``, each a fresh process."""
+    rows.add(
+        "command line: hretr-bench solve, a process", "fabrik", _process_times(process_repeats)
+    )
     for label, options in (("fabrik", {}), ("fabrik-reference", {"backend": "reference"})):
         imported, first = _first_solve_times(process_repeats, options)
         if label == "fabrik":
-            add("first minute: import hretr_bench, a process", label, imported)
-        add("first minute: the first solve() after import", label, first)
+            rows.add("first minute: import hretr_bench, a process", label, imported)
+        rows.add("first minute: the first solve() after import", label, first)
 
-    fresh = Robot.paper()  # nothing cached: IPOPT's build is timed alone
-    r = solve(fresh, table3, solver="ipopt", tol=tol_m)
-    add("ipopt build (once)", "ipopt", np.array([r.info["build_time_s"]]))
 
-    _, bp, bn = random_targets(robot, batch_targets, seed + 1)
-    cores = available_cores()
-    for workers in sorted({1, cores}):
+def _batches(rows: _Rows, robot, targets, repeats: int, tol_m: float) -> None:
+    """The compiled batch: a small batch against as many ``solve()`` calls, and the
+    throughput of a large one, judged and kernel only, with and without the limits, on one
+    worker and on every core."""
+    bp, bn = targets
+    table3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
+    one_p, one_n = np.array([table3.position]), np.array([table3.normal])
+    rows.add(
+        "one target: solve_batch of 1", "fabrik",
+        _times(lambda: solve_batch(robot, one_p, one_n, tol=tol_m), 10 * repeats),
+    )  # fmt: skip
+    rows.add(
+        "one target: solve()",
+        "fabrik",
+        _times(lambda: solve(robot, table3, tol=tol_m), 10 * repeats),
+    )
+    ten = _times(lambda: solve_batch(robot, bp[:10], bn[:10], tol=tol_m), 10 * repeats)
+    rows.add("ten targets: solve_batch of 10", "fabrik", ten)
+    N = bp.shape[0]
+    for workers in sorted({1, available_cores()}):
         solve_batch(robot, bp[:10], bn[:10], tol=tol_m, workers=workers)  # warm-up
         for constraints in (True, False):
             runs, walls = [], []
@@ -240,63 +292,50 @@ def run(
                 )
                 walls.append(time.perf_counter() - start)
             kernel_s = np.array([run.time_s for run in runs])
-            wall_s = np.array(walls)
             kind = "" if constraints else ", limits off"
             for case, times in (
-                (f"batch judged{kind}, {workers} worker(s)", wall_s),
+                (f"batch judged{kind}, {workers} worker(s)", np.array(walls)),
                 (f"batch kernel only{kind}, {workers} worker(s)", kernel_s),
             ):
-                add(
+                rows.add(
                     case,
                     "fabrik",
-                    times / batch_targets,
-                    throughput_per_s=batch_targets / float(np.median(times)),
+                    times / N,
+                    throughput_per_s=N / float(np.median(times)),
                     time_per_iteration_s=float(np.median(times)) / int(runs[0].iterations.sum()),
                     success_rate=float(runs[0].converged.mean()),
                     median_iterations=float(np.median(runs[0].iterations)),
                     workers=workers,
                 )
 
-    tp, tn = circle_path(trajectory_points)
-    path_case = f"trajectory 1 ({trajectory_points} points)"
-    for label, name, options in RUNS:
-        if label in ("fabrik-reference", "ipopt-jit"):  # too slow; the same as ipopt's
+
+def _path(rows: _Rows, robot, runs, path, trajectory_repeats: int, tol_m: float) -> None:
+    """Trajectory 1 as a whole, warm-started point by point, per run; FABRIK's kernel alone
+    on the same path."""
+    tp, tn = path
+    case = f"trajectory 1 ({tp.shape[0]} points)"
+    for label, name, options in runs:
+        if label in OFF_THE_PATH:
             continue
 
-        def path(name=name, options=options):
+        def follow(name=name, options=options):
             q, total = robot.q_home(), 0
             for p, n in zip(tp, tn, strict=True):
                 res = solve(robot, Target(p, n), solver=name, tol=tol_m, q0=q, **options)
                 q, total = res.q, total + res.iterations
             return total
 
-        its = path()
-        add(
-            path_case,
-            label,
-            _times(path, trajectory_repeats),
-            total_iterations=its,
-        )
-        if label == "fabrik":
-            b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
-            kernel_times = [
-                solve_batch(robot, tp, tn, tol=tol_m, chain=True).time_s for _ in range(50)
-            ]
-            add(
-                f"{path_case}, kernel only",
-                "fabrik",
-                np.array(kernel_times),
-                total_iterations=int(b.iterations.sum()),
-                success_rate=float(b.converged.mean()),
-            )
-    df = pd.DataFrame(rows)
-    base = df[df["run"] == "fabrik"].set_index("case")["median_time_s"]
-    df["ratio_to_fabrik"] = [
-        r.median_time_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
-    ]
-    if progress is not None:
-        progress()
-    return {"perf": df}
+        its = follow()
+        rows.add(case, label, _times(follow, trajectory_repeats), total_iterations=its)
+    b = solve_batch(robot, tp, tn, tol=tol_m, chain=True)
+    kernel_times = [solve_batch(robot, tp, tn, tol=tol_m, chain=True).time_s for _ in range(50)]
+    rows.add(
+        f"{case}, kernel only",
+        "fabrik",
+        np.array(kernel_times),
+        total_iterations=int(b.iterations.sum()),
+        success_rate=float(b.converged.mean()),
+    )
 
 
 # The goals set for this report (issue table): (case, run) -> (median at most [s], as stated).
@@ -441,6 +480,17 @@ def _ratios(df: pd.DataFrame) -> list[str]:
         f"({_fmt(whole)} against {_fmt(call)}): validation, Pinocchio FK of the tip and the "
         "compiled worst margin."
     )
+    one, alone = (
+        _median(df, "one target: solve_batch of 1", "fabrik"),
+        _median(df, "one target: solve()", "fabrik"),
+    )
+    if not np.isnan(one):
+        lines.append(
+            f"- One target: `solve_batch` of one takes {_fmt(one)} against {_fmt(alone)} for "
+            f"`solve()` ({one / alone:.2f} times; goal: no more than one `solve()`: "
+            f"{'met' if one <= alone else 'not met'}); ten targets "
+            f"{_fmt(_median(df, 'ten targets: solve_batch of 10', 'fabrik'))}."
+        )
     batch = df[df["case"].str.match(r"^batch judged, \d+ worker")].sort_values("workers")
     if len(batch):
         one = float(batch["throughput_per_s"].iloc[0])

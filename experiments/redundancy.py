@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from hretr_bench import paper
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import draw_centre_line, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
@@ -36,10 +37,7 @@ from hretr_bench.target import Target
 from hretr_bench.targets import random_targets
 
 TITLE = "Redundancy: distinct feasible answers, and where each solver's default lands"
-SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
-OBJECTIVES = ("margin", "bend")  # IPOPT's and the SQP's, beside their least motion
-OBJECTIVE_SOLVERS = ("sqp", "ipopt")
-POLISHED = ("fabrik", "fabrik-plus")  # the solvers with polish="margin"
+OBJECTIVES = ("margin", "bend")  # beside the least motion, for the solvers taking ``objective``
 POLISH_GOAL_SHARE = 0.95  # of the targets: margin >= the default's, converged
 STARTS = 32
 TOL_M = 1e-6
@@ -47,8 +45,8 @@ SEED = 23
 LEG_FRAMES = ("chain", "paper")
 
 
-def steps(leg_frames=LEG_FRAMES, solver_names=SOLVERS, **_) -> int:
-    return len(leg_frames) * len(solver_names)
+def steps(leg_frames=LEG_FRAMES, solver_names=None, **_) -> int:
+    return len(leg_frames) * len(registry.ours() if solver_names is None else solver_names)
 
 
 def _answer(robot, res) -> dict:
@@ -83,7 +81,7 @@ def _found(robot, run_: str, found) -> dict:
 def run(
     n_targets: int = 200,
     starts: int = STARTS,
-    solver_names=SOLVERS,
+    solver_names=None,
     leg_frames=LEG_FRAMES,
     robot: Robot | None = None,
     progress=None,
@@ -93,6 +91,7 @@ def run(
     run) (``redundancy``) and a summary
     (``redundancy_summary``)."""
     base = Robot.paper() if robot is None else robot
+    solver_names = registry.ours() if solver_names is None else solver_names
     rows = []
     for model in leg_frames:
         robot = base.with_leg_frames(model)
@@ -115,7 +114,7 @@ def run(
                     share = float(np.mean(margins <= default["normalised_margin"] + 1e-12))
                 rows.append(key | {"run": "default", **default, "margin_percentile": share})
                 rows.append(key | _found(robot, "solutions", found))
-                if name in POLISHED:
+                if "polish" in registry.declaration(name).takes:
                     res = solve(robot, target, solver=name, tol=TOL_M, polish="margin")
                     rows.append(
                         key
@@ -127,7 +126,7 @@ def run(
                         seed=SEED, polish="margin",
                     )  # fmt: skip
                     rows.append(key | _found(robot, "solutions, polish=margin", found))
-                if name in OBJECTIVE_SOLVERS:
+                if "objective" in registry.declaration(name).takes:
                     for objective in OBJECTIVES:
                         res = solve(robot, target, solver=name, tol=TOL_M, objective=objective)
                         rows.append(key | {"run": f"objective={objective}", **_answer(robot, res)})
@@ -213,7 +212,7 @@ def report(tables: dict, info: dict) -> str:
             )
         obj = part[
             part["run"].str.startswith("objective=")
-            | ((part["run"] == "default") & part["solver"].isin(OBJECTIVE_SOLVERS))
+            | ((part["run"] == "default") & part["solver"].isin(registry.select(takes="objective")))
         ]
         if len(obj):
             lines += [

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
-from hretr_bench.experiments.compare import TIMING_OPTIONS
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
@@ -24,17 +24,16 @@ from hretr_bench.targets import random_configurations_by_module
 
 TITLE = "Scaling with the number of modules"
 FLOAT_FORMAT = "%.6g"
-SOLVERS = ("fabrik", "ipopt", "sqp", "dls", "dls-qp", "fabrik-plus")
 MODULES = (6, 12, 24, 48, 96)
 
 
-def steps(modules=MODULES, solvers=SOLVERS, n_targets: int = 12) -> int:
-    return len(modules) * len(solvers)
+def steps(modules=MODULES, solvers=None, n_targets: int = 12) -> int:
+    return len(modules) * len(registry.ours() if solvers is None else solvers)
 
 
 def run(
     modules=MODULES,
-    solvers=SOLVERS,
+    solvers=None,
     n_targets: int = 12,
     seed: int = 48,
     tol_m: float = 1e-4,
@@ -43,6 +42,7 @@ def run(
 ) -> dict:
     """Every solver on uniform trunks of each length in ``modules``; one row per
     (modules, solver)."""
+    solvers = registry.ours() if solvers is None else solvers
     rows = []
     for n in modules:
         robot = Robot.uniform(n)
@@ -52,7 +52,7 @@ def run(
             points, normal = robot.forward(q)
             targets.append(Target(points[-1], normal))
         for solver in solvers:
-            options = TIMING_OPTIONS.get(solver, {})
+            options = registry.declaration(solver).timing_options
             start = time.perf_counter()
             first = solve(
                 robot, targets[0], solver=solver, tol=tol_m, max_iter=max_iter, **options

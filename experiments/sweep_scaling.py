@@ -1,6 +1,6 @@
 """The sweep's throughput against the number of Dask workers and the task size.
 
-The same sweep (the workspace grid, chain leg frames, FABRIK, DLS and IPOPT) run afresh into a
+The same sweep (the workspace grid, chain leg frames, every solver of ours) run afresh into a
 temporary folder, in this process (``case = serial``) and on an embedded ``LocalCluster``
 of each worker count (``case = local-cluster``), for each task size. One row per run in
 ``sweep_scaling.csv``: its solves per second of wall time (the cluster's start and the
@@ -22,18 +22,17 @@ from hretr_bench.sweep import SweepSpec, run_sweep
 
 TITLE = "Sweep throughput against Dask workers and task size"
 FLOAT_FORMAT = "%.6g"
-SOLVERS = ("fabrik", "dls", "ipopt")
 TASK_SIZES = (8, 32, 128)
 WORKERS = (1, 2)
 
 
-def steps(targets=256, solvers=SOLVERS, task_sizes=TASK_SIZES, workers=WORKERS) -> int:
+def steps(targets=256, solvers=None, task_sizes=TASK_SIZES, workers=WORKERS) -> int:
     return len(task_sizes) * (len(workers) + 1)
 
 
 def run(
     targets: int = 256,
-    solvers=SOLVERS,
+    solvers=None,
     task_sizes=TASK_SIZES,
     workers=WORKERS,
     progress=None,
@@ -41,7 +40,10 @@ def run(
     rows = []
     for size in task_sizes:
         spec = SweepSpec(
-            solvers=tuple(solvers), leg_frames=("chain",), targets=targets, task_size=size
+            solvers=None if solvers is None else tuple(solvers),
+            leg_frames=("chain",),
+            targets=targets,
+            task_size=size,
         )
         for case, n in [("serial", 1)] + [("local-cluster", w) for w in workers]:
             with tempfile.TemporaryDirectory() as tmp:

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from hretr_bench import paper
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import draw_robot, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
@@ -81,9 +82,6 @@ def _time_solve(robot, target, tol, options, repeats: int) -> tuple[object, floa
 
 
 LEG_FRAMES = ("chain", "paper")
-# The solvers whose answers at the finest epsilon are compared, legs and angles, with the
-# paper's configuration under each leg-frame model.
-SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
 
 
 def _configuration_row(robot: Robot, q, k: int) -> dict:
@@ -163,7 +161,7 @@ def run(
     readings="all",
     repeats: int = 5,
     leg_frames=LEG_FRAMES,
-    solvers=SOLVERS,
+    solvers=None,
     robot: Robot | None = None,
     progress=None,
 ) -> dict:
@@ -174,7 +172,8 @@ def run(
             first is the one reported in full.
         repeats: Timed repetitions per solve (median reported), after one warm-up.
         leg_frames: The leg-frame models to run (``Robot(leg_frames=...)``).
-        solvers: Solvers whose answers at the finest epsilon go into ``table3_solvers``.
+        solvers: Solvers whose answers at the finest epsilon go into ``table3_solvers``
+            (None: every one of ours, :func:`hretr_bench.solvers.ours`).
         robot: The robot (the paper's by default), taken under each of ``leg_frames``.
         progress: Called after each (model, reading).
 
@@ -183,6 +182,7 @@ def run(
         ``table3_paper_configuration`` (:func:`paper_configuration`).
     """
     base = Robot.paper() if robot is None else robot
+    solvers = registry.ours() if solvers is None else solvers
     target = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
     finest = paper.TABLE3_COLUMNS[FINEST_EPS_MM]
     rows, solver_rows = [], []

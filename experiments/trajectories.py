@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from hretr_bench import paper
+from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import draw_centre_line, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
@@ -32,19 +33,27 @@ REPORT_NAME = "table4"
 DEFAULT_TILTS_RAD = {1: 0.0, 2: math.radians(30.0)}
 
 # (run label, solver, options) of each run; ``restarts`` in the options is the framework's
-# restart policy (``solve(..., restarts=N)``). Every solver runs as a local method (no
-# restarts) and with RESTARTS restarts. "fabrik-cone" is FABRIK with the cone rule only, the
-# reading whose iteration counts come closest to the paper's Table IV; "fabrik-stroke" has
-# the leg-stroke rule only (Eq. 14), the one leg limit the paper prints; the framework judges
-# their configurations by every limit and reports the points that break one as infeasible.
+# restart policy (``solve(..., restarts=N)``). Every solver of ours (the registry's,
+# :func:`hretr_bench.solvers.ours`) runs as a local method (no restarts) and with RESTARTS
+# restarts. "fabrik-cone" is FABRIK with the cone rule only, the reading whose iteration
+# counts come closest to the paper's Table IV; "fabrik-stroke" has the leg-stroke rule only
+# (Eq. 14), the one leg limit the paper prints; the framework judges their configurations by
+# every limit and reports the points that break one as infeasible.
 RESTARTS = 8
-SOLVERS = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
-DEFAULT_RUNS = (
-    *((name, name, {}) for name in SOLVERS),
-    *((f"{name} +restarts", name, {"restarts": RESTARTS}) for name in SOLVERS),
+PAPER_READINGS = (
     ("fabrik-cone", "fabrik", {"variant": "cone"}),
     ("fabrik-stroke", "fabrik", {"leg_rules": ("leg_length",)}),
 )
+
+
+def default_runs() -> tuple:
+    """Every solver of ours alone and with RESTARTS restarts, then the paper's readings."""
+    names = registry.ours()
+    return (
+        *((name, name, {}) for name in names),
+        *((f"{name} +restarts", name, {"restarts": RESTARTS}) for name in names),
+        *PAPER_READINGS,
+    )
 
 
 LEG_FRAMES = ("chain", "paper")
@@ -59,11 +68,12 @@ HEIGHT_RUN = ("fabrik", "fabrik", {})
 def steps(
     n_points: int = 60,
     eps_mm=paper.TABLE3_EPS_MM,
-    runs=DEFAULT_RUNS,
+    runs=None,
     leg_frames=LEG_FRAMES,
     heights_m=HEIGHTS_M,
     **_,
 ) -> int:
+    runs = default_runs() if runs is None else runs
     return len(leg_frames) * (len(DEFAULT_TILTS_RAD) * len(runs) + len(heights_m)) * len(eps_mm)
 
 
@@ -94,7 +104,7 @@ def _path(robot, positions, normals, solver, options, eps, max_iter, n_points):
 def run(
     n_points: int = 60,
     eps_mm: tuple[float, ...] = paper.TABLE3_EPS_MM,
-    runs: tuple = DEFAULT_RUNS,
+    runs: tuple | None = None,
     tilts_rad: dict | None = None,
     max_iter: int = 500,
     leg_frames: tuple[str, ...] = LEG_FRAMES,
@@ -107,7 +117,8 @@ def run(
     Args:
         n_points: Points per circle.
         eps_mm: Tolerances [mm].
-        runs: ``(label, solver, options)`` triples; the label fills the ``run`` column.
+        runs: ``(label, solver, options)`` triples; the label fills the ``run`` column
+            (None: :func:`default_runs`).
         tilts_rad: Trajectory number -> normal tilt [rad].
         max_iter: Iteration cap per point.
         leg_frames: The leg-frame models (``Robot(leg_frames=...)``).
@@ -121,6 +132,7 @@ def run(
     """
     base = Robot.paper() if robot is None else robot
     tilts = DEFAULT_TILTS_RAD if tilts_rad is None else tilts_rad
+    runs = default_runs() if runs is None else runs
     rows, height_rows = [], []
     for model in leg_frames:
         robot = base.with_leg_frames(model)

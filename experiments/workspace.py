@@ -35,7 +35,6 @@ from hretr_bench.sweep import (
 
 TITLE = "Workspace maps: every solver over the workspace, on Dask"
 FLOAT_FORMAT = "%.6g"
-SOLVERS = SweepSpec.solvers
 ANY = "any"  # the constrained workspace's pseudo-solver: some solver converged
 CELL = ("n_modules", "leg_frames", "eps_mm", "start", "tilt_deg", "target_r_m", "target_z_m")
 LARGE_SWEEP = 10_000_000  # targets of the paper estimate
@@ -45,7 +44,7 @@ CLUSTER_CORES = (2, 64, 1024)
 def _spec(
     targets=SweepSpec.targets,
     modules=SweepSpec.modules,
-    solvers=SOLVERS,
+    solvers=None,
     leg_frames=LEG_FRAMES,
     eps_mm=SweepSpec.eps_mm,
     starts=SweepSpec.starts,
@@ -57,7 +56,7 @@ def _spec(
     return SweepSpec(
         modules=tuple(modules),
         leg_frames=tuple(leg_frames),
-        solvers=tuple(solvers),
+        solvers=None if solvers is None else tuple(solvers),
         eps_mm=tuple(eps_mm),
         starts=tuple(starts),
         targets=targets,
@@ -74,7 +73,7 @@ def steps(**size) -> int:
 def run(
     targets: int = SweepSpec.targets,
     modules=SweepSpec.modules,
-    solvers=SOLVERS,
+    solvers=None,
     leg_frames=LEG_FRAMES,
     eps_mm=SweepSpec.eps_mm,
     starts=SweepSpec.starts,
@@ -392,8 +391,8 @@ def report(tables: dict, info: dict) -> str:
             "row as this run's partitions hold them, one row per target and solver).",
             "",
             "The cost per target depends on the mix: targets outside the constrained "
-            "workspace are the dearest for the solvers that restart or retry (fabrik-plus, "
-            "IPOPT), so a grid over the whole workspace costs more per target than one "
+            "workspace are the dearest for the solvers that compose stages (fabrik-plus, "
+            "sqp), so a grid over the whole workspace costs more per target than one "
             "inside it.",
         ]
     lines += [

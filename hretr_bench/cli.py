@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hretr_bench import experiments
+from hretr_bench import experiments, solvers
 from hretr_bench.api import solve
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
@@ -159,17 +159,19 @@ QUICK_ITERATIONS = 100
 def _solve_one(robot, target, solver: str, max_iter: int, backend, **common):
     """``hretr-bench solve``'s solve (the library checks the solver name and every setting).
 
-    With ``--backend`` unset, FABRIK alone (no restarts, no polish) first runs its NumPy
-    reference (``backend="reference"``, judged by the NumPy evaluator) for up to
-    :data:`QUICK_ITERATIONS` iterations: a process that loads no numba answers most targets
-    in a fraction of the compiled kernel's start-up. A solve that needs more iterations is
-    solved again by the compiled kernel from the same start, which gives the answer the
-    reference would have (the two are tested equal to round-off, iteration by iteration).
+    With ``--backend`` unset, a solver whose registration declares a NumPy ``reference``
+    variant (FABRIK's), alone (no restarts, no polish), first runs it (judged by the NumPy
+    evaluator) for up to :data:`QUICK_ITERATIONS` iterations: a process that loads no numba
+    answers most targets in a fraction of the compiled kernel's start-up. A solve that needs
+    more iterations is solved again by the compiled kernel from the same start, which gives
+    the answer the reference would have (the two are tested equal to round-off, iteration
+    by iteration).
     """
     options = {} if backend is None else {"backend": backend}
+    reference = solvers.declaration(solver).variants.get("reference")
     quick = (
         backend is None
-        and solver == "fabrik"
+        and reference is not None
         and common.get("restarts", 0) == 0
         and "polish" not in common
         and "objective" not in common
@@ -180,7 +182,7 @@ def _solve_one(robot, target, solver: str, max_iter: int, backend, **common):
             target,
             solver=solver,
             max_iter=min(max_iter, QUICK_ITERATIONS),
-            backend="reference",
+            **reference,
             **common,
         )
         if first.converged or first.iterations < QUICK_ITERATIONS or max_iter <= QUICK_ITERATIONS:
@@ -359,30 +361,36 @@ def _subparser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
     return _negative_numbers(sub.add_parser(name, **kwargs))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="hretr-bench",
-        description="Inverse displacement of the hyper-redundant elephant's trunk robot.",
+def _leg_frames(p) -> None:
+    p.add_argument(
+        "--leg-frames",
+        choices=LEG_FRAMES,
+        default="chain",
+        help="the frames the legs are attached in: chain (the physical U-joint chain, "
+        "default) or paper (built from each platform's normal, as the paper's Table III)",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    _negative_numbers(parser)
 
-    def leg_frames(p):
-        p.add_argument(
-            "--leg-frames",
-            choices=LEG_FRAMES,
-            default="chain",
-            help="the frames the legs are attached in: chain (the physical U-joint chain, "
-            "default) or paper (built from each platform's normal, as the paper's Table III)",
-        )
 
+def _outputs(p) -> None:
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--quick", action="store_true", help="small version, into OUT/quick/")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (it is drawn only where stderr is a terminal anyway)",
+    )
+
+
+def _add_fk(sub) -> None:
     p = _subparser(sub, "fk", help="forward kinematics, legs and constraints of a configuration")
     p.add_argument("q", nargs="+", help="joint angles, (phi_y, phi_x) per module, base first")
     p.add_argument("--deg", action="store_true", help="angles are in degrees")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    leg_frames(p)
+    _leg_frames(p)
     p.set_defaults(run=_cmd_fk)
 
+
+def _add_solve(sub) -> None:
     p = _subparser(sub, "solve", help="solve the inverse displacement for a target")
     p.add_argument("--solver", default="fabrik", help="solver name (default: fabrik)")
     p.add_argument("--target", nargs=3, required=True, metavar=("X", "Y", "Z"), help="[m]")
@@ -406,12 +414,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--starts", type=int, default=32, help="with --solutions: starts (32)")
     p.add_argument(
         "--objective", metavar="NAME",
-        help="ipopt and sqp: motion (least motion, default), margin (largest normalised "
-        "margin) or bend (least total bend)",
+        help=f"{_taking('objective')}: motion (least motion, default), margin (largest "
+        "normalised margin) or bend (least total bend)",
     )  # fmt: skip
     p.add_argument(
         "--polish", metavar="NAME",
-        help="fabrik and fabrik-plus: margin (move the answer off its limits, the tip kept)",
+        help=f"{_taking('polish')}: margin (move the answer off its limits, the tip kept)",
     )  # fmt: skip
     p.add_argument(
         "--backend", choices=("compiled", "reference"),
@@ -420,37 +428,38 @@ def build_parser() -> argparse.ArgumentParser:
         "iterations, then the kernel",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object (a list)")
-    leg_frames(p)
+    _leg_frames(p)
     p.set_defaults(run=_cmd_solve)
 
-    def outputs(p):
-        p.add_argument("--out", default="results", help="output folder (default: results)")
-        p.add_argument("--quick", action="store_true", help="small version, into OUT/quick/")
-        p.add_argument(
-            "--no-progress",
-            action="store_true",
-            help="no progress bar (it is drawn only where stderr is a terminal anyway)",
-        )
 
+def _taking(option: str) -> str:
+    """The solvers that take a shared option, as the help says them ("ipopt and sqp")."""
+    names = solvers.select(peer=None, takes=option)
+    return " and ".join((", ".join(names[:-1]), names[-1])) if len(names) > 1 else "".join(names)
+
+
+def _add_experiments(sub) -> None:
     listing = "; ".join(f"{e.name}: {e.summary}" for e in experiments.EXPERIMENTS.values())
     p = _subparser(sub, "run", help="run one experiment and write its tables and figures")
     p.add_argument("name", metavar="NAME", help=f"the experiment ({listing})")
-    outputs(p)
+    _outputs(p)
     p.set_defaults(run=_cmd_run)
 
     p = _subparser(sub, "reproduce", help="run every experiment and write results/")
-    outputs(p)
+    _outputs(p)
     p.set_defaults(run=_cmd_reproduce)
 
     p = _subparser(sub, "perf", help="the same as `run perf`: timings of every solver")
-    outputs(p)
+    _outputs(p)
     p.set_defaults(run=_cmd_perf)
 
     p = _subparser(sub, "table3", help="the same as `run table3`: the paper's Table III")
-    outputs(p)
+    _outputs(p)
     p.add_argument("--repeats", type=int, help="timed solves per case (default: the size's)")
     p.set_defaults(run=_cmd_table3)
 
+
+def _add_sweep(sub) -> None:
     p = _subparser(
         sub,
         "sweep",
@@ -465,7 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--modules", type=int, nargs="+", help="trunk lengths (6: the paper's robot; default 6)"
     )
-    p.add_argument("--solvers", nargs="+", help="solver names (default: the six of ours)")
+    p.add_argument(
+        "--solvers", nargs="+", help=f"solver names (default: ours, {', '.join(solvers.ours())})"
+    )
     p.add_argument(
         "--leg-frames",
         dest="sweep_leg_frames",
@@ -484,9 +495,21 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="rerun every task, even those already written (a rerun otherwise resumes)",
     )
-    outputs(p)
+    _outputs(p)
     p.set_defaults(run=_cmd_sweep)
 
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hretr-bench",
+        description="Inverse displacement of the hyper-redundant elephant's trunk robot.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    _negative_numbers(parser)
+    _add_fk(sub)
+    _add_solve(sub)
+    _add_experiments(sub)
+    _add_sweep(sub)
     p = _subparser(sub, "urdf", help="write the robot as a URDF file")
     p.add_argument("path")
     p.set_defaults(run=_cmd_urdf)

@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hretr_bench import solvers
 from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.robot import Robot
 from hretr_bench.validation import InputError
@@ -118,7 +119,7 @@ class SweepSpec:
         modules: Trunk lengths. 6 is the paper's robot (:meth:`Robot.paper`); any other
             length is a uniform trunk of its middle modules (:meth:`Robot.uniform`).
         leg_frames: The leg-frame models, each a robot of its own.
-        solvers: Registry names.
+        solvers: Registry names (None: every one of ours, :func:`hretr_bench.solvers.ours`).
         eps_mm: Position tolerances [mm] (the normal's: the framework's default, tol / d_n).
         starts: ``straight`` (the home configuration) and/or ``random`` (a seeded
             admissible random configuration per target, drawn module by module).
@@ -134,7 +135,7 @@ class SweepSpec:
 
     modules: tuple[int, ...] = (6,)
     leg_frames: tuple[str, ...] = LEG_FRAMES
-    solvers: tuple[str, ...] = ("fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt")
+    solvers: tuple[str, ...] | None = None
     eps_mm: tuple[float, ...] = (0.1,)
     starts: tuple[str, ...] = ("straight",)
     targets: int = 768
@@ -146,6 +147,8 @@ class SweepSpec:
     seed: int = 16
 
     def __post_init__(self) -> None:
+        if self.solvers is None:
+            object.__setattr__(self, "solvers", tuple(solvers.ours()))
         for name in ("modules", "leg_frames", "solvers", "eps_mm", "starts"):
             value = getattr(self, name)
             value = (value,) if isinstance(value, str | int | float) else tuple(value)
@@ -181,8 +184,6 @@ class SweepSpec:
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise SweepError(f"z_range: needs two finite fractions, low < high, got {self.z_range}")
         object.__setattr__(self, "z_range", (lo, hi))
-        from hretr_bench import solvers  # noqa: PLC0415 - the registry loads lazily anyway
-
         for name in self.solvers:
             solvers.get(name)  # UnknownSolverError (a ValueError) names the known ones
 
@@ -310,7 +311,6 @@ def run_task(task: Task) -> pd.DataFrame:
 
     Runs on a Dask worker or in this process alike: everything is rebuilt from the task.
     """
-    from hretr_bench import solvers  # noqa: PLC0415
     from hretr_bench.api import solve, solve_batch  # noqa: PLC0415
 
     spec = task.spec

@@ -39,7 +39,7 @@ class IkpySettings:
         _peer.check_box_restarts(self)
 
 
-def _chain(robot) -> Chain:
+def ikpy_chain(robot) -> Chain:
     def build() -> Chain:
         mask = [False] + [True] * robot.nq + [False]
         with warnings.catch_warnings():  # ikpy warns about URDF details it does not use
@@ -57,7 +57,7 @@ def ikpy_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with ikpy from the problem's start, then from seeded restarts. One library
     call is one iteration here (ikpy runs scipy's optimiser inside it, up to ``max_iter``)."""
     settings = settings_from_options(IkpySettings, "ikpy", options)
-    chain = _chain(problem.robot)
+    chain = ikpy_chain(problem.robot)
     target = problem.target
     lower, upper = problem.robot.joint_limits()
 

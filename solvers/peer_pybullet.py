@@ -74,7 +74,7 @@ class PybulletSettings:
         _peer.check_box_restarts(self)
 
 
-class _Client:
+class Client:
     """A headless pybullet client holding the robot; disconnected with it."""
 
     def __init__(self, robot) -> None:
@@ -97,7 +97,7 @@ class _Client:
             pass
 
 
-def _xyzw(R: np.ndarray) -> list[float]:
+def xyzw(R: np.ndarray) -> list[float]:
     """The quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
     t = np.trace(R)
     if t > 0:
@@ -118,7 +118,7 @@ def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with pybullet's IK; one call is one iteration here (it iterates inside it)."""
     settings = settings_from_options(PybulletSettings, "pybullet", options)
     robot, target = problem.robot, problem.target
-    client = robot.memo(("pybullet", "client"), lambda: _Client(robot))
+    client = robot.memo(("pybullet", "client"), lambda: Client(robot))
     position = list(map(float, _peer.aim(problem)))
     threshold = settings.residual_threshold
     threshold = float(problem.tol_m) if threshold is None else threshold
@@ -139,7 +139,7 @@ def pybullet_solve_problem(problem: Problem, **options) -> SolverOutput:
             client.body,
             client.end,
             position,
-            _xyzw(rotation) if target.normal is not None else None,
+            xyzw(rotation) if target.normal is not None else None,
             maxNumIterations=settings.max_num_iterations,
             residualThreshold=threshold,
             physicsClientId=client.id,

@@ -51,7 +51,7 @@ class RtbSettings:
             )
 
 
-def _robot(robot):
+def rtb_robot(robot):
     def build():
         with warnings.catch_warnings():  # Robot.URDF is deprecated upstream, still works
             warnings.simplefilter("ignore")
@@ -65,7 +65,7 @@ def rtb_solve_problem(problem: Problem, **options) -> SolverOutput:
     over its searches, are ``info["rtb_iterations"]``)."""
     settings = settings_from_options(RtbSettings, "rtb", options)
     robot, target = problem.robot, problem.target
-    model = _robot(robot)
+    model = rtb_robot(robot)
     p = np.asarray(_peer.aim(problem), dtype=float)
     if target.normal is None:
         R_w, mask = np.eye(3), np.array([1, 1, 1, 0, 0, 0], dtype=float)
