@@ -2,9 +2,10 @@
 
 Layers, bottom up; each imports only those below it:
 
-1. the model -- :class:`Robot` and :class:`Module` (``robot``), ``geometry``,
-   ``constraints`` (with ``margins``, its compiled worst margin), ``parameters``, ``urdf``,
-   ``paper``, ``validation``, and the problem generators of ``targets``;
+1. the model -- :class:`Robot` and :class:`Module` (``robot``), ``geometry``, the limits
+   every answer is judged by, each one object (:class:`Limit`, ``limits``), their report
+   (``constraints``, with ``margins``, the compiled worst margin), ``parameters``,
+   ``urdf``, ``paper``, ``validation``, and the problem generators of ``targets``;
 2. the records -- :class:`Target`, :class:`Problem`, :class:`BatchProblem` (``target``,
    ``problem``) and :class:`Result`, :class:`BatchResult` with the judges (``result``);
 3. the solvers -- ``hretr_bench.solvers``, one module per solver behind one registry;
@@ -20,6 +21,7 @@ first use, and each solver's own dependencies (numba, SciPy, CasADi) when it is 
 import importlib
 
 from hretr_bench.constraints import ConstraintReport, Violation
+from hretr_bench.limits import Limit, Row
 from hretr_bench.problem import BatchProblem, Problem
 from hretr_bench.result import BatchResult, Result, SolverOutput, Status
 from hretr_bench.robot import Module, Robot
@@ -55,10 +57,12 @@ __all__ = [
     "BatchProblem",
     "BatchResult",
     "ConstraintReport",
+    "Limit",
     "Module",
     "Problem",
     "Result",
     "Robot",
+    "Row",
     "SolverOutput",
     "Status",
     "Target",

@@ -12,6 +12,7 @@ import math
 import os
 import re
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,8 @@ import numpy as np
 from hretr_bench import experiments, solvers
 from hretr_bench.api import solve
 from hretr_bench.geometry import LEG_FRAMES
+from hretr_bench.problem import Problem
+from hretr_bench.result import judge
 from hretr_bench.robot import Robot
 from hretr_bench.solvers import PeerRunnerError
 from hretr_bench.validation import MAX_ITER_CAP, InputError, as_choice, as_count, as_positive
@@ -177,17 +180,25 @@ def _solve_one(robot, target, solver: str, max_iter: int, backend, **common):
         and "objective" not in common
     )
     if quick:
-        first = solve(
-            robot,
-            target,
-            solver=solver,
-            max_iter=min(max_iter, QUICK_ITERATIONS),
-            **reference,
-            **common,
+        first = _solve_reference(
+            robot, target, solver, min(max_iter, QUICK_ITERATIONS), reference, common
         )
         if first.converged or first.iterations < QUICK_ITERATIONS or max_iter <= QUICK_ITERATIONS:
             return first
     return solve(robot, target, solver=solver, max_iter=max_iter, **common, **options)
+
+
+def _solve_reference(robot, target, solver: str, max_iter: int, reference: dict, common: dict):
+    """One attempt of ``solver``'s NumPy reference (no restarts), judged by the NumPy
+    evaluator (``judge(..., reference=True)``): the pipeline of :func:`solve`, with nothing
+    compiled loaded."""
+    problem = Problem.make(
+        robot, target, common["tol"], max_iter, constraints=common.get("constraints", True)
+    )
+    function = solvers.get(solver)
+    start = time.perf_counter()
+    out = function.solve(problem, **reference)
+    return judge(problem, out, solver=solver, time_s=time.perf_counter() - start, reference=True)
 
 
 def _cmd_solve(args, robot: Robot) -> int:

@@ -16,7 +16,7 @@ on the robot's flat arrays (``Robot.params``, ``Robot.twist_rotations``,
 * the judge's walk along the chain (:func:`walk`): tip, end normal and every margin.
 
 The FABRIK kernel, the DLS kernel, the limit tests and projection
-(:mod:`hretr_bench.solvers.limits`), the margin polish and the judge's compiled worst margin
+(:mod:`hretr_bench.solvers.admissible`), the margin polish and the judge's compiled worst margin
 all call these functions. The NumPy reference of the same model is
 :mod:`hretr_bench.geometry` (with :mod:`hretr_bench.constraints` for the legs), the CasADi
 one :mod:`hretr_bench.solvers._nlp`, and Pinocchio (``Robot.forward``) the judge;

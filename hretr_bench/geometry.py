@@ -108,11 +108,6 @@ def ry_rx(phi_y, phi_x) -> np.ndarray:
     return R
 
 
-def u_joint_rotation(phi_y: float, phi_x: float) -> np.ndarray:
-    """Rotation of a moving platform relative to its (twisted) base frame: Ry(phi_y) Rx(phi_x)."""
-    return ry_rx(phi_y, phi_x)
-
-
 def yx_angles_of_direction(v_local: np.ndarray) -> tuple[float, float]:
     """Angles (phi_y, phi_x) with ``Ry(phi_y) Rx(phi_x) e_z = v_local``.
 
@@ -152,12 +147,6 @@ def chain_frames(Q, twists_rad) -> tuple[np.ndarray, np.ndarray]:
         R = matmul(R, ry_rx(rows[:, 2 * k], rows[:, 2 * k + 1]))
         F[:, k] = R
     return (B[0], F[0]) if Q.ndim == 1 else (B, F)
-
-
-def frames(q: np.ndarray, twists_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Base and moving frames ``(B, F)`` of every module, each (n, 3, 3), of joint angles q
-    (2n,) [rad] (:func:`chain_frames`)."""
-    return chain_frames(np.asarray(q, dtype=float).reshape(-1), twists_rad)
 
 
 def tips_and_normals(
@@ -205,16 +194,18 @@ def q_from_directions(
         v = v / math.sqrt(dot3(v, v))
         phi_y, phi_x = yx_angles_of_direction(v)
         q[2 * k], q[2 * k + 1] = phi_y, phi_x
-        R = matmul(R, u_joint_rotation(phi_y, phi_x))
+        R = matmul(R, ry_rx(phi_y, phi_x))
     return q
 
 
 def bend_angles(q: np.ndarray) -> np.ndarray:
-    """Central U-joint angle theta_k of every module [rad], (n,).
+    """Central U-joint angle theta_k of every module [rad], (..., n) of joint angles q
+    (..., 2n).
 
     The angle between links k and k+1 (Eq. 15): ``cos theta = cos(phi_x) cos(phi_y)``.
     """
-    c = np.cos(q[0::2]) * np.cos(q[1::2])
+    q = np.asarray(q, dtype=float)
+    c = np.cos(q[..., 0::2]) * np.cos(q[..., 1::2])
     return np.arccos(np.clip(c, -1.0, 1.0))
 
 
@@ -236,78 +227,6 @@ def leg_endpoints(
     b = P_base + r_base_m * matmul(u, B.T)
     a = P_moving + r_moving_m * matmul(u, F.T)
     return b, a
-
-
-def leg_u_angles(
-    b: np.ndarray, a: np.ndarray, B: np.ndarray, leg_angles_rad: np.ndarray = LEG_ANGLES_RAD
-) -> np.ndarray:
-    """Angles of each leg's base U joint, (3, 2) as (phi_x, phi_y) [rad] (Eq. 20-22).
-
-    The U-joint frame at ``b_i`` has z along the base-platform normal and x pointing to the
-    platform centre (Section 3.2.2 (3)); the leg direction w_i in that frame is decomposed as
-    ``Ry(phi_y) Rx(phi_x) e_z`` like the central joint. The paper's Eq. (22) is this
-    decomposition for a frame turned by pi/3 about z; here each leg's frame is turned by its
-    own attachment angle ``beta_i + pi`` so that the three legs are alike.
-    """
-    out = np.empty((3, 2))
-    for i in range(3):
-        w = a[i] - b[i]
-        w = w / math.sqrt(dot3(w, w))
-        R_u = matmul(B, rot_z(leg_angles_rad[i] + np.pi))
-        phi_y, phi_x = yx_angles_of_direction(matmul(R_u.T, w))
-        out[i] = phi_x, phi_y
-    return out
-
-
-def spherical_axes(F: np.ndarray, gamma0_rad: float, leg_angles_rad: np.ndarray = LEG_ANGLES_RAD):
-    """Axes of the three spherical-joint sockets on a moving platform, (3, 3) (Eq. 24).
-
-    Each socket axis is the platform normal tilted by the mounting angle ``gamma0`` towards
-    the platform centre in the leg's radial plane. For beta = 0 this is Eq. (24)'s
-    ``Ry(-pi/2) Rx(-beta) Ry(pi/2 - gamma0)`` applied to e_z; for the other legs the paper's
-    x-rotation by -beta is read as the three-fold symmetry about the platform normal.
-    """
-    s = np.stack(
-        [
-            -np.sin(gamma0_rad) * np.cos(leg_angles_rad),
-            -np.sin(gamma0_rad) * np.sin(leg_angles_rad),
-            np.full(3, np.cos(gamma0_rad)),
-        ],
-        axis=1,
-    )
-    return matmul(s, F.T)
-
-
-def spherical_angles(b: np.ndarray, a: np.ndarray, F: np.ndarray, gamma0_rad: float):
-    """Spherical-joint angle eta_i between socket axis and leg direction [rad], (3,) (Eq. 25)."""
-    w = a - b
-    w = w / np.linalg.norm(w, axis=1, keepdims=True)
-    s = spherical_axes(F, gamma0_rad)
-    return np.arccos(np.clip(np.sum(s * w, axis=1), -1.0, 1.0))
-
-
-def module_leg_values(
-    B: np.ndarray,
-    F: np.ndarray,
-    link_length_m: float,
-    r_base_m: float,
-    r_moving_m: float,
-    gamma0_rad: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Leg lengths (3,) [m], leg U angles (3, 2) [rad] and spherical angles (3,) [rad].
-
-    One module's legs from its base and moving frames alone (the legs do not depend on where
-    the module sits): Eq. (5), Eq. (20-22) and Eq. (24-25).
-    """
-    b, a = leg_endpoints(np.zeros(3), B, link_length_m * B[:, 2], F, r_base_m, r_moving_m)
-    lengths = np.linalg.norm(a - b, axis=1)
-    return lengths, leg_u_angles(b, a, B), spherical_angles(b, a, F, gamma0_rad)
-
-
-def moving_frame(B: np.ndarray, direction: np.ndarray) -> np.ndarray:
-    """Moving frame F = B Ry(phi_y) Rx(phi_x) whose z axis is the unit ``direction`` (world)."""
-    phi_y, phi_x = yx_angles_of_direction(matmul(B.T, direction))
-    return matmul(B, u_joint_rotation(phi_y, phi_x))
 
 
 def align_z(R: np.ndarray, z_new: np.ndarray) -> np.ndarray:
@@ -353,31 +272,19 @@ def tangent_basis(n: np.ndarray) -> np.ndarray:
     return np.stack([t1, cross3(n, t1)])
 
 
-def leg_values_local(link_length_m, r_base_m, r_moving_m, gamma0_rad, phi_y, phi_x):
-    """Leg lengths, leg U angles and spherical angles of modules at their own angles.
-
-    :func:`leg_values_of_rotation` with the U joint's rotation ``Ry(phi_y) Rx(phi_x)``: the
-    legs of the ``"chain"`` leg-frame model. Every argument broadcasts to shape (N,).
-    """
-    a, b, d, r_b, r_m, g0 = (
-        x.ravel()
-        for x in np.broadcast_arrays(
-            *(
-                np.atleast_1d(np.asarray(x, dtype=float))
-                for x in (phi_y, phi_x, link_length_m, r_base_m, r_moving_m, gamma0_rad)
-            )
-        )
-    )
-    return leg_values_of_rotation(d, r_b, r_m, g0, ry_rx(a, b))
-
-
 def leg_values_of_rotation(link_length_m, r_base_m, r_moving_m, gamma0_rad, R):
     """Leg lengths, leg U angles and spherical angles of N modules, each from the rotation
     ``R`` of its moving leg frame relative to its base leg frame, (N, 3, 3).
 
     A module's legs are fixed by that rotation, so they are computed in its base leg frame
-    (base frame = I, moving frame = R): Eq. (5), (20-22) and (24-25), as
-    :func:`module_leg_values` computes them from the frames in the world. The scalar
+    (base frame = I, moving frame = R): Eq. (5), (20-22) and (24-25). The leg U joint's
+    frame at b_i has z along the base platform's normal and x pointing to its centre
+    (Section 3.2.2 (3)), the leg direction w_i decomposed in it as ``Ry(phi_y) Rx(phi_x)
+    e_z`` like the central joint (the paper's Eq. (22) is this for a frame turned by pi/3;
+    here each leg's frame is turned by its own attachment angle beta_i + pi, so that the
+    three legs are alike). Each socket's axis is the moving platform's normal tilted by the
+    mounting angle gamma_0 towards the centre in the leg's radial plane (Eq. 24 for beta = 0,
+    the x-rotation by -beta read as the platform's three-fold symmetry). The scalar
     arguments broadcast to shape (N,).
 
     Returns:

@@ -35,7 +35,7 @@ COMPILED = {
         "_codes",
         "_shared",
         "_linalg",
-        "limits",
+        "admissible",
         "_fabrik_kernel",
         "_dls_kernel",
         "_polish",

@@ -22,6 +22,7 @@ from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
 from hretr_bench.core import chain_work, module_worst, ry_rx, walk
+from hretr_bench.limits import State, worst_margins
 
 
 @njit(cache=True)
@@ -29,6 +30,26 @@ def worst_margin(q, twist_R, params):
     """``Robot.check(q).worst_margin``: the smallest margin of every limit [rad or m]."""
     tip, normal = np.empty(3), np.empty(3)
     return tip_normal_margin(q, twist_R, params, tip, normal)
+
+
+def evaluator(robot):
+    """``q -> the smallest margin of every limit robot holds`` [m or rad]: the mechanism's
+    by :func:`worst_margin`, any limit added to the robot by its own NumPy margins
+    (:func:`hretr_bench.limits.worst_margins`). Made once per robot."""
+
+    def build():
+        twist_R, params = robot.twist_rotations, robot.params
+        added = robot.added_limits
+        if not added:
+            return lambda q: float(worst_margin(q, twist_R, params))
+
+        def worst(q):
+            mechanism = float(worst_margin(q, twist_R, params))
+            return min(mechanism, float(worst_margins(State(robot, q), added)[0]))
+
+        return worst
+
+    return robot.memo(("margins", "evaluator"), build)
 
 
 @njit(cache=True, nogil=True)

@@ -25,8 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hretr_bench import limits
 from hretr_bench.api import solve_batch
-from hretr_bench.constraints import leg_values_many
+from hretr_bench.geometry import bend_angles
+from hretr_bench.limits import State
 from hretr_bench.problem import DEFAULT_MAX_ITER, DEFAULT_TOL_M, Problem
 from hretr_bench.restarts import restart_starts
 from hretr_bench.validation import as_choice, as_count, as_natural, as_non_negative
@@ -41,21 +43,10 @@ def normalised_margins(robot, Q) -> np.ndarray:
     configurations, (N, M): the central U joints' (theta_max - theta) / theta_max, the leg
     strokes' min(L - L_min, L_max - L) / ((L_max - L_min) / 2), the leg U joints' (u_max -
     |phi|) / u_max and the spherical joints' (s_max - s) / s_max, in the robot's leg-frame
-    model. 1 at the middle of a range, 0 on its limit, negative past it."""
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    N, mods = Q.shape[0], robot.modules
-    lengths, leg_u, spherical = leg_values_many(robot, Q)
-    theta_max = np.array([m.theta_max_rad for m in mods])
-    lo = np.array([m.leg_min_m for m in mods])[:, None]
-    hi = np.array([m.leg_max_m for m in mods])[:, None]
-    u_max = np.array([m.leg_u_max_rad for m in mods])[:, None, None]
-    s_max = np.array([m.spherical_max_rad for m in mods])[:, None]
-    theta = np.arccos(np.clip(np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]), -1.0, 1.0))
-    central = (theta_max - theta) / theta_max
-    stroke = np.minimum(lengths - lo, hi - lengths) / ((hi - lo) / 2.0)
-    u = (u_max - np.abs(leg_u)) / u_max
-    sph = (s_max - spherical) / s_max
-    return np.hstack([central, stroke.reshape(N, -1), u.reshape(N, -1), sph.reshape(N, -1)])
+    model, then each limit added to the robot over its own scale
+    (:func:`hretr_bench.limits.normalised_margins`). 1 at the middle of a range, 0 on its
+    limit, negative past it."""
+    return limits.normalised_margins(State(robot, Q), robot.limits)
 
 
 def worst_normalised_margin(robot, Q) -> np.ndarray:
@@ -67,13 +58,15 @@ def worst_normalised_margin(robot, Q) -> np.ndarray:
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     worst = np.empty(Q.shape[0])
     margins.worst_normalised_many(Q, robot.twist_rotations, robot.params, worst)
+    if robot.added_limits:  # the limits the compiled core does not know, by their NumPy own
+        added = limits.normalised_margins(State(robot, Q), robot.added_limits)
+        worst = np.minimum(worst, added.min(axis=1, initial=np.inf))
     return worst
 
 
 def total_bend(Q) -> np.ndarray:
     """The sum of the modules' central U-joint angles theta_k [rad] (Eq. 15), (N,)."""
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    return np.arccos(np.clip(np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]), -1.0, 1.0)).sum(axis=1)
+    return bend_angles(np.atleast_2d(np.asarray(Q, dtype=float))).sum(axis=1)
 
 
 @dataclass(frozen=True)

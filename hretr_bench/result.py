@@ -18,6 +18,7 @@ import numpy as np
 
 from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport
 from hretr_bench.geometry import angle_between
+from hretr_bench.limits import State, worst_margins
 from hretr_bench.threads import run_chunks
 from hretr_bench.validation import InputError
 
@@ -302,12 +303,15 @@ def reaches(problem, q: np.ndarray) -> bool:
     return bool(within_tolerance(problem, *target_errors(problem, q)))
 
 
-def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
-    """Judge a solver's answer to ``problem`` with Pinocchio FK and the constraint
-    evaluator's worst margin (``Robot.check``'s, compiled; the full report on demand). An
-    answer of a plain NumPy implementation (``info["backend"] == "reference"``: FABRIK's)
-    is judged by the evaluator itself, equal to the compiled one to round-off
-    (``tests/test_margins.py``), so that a NumPy solve loads no numba.
+def judge(
+    problem, out: SolverOutput, *, solver: str, time_s: float, reference: bool = False
+) -> Result:
+    """Judge a solver's answer to ``problem`` with Pinocchio FK and the worst margin of
+    every limit the robot holds (``Robot.check``'s: the mechanism's compiled,
+    :func:`worst_margin`; the full report on demand). With ``reference`` the evaluator is
+    ``Robot.check``'s NumPy one, equal to the compiled to round-off
+    (``tests/test_margins.py``), which loads no numba (the command line's first solve).
+    Nothing is taken from the solver's ``info``.
 
     The target counts as reached with the position within ``problem.tol_m`` and the normal
     (if any) within ``problem.normal_tol_rad``; the status follows :func:`decide_status`.
@@ -318,10 +322,7 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     e = tip - target.position
     pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
-    if out.info.get("backend") == "reference":
-        worst = float(robot.check(q).worst_margin)
-    else:
-        worst = float(_compiled_worst_margin()(q, robot.twist_rotations, robot.params))
+    worst = float(robot.worst_margins(q[None])[0]) if reference else worst_margin(robot, q)
     reached = within_tolerance(problem, pos_err, 0.0 if n_err is None else n_err)
     feasible = worst >= -FEASIBLE_TOL
     status = decide_status(reached, feasible, problem.constraints, problem.unreachable, out.status)
@@ -342,8 +343,17 @@ def judge(problem, out: SolverOutput, *, solver: str, time_s: float) -> Result:
     )
 
 
+def worst_margin(robot, q: np.ndarray) -> float:
+    """The smallest margin of every limit ``robot`` holds at ``q`` [m or rad]: the
+    mechanism's by the compiled core (:func:`hretr_bench.margins.worst_margin`), any added
+    limit by its own NumPy margins. What the judge, and every solver that keeps the limits
+    by the judge's measure (``sqp``, ``dls-qp``), evaluate."""
+    return _margins().evaluator(robot)(q)
+
+
 def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
-    """Tips (N, 3), end normals (N, 3) and worst margins (N,) of the rows of Q."""
+    """Tips (N, 3), end normals (N, 3) and worst margins (N,) of the rows of Q: the
+    mechanism's compiled, then any added limit's, by its NumPy margins."""
     margins = _margins()
     N = Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
@@ -353,12 +363,9 @@ def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
         margins.judge_many(Q[lo:hi], twist_R, params, tips[lo:hi], ends[lo:hi], worst[lo:hi])
 
     run_chunks(judge, N, workers, min_per_thread=256)  # 2-5 us a row
+    if robot.added_limits:
+        worst = np.minimum(worst, worst_margins(State(robot, Q), robot.added_limits))
     return tips, ends, worst
-
-
-def _compiled_worst_margin():
-    """:func:`hretr_bench.margins.worst_margin`, imported on first use (it loads numba)."""
-    return _margins().worst_margin
 
 
 @cache

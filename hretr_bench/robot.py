@@ -20,13 +20,8 @@ import pinocchio as pin
 
 from hretr_bench import geometry as geo
 from hretr_bench import parameters
-from hretr_bench.constraints import (
-    FEASIBLE_TOL,
-    ConstraintReport,
-    evaluate,
-    worst_margins_local,
-    worst_margins_of_rotation,
-)
+from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport, evaluate, worst_margins_local
+from hretr_bench.limits import MECHANISM, State, check_limits, worst_margins
 from hretr_bench.urdf import urdf_string
 from hretr_bench.validation import (
     InputError,
@@ -149,10 +144,17 @@ class Robot:
             built from each platform's normal alone that the paper's Table III uses (see
             :mod:`hretr_bench.geometry`). It changes the legs and their limits only; ``q``,
             the Pinocchio chain, the centres and the end normal are the same.
+        limits: Limits beyond the mechanism's own (:class:`hretr_bench.limits.Limit`
+            objects, each of a kind of its own): the robot holds them after the
+            mechanism's four (:attr:`limits`), and the judge, :meth:`check`, ``dls-qp``,
+            ``sqp`` and ``ipopt`` honour them (:meth:`with_limits`).
     """
 
-    def __init__(self, modules: Sequence[Module], leg_frames: str = "chain") -> None:
+    def __init__(self, modules: Sequence[Module], leg_frames: str = "chain", limits=()) -> None:
         self.leg_frames = as_choice("leg_frames", leg_frames, geo.LEG_FRAMES)
+        self.added_limits = check_limits(limits)
+        # every limit an answer is judged by: the mechanism's (Section 3.2.2), then the added
+        self.limits = MECHANISM + self.added_limits
         modules = tuple(modules)
         if not modules:
             raise InputError("modules: a robot needs at least one module")
@@ -165,18 +167,22 @@ class Robot:
         self.link_lengths_m = np.array([m.link_length_m for m in modules])
         self.twists_rad = np.array([m.twist_rad for m in modules])
         self.theta_max_rad = np.array([m.theta_max_rad for m in modules])
-        self._r_base = np.array([m.r_base_m for m in modules])
-        self._r_moving = np.array([m.r_moving_m for m in modules])
-        self._gamma0 = np.array([m.gamma0_rad for m in modules])
         self.model = pin.buildModelFromXML(urdf_string(modules))
         self.end_frame_id = self.model.getFrameId("end")
         self._memo: dict = {}
 
     def with_leg_frames(self, leg_frames: str) -> Robot:
-        """The same modules under another leg-frame model (``self`` if it is this one)."""
+        """The same modules and limits under another leg-frame model (``self`` if it is
+        this one)."""
         if as_choice("leg_frames", leg_frames, geo.LEG_FRAMES) == self.leg_frames:
             return self
-        return Robot(self.modules, leg_frames=leg_frames)
+        return Robot(self.modules, leg_frames=leg_frames, limits=self.added_limits)
+
+    def with_limits(self, *limits) -> Robot:
+        """The same robot holding these limits too, after its own
+        (:class:`hretr_bench.limits.Limit` objects): a new robot, whose answers the judge,
+        :meth:`check`, ``dls-qp``, ``sqp`` and ``ipopt`` hold to every one of them."""
+        return Robot(self.modules, leg_frames=self.leg_frames, limits=self.added_limits + limits)
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -268,9 +274,12 @@ class Robot:
         )
 
     def __repr__(self) -> str:
+        added = (
+            f", limits={[limit.kind for limit in self.added_limits]}" if self.added_limits else ""
+        )
         return (
             f"Robot(n_modules={self.n_modules}, reach_m={self.reach_m:.4g}, "
-            f"leg_frames={self.leg_frames!r})"
+            f"leg_frames={self.leg_frames!r}{added})"
         )
 
     # ------------------------------------------------------------------ derived, made once
@@ -431,7 +440,7 @@ class Robot:
 
     def frames(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Base and moving frame rotations of every module in the U-joint chain, (n, 3, 3)."""
-        return geo.frames(self.validate_q(q), self.twists_rad)
+        return geo.chain_frames(self.validate_q(q), self.twists_rad)
 
     def leg_frames_of(self, q) -> tuple[np.ndarray, np.ndarray]:
         """The frames each module's legs are attached in, base and moving, each (n, 3, 3).
@@ -441,7 +450,7 @@ class Robot:
         """
         q = self.validate_q(q)
         if self.leg_frames == "chain":
-            return geo.frames(q, self.twists_rad)
+            return geo.chain_frames(q, self.twists_rad)
         return geo.paper_leg_frames(geo.chain_normals(q, self.twists_rad)[0], self.twists_rad)
 
     def platform_normals(self, q) -> np.ndarray:
@@ -455,9 +464,8 @@ class Robot:
         Zero for every module of the physical chain (a U joint does not spin); under
         ``"paper"`` it is what makes those frames not a U-joint chain.
         """
-        R = geo.relative_leg_rotations(self.validate_q(q), self.twists_rad, self.leg_frames)[0]
-        z = R[:, :, 2]
-        U = geo.ry_rx(np.arctan2(z[:, 0], z[:, 2]), -np.arcsin(np.clip(z[:, 1], -1.0, 1.0)))
+        R = State(self, self.validate_q(q)).leg_rotations[0]
+        U = geo.normal_frames(R[:, :, 2])  # the U joint that turns e_z to R's z axis
         spin = geo.matmul(np.swapaxes(U, -1, -2), R)
         return np.arctan2(spin[:, 1, 0], spin[:, 0, 0])
 
@@ -564,25 +572,15 @@ class Robot:
 
     def leg_lengths(self, q) -> np.ndarray:
         """UPS leg lengths q_ki [m] (Eq. 5), (n, 3)."""
-        b, a = self.leg_endpoints(q)
-        return np.linalg.norm(a - b, axis=2)
+        return State(self, self.validate_q(q)).legs[0][0]
 
     def leg_u_angles(self, q) -> np.ndarray:
         """Leg U-joint angles (phi_x, phi_y) [rad] (Eq. 20-22), (n, 3, 2)."""
-        B, _ = self.leg_frames_of(q)
-        b, a = self.leg_endpoints(q)
-        return np.stack([geo.leg_u_angles(b[k], a[k], B[k]) for k in range(self.n_modules)])
+        return State(self, self.validate_q(q)).legs[1][0]
 
     def spherical_angles(self, q) -> np.ndarray:
         """Spherical-joint angles eta [rad] (Eq. 24-25), (n, 3)."""
-        _, F = self.leg_frames_of(q)
-        b, a = self.leg_endpoints(q)
-        return np.stack(
-            [
-                geo.spherical_angles(b[k], a[k], F[k], m.gamma0_rad)
-                for k, m in enumerate(self.modules)
-            ]
-        )
+        return State(self, self.validate_q(q)).legs[2][0]
 
     def bend_angles(self, q) -> np.ndarray:
         """Central U-joint angles theta_k [rad] (Eq. 15), (n,)."""
@@ -591,7 +589,8 @@ class Robot:
     def check(
         self, q, angle_tol_rad: float = FEASIBLE_TOL, length_tol_m: float = FEASIBLE_TOL
     ) -> ConstraintReport:
-        """Every mechanical constraint of Section 3.2.2 for configuration ``q``.
+        """Every limit the robot holds (:attr:`limits`: the mechanism's of Section 3.2.2,
+        then any added) for configuration ``q``.
 
         Args:
             q: Joint angles [rad], (2n,).
@@ -602,19 +601,7 @@ class Robot:
         q = self.validate_q(q)
         angle_tol_rad = as_non_negative("angle_tol_rad", angle_tol_rad)
         length_tol_m = as_non_negative("length_tol_m", length_tol_m)
-        R = geo.relative_leg_rotations(q, self.twists_rad, self.leg_frames)[0]
-        legs, leg_u, spherical = geo.leg_values_of_rotation(
-            self.link_lengths_m, self._r_base, self._r_moving, self._gamma0, R
-        )
-        return evaluate(
-            self,
-            theta=geo.bend_angles(q),
-            legs=legs,
-            leg_u=leg_u,
-            spherical=spherical,
-            angle_tol_rad=angle_tol_rad,
-            length_tol_m=length_tol_m,
-        )
+        return evaluate(State(self, q), self.limits, angle_tol_rad, length_tol_m)
 
     def module_worst_margin(self, k: int, phi_y: float, phi_x: float) -> float:
         """Smallest margin of every constraint of module ``k`` (0-based) at its own angles.
@@ -632,18 +619,11 @@ class Robot:
         return float(worst_margins_local(self.modules[k], phi_y, phi_x)[0])
 
     def worst_margins(self, Q) -> np.ndarray:
-        """Smallest margin of every constraint of each of N configurations Q (N, 2n), (N,).
+        """Smallest margin of every limit of each of N configurations Q (N, 2n), (N,).
 
         ``check(q).worst_margin`` for every row at once (the same evaluator, vectorised).
         """
-        Q = np.asarray(Q, dtype=float)
-        N, n = Q.shape[0], self.n_modules
-        R = geo.relative_leg_rotations(Q, self.twists_rad, self.leg_frames)
-        theta = np.arccos(np.clip(np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]), -1.0, 1.0))
-        per_module = worst_margins_of_rotation(
-            list(self.modules) * N, R.reshape(N * n, 3, 3), theta.ravel()
-        )
-        return per_module.reshape(N, n).min(axis=1)
+        return worst_margins(State(self, Q), self.limits)
 
     # ------------------------------------------------------------------ export
     def to_urdf(self, path) -> Path:

@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import worst_margins_local, worst_margins_of_rotation
+from hretr_bench.constraints import worst_margins_local
+from hretr_bench.limits import module_worst_margins
 from hretr_bench.robot import Robot
 
 
@@ -117,7 +118,7 @@ def _paper_configurations_by_module(robot: Robot, count: int, rng, scale: float)
             moving = geo.matmul(base[pending], turn[:, :, 2:3])[:, :, 0]
             R = geo.paper_relative_rotations(base[pending][:, :, 2], moving, taus[k])
             theta = np.arccos(np.clip(turn[:, 2, 2], -1.0, 1.0))
-            ok = worst_margins_of_rotation(module, R, theta) >= 0.0
+            ok = module_worst_margins(module, R, theta) >= 0.0
             out[pending[ok], 2 * k : 2 * k + 2] = cand[ok]
             pending = pending[~ok]
         if k + 1 < robot.n_modules:

@@ -7,7 +7,7 @@ P_1 = d_1 e_z and P_(k+1) = P_k + d_(k+1) z(F_k); the tip is P_n and the end nor
 z(F_n). Module k's two joints sit at P_k, about the y axis of F_(k-1) Rz(twist_k) and then
 the x axis of that frame turned by Ry(phi_y), so that a joint of axis a at P moves the tip
 by a x (P_n - P) and turns the normal by a (the world-aligned frame Jacobian Pinocchio
-gives). The limit projection is :func:`hretr_bench.solvers.limits.project_modules`, the
+gives). The limit projection is :func:`hretr_bench.solvers.admissible.project_modules`, the
 same compiled function the Python loop calls. ``tests/test_dls.py`` holds the kernel equal
 to that loop (statuses, iterations and q to round-off).
 """
@@ -24,7 +24,7 @@ import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compil
 from hretr_bench.core import frames_and_points
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._linalg import damped_normal_solve, dot
-from hretr_bench.solvers.limits import project_modules
+from hretr_bench.solvers.admissible import project_modules
 
 # The settings the loop takes, by name (a named tuple: numba reads its fields by name).
 DlsConfig = namedtuple(

@@ -59,7 +59,7 @@ from hretr_bench.parameters import (
 )
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._shared import SYMMETRY_BREAK_RAD
-from hretr_bench.solvers.limits import legs_fit, legs_fit_paper
+from hretr_bench.solvers.admissible import legs_fit, legs_fit_paper
 
 HISTORY_START = 64  # first length of the error-history buffer; it doubles as needed
 # The settings the kernels take, by name (a named tuple: numba reads its fields by name).

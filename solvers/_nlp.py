@@ -42,8 +42,6 @@ import numpy as np
 
 from hretr_bench import geometry as geo
 
-U_JOINT_ROWS = ("sides", "paired")  # how module_constraints writes the leg U-joint limits
-
 
 def _axis_rotation(kind: str, angle):
     c, s = ca.cos(angle), ca.sin(angle)
@@ -140,85 +138,70 @@ def relative_leg_rotations(robot, q, placements=None) -> list:
     return out
 
 
-def module_constraints(module, phi_y, phi_x, R, u_rows: str = "sides", slack=None):
-    """One module's mechanical constraints as (expressions, lower bounds, upper bounds).
+class NlpChain:
+    """The chain in CasADi for the limits' NLP rows (:meth:`hretr_bench.limits.Limit.rows`):
+    the joint angles, the joints' placements (:func:`casadi_placements`), each module's
+    moving leg frame in its base leg frame (:func:`relative_leg_rotations`: the one place
+    the CasADi model tells the leg-frame models apart), its legs (each built once, shared by
+    the limits that read it) and the platform centres.
 
-    ``R`` is its moving leg frame relative to its base leg frame (:func:`relative_leg_rotations`);
-    ``u_rows``: :data:`U_JOINT_ROWS` (``"sides"``: a row for each side of each U-joint
-    angle; ``"paired"``: one row for each angle, in squares). ``slack``: a symbol t, the
-    least normalised margin every limit keeps (:func:`hretr_bench.redundancy.
-    normalised_margins`): each angle limit shrunk to (1 - t) of itself, each stroke by t
-    times its half-width from both ends (the ``"sides"`` rows only).
+    Attributes:
+        robot: The robot.
+        q: The joint angles (SX or MX, nq).
+        placements: Every joint's (R, p) in the world.
+        u_rows: How the leg U joints' two-sided limits are written
+            (:data:`hretr_bench.limits.U_JOINT_ROWS`).
     """
-    if slack is None:
-        theta_max, u_max, s_max = (
-            module.theta_max_rad,
-            module.leg_u_max_rad,
-            module.spherical_max_rad,
-        )
-        exprs = [ca.cos(phi_x) * ca.cos(phi_y)]  # Eq. (15): cos(theta) >= cos(theta_max)
-        lower = [math.cos(theta_max)]
-    else:
-        theta_max = module.theta_max_rad * (1 - slack)
-        u_max = module.leg_u_max_rad * (1 - slack)
-        s_max = module.spherical_max_rad * (1 - slack)
-        exprs = [ca.cos(phi_x) * ca.cos(phi_y) - ca.cos(theta_max)]
-        lower = [0.0]
-        if u_rows != "sides":
-            raise ValueError("module_constraints: a slack needs the 'sides' U-joint rows")
-    upper = [math.inf]
-    trig = (math.sin, math.cos) if slack is None else (ca.sin, ca.cos)
-    sin_u, cos_u = trig[0](u_max), trig[1](u_max)
-    cos_s = trig[1](s_max)
-    half = (module.leg_max_m - module.leg_min_m) / 2.0
-    g0 = module.gamma0_rad
-    for beta in geo.LEG_ANGLES_RAD:
-        u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
-        leg = (
-            ca.DM([0.0, 0.0, module.link_length_m])
-            + module.r_moving_m * (R @ u)
-            - module.r_base_m * u
-        )
-        length = ca.sqrt(ca.dot(leg, leg))
-        w = leg / length
-        if slack is None:
-            exprs.append(length)  # Eq. (14)
-            lower.append(module.leg_min_m)
-            upper.append(module.leg_max_m)
-        else:  # each end of the stroke, t half-widths in
-            exprs += [length - half * slack, length + half * slack]
-            lower += [module.leg_min_m, -math.inf]
-            upper += [math.inf, module.leg_max_m]
-        # Eq. (20-22): the leg in its U-joint frame (z normal, x to the centre)
-        w_u = ca.DM(geo.rot_z(beta + math.pi).T) @ w
-        if u_rows == "paired":
-            # each two-sided limit as one row: |phi_x| = |asin(w_y)| <= max is
-            # w_y^2 <= sin^2 max, and |phi_y| = |atan2(w_x, w_z)| <= max is
-            # (w_x cos max)^2 <= (w_z sin max)^2 where w_z > 0, which holds wherever the
-            # cone does (the leg's rise is at least d - r sin(theta_max) > 0)
-            u_limits = [sin_u**2 - w_u[1] ** 2, (w_u[2] * sin_u) ** 2 - (w_u[0] * cos_u) ** 2]
-        else:  # "sides": a row for each side of each angle
-            u_limits = [
-                sin_u - w_u[1],  # phi_x = -asin(w_y) >= -max
-                sin_u + w_u[1],  # phi_x <= max
-                w_u[2] * sin_u - w_u[0] * cos_u,  # phi_y = atan2(w_x, w_z) <= max
-                w_u[2] * sin_u + w_u[0] * cos_u,  # phi_y >= -max
-            ]
-        exprs += u_limits
-        lower += [0.0] * len(u_limits)
-        upper += [math.inf] * len(u_limits)
-        # Eq. (24-25): socket axis, in the module's base frame
-        socket = R @ ca.DM(
-            [-math.sin(g0) * math.cos(beta), -math.sin(g0) * math.sin(beta), math.cos(g0)]
-        )
-        if slack is None:
-            exprs.append(ca.dot(socket, w))
-            lower.append(cos_s)
-        else:
-            exprs.append(ca.dot(socket, w) - cos_s)
-            lower.append(0.0)
-        upper.append(math.inf)
-    return exprs, lower, upper
+
+    def __init__(self, robot, q, placements=None, u_rows: str = "sides") -> None:
+        self.robot, self.q, self.u_rows = robot, q, u_rows
+        self.placements = casadi_placements(robot.model, q) if placements is None else placements
+        self._rotations = relative_leg_rotations(robot, q, self.placements)
+        self._legs: dict = {}
+
+    def angles(self, k: int) -> tuple:
+        """Module k's U-joint angles (phi_y, phi_x)."""
+        return self.q[2 * k], self.q[2 * k + 1]
+
+    def leg_rotation(self, k: int):
+        """Module k's moving leg frame relative to its base leg frame (3x3)."""
+        return self._rotations[k]
+
+    def leg(self, k: int, i: int) -> tuple:
+        """Module k's leg i in its base leg frame (Eq. 4-5): the vector d e_z + r_m R u -
+        r_b u (u = (cos beta_i, sin beta_i, 0)), its length and its unit direction."""
+        if (k, i) not in self._legs:
+            m, beta = self.robot.modules[k], geo.LEG_ANGLES_RAD[i]
+            u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
+            leg = (
+                ca.DM([0.0, 0.0, m.link_length_m])
+                + m.r_moving_m * (self._rotations[k] @ u)
+                - m.r_base_m * u
+            )
+            length = ca.sqrt(ca.dot(leg, leg))
+            self._legs[k, i] = (leg, length, leg / length)
+        return self._legs[k, i]
+
+    @property
+    def centres(self) -> list:
+        """The platform centres P0..Pn (each 3): module k's U joint sits at P_k."""
+        return [ca.DM.zeros(3)] + [
+            self.placements[2 * k + 1][1] for k in range(self.robot.n_modules)
+        ]
+
+
+def limit_rows(robot, chain: NlpChain, slack=None) -> list:
+    """Every row of the robot's limits (``robot.limits``, :class:`hretr_bench.limits.Row`),
+    ordered along the chain: by module, then leg, then the limit's place in the list (a
+    module's rows together; rows of no module last)."""
+    n = robot.n_modules
+    rows = []
+    for order, limit in enumerate(robot.limits):
+        for row in limit.rows(chain, slack):
+            module = n if row.module is None else row.module
+            rows.append(((module, -1 if row.leg is None else row.leg, order), row))
+    rows.sort(key=lambda item: item[0])
+    return [row for _, row in rows]
 
 
 @dataclass
@@ -288,10 +271,10 @@ def build_nlp(
     - ``"bend"``: the total bend sum_k theta_k, as sum_k sqrt(2 (1 - cos theta_k) +
       delta^2) (2 sin(theta/2), smoothed at 0 by :data:`BEND_SMOOTHING`), plus
       :data:`REGULARISATION` ||q - q0||^2;
-    - ``"margin"``: the largest t such that every mechanical limit keeps a normalised
-      margin >= t (:func:`module_constraints`' slack; t a variable after q, 0 <= t <= 1),
-      that is -t + :data:`REGULARISATION` ||q - q0||^2. It needs the limits
-      (``constraints``) and the ``"sides"`` rows.
+    - ``"margin"``: the largest t such that every limit keeps a normalised margin >= t
+      (the limits' rows with a slack, :meth:`hretr_bench.limits.Limit.rows`; t a variable
+      after q, 0 <= t <= 1), that is -t + :data:`REGULARISATION` ||q - q0||^2. It needs
+      the limits (``constraints``) and the ``"sides"`` rows.
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"build_nlp: objective must be one of {OBJECTIVES}, got {objective!r}")
@@ -326,14 +309,10 @@ def build_nlp(
         ubg.append(math.inf)
     n_task = len(lbg)
     if constraints:
-        rotations = relative_leg_rotations(robot, q, placements)
-        for k, m in enumerate(robot.modules):
-            exprs, lo, hi = module_constraints(
-                m, q[2 * k], q[2 * k + 1], rotations[k], u_rows, slack
-            )
-            g += exprs
-            lbg += [v + backoff for v in lo]
-            ubg += [v - backoff for v in hi]
+        for row in limit_rows(robot, NlpChain(robot, q, placements, u_rows), slack):
+            g.append(row.expr)
+            lbg.append(row.lower + backoff)
+            ubg.append(row.upper - backoff)
         lbx, ubx = robot.joint_limits()
     else:
         lbx, ubx = np.full(nq, -np.inf), np.full(nq, np.inf)

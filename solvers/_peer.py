@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import leg_margins, leg_values_many
+from hretr_bench.limits import State, margins_of
 from hretr_bench.problem import Problem
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 from hretr_bench.validation import as_natural
@@ -92,27 +92,15 @@ def starts(problem: Problem, restarts: int, seed: int):
 
 
 def mechanism_margins(robot, Q) -> np.ndarray:
-    """Every mechanism limit of N configurations as a margin (>= 0 where it holds), (N, M):
-    the cone as cos(theta) - cos(theta_max) (smooth at the straight module), then the leg
-    strokes, leg U joints and spherical joints as :meth:`Robot.check` measures them, in the
-    robot's leg-frame model. What a peer that accepts general constraints can be given."""
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    N, mods = Q.shape[0], robot.modules
-    lengths, leg_u, spherical = leg_values_many(robot, Q)
-    lengths = lengths.reshape(N * robot.n_modules, 3)
-    leg_u = leg_u.reshape(N * robot.n_modules, 3, 2)
-    spherical = spherical.reshape(N * robot.n_modules, 3)
-    legs = leg_margins(
-        np.tile([m.leg_min_m for m in mods], N),
-        np.tile([m.leg_max_m for m in mods], N),
-        np.tile([m.leg_u_max_rad for m in mods], N),
-        np.tile([m.spherical_max_rad for m in mods], N),
-        lengths,
-        leg_u,
-        spherical,
-    )
-    cone = np.cos(Q[:, 0::2]) * np.cos(Q[:, 1::2]) - np.cos(robot.theta_max_rad)
-    return np.hstack([cone, *(m.reshape(N, -1) for m in legs.values())])
+    """Every limit the robot holds, of N configurations, as margins (>= 0 where it holds),
+    (N, M): the cone as cos(theta) - cos(theta_max) (smooth at the straight module), then
+    the leg strokes, leg U joints and spherical joints as :meth:`Robot.check` measures them
+    in the robot's leg-frame model, then any limit added to the robot. What a peer that
+    accepts general constraints can be given."""
+    state = State(robot, Q)
+    cone = np.cos(state.Q[:, 0::2]) * np.cos(state.Q[:, 1::2]) - np.cos(robot.theta_max_rad)
+    rest = [margins_of(limit, state).reshape(len(state), -1) for limit in robot.limits[1:]]
+    return np.hstack([cone, *rest])
 
 
 def run_with_restarts(problem: Problem, attempt, restarts: int, seed: int, info: dict):

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.margins import chain_work, normalised_margins_from
+from hretr_bench.margins import chain_work, evaluator, normalised_margins_from
 from hretr_bench.parameters import PAPER_FRAMES
 from hretr_bench.solvers._dls_kernel import _task
 from hretr_bench.solvers._linalg import cholesky, cholesky_substitute
@@ -250,6 +250,12 @@ def polish_answer(problem, q: np.ndarray, max_iter: int, step: float) -> tuple[n
         config_of(normal is not None, problem.tol_m, problem.normal_tol_rad, max_iter, step),
         out,
     )
+    if robot.added_limits and kept:
+        # its steps raise the mechanism's margins; a limit added to the robot it does not
+        # see: an answer that now breaks one is not kept
+        worst = evaluator(robot)
+        if worst(out) < 0.0 <= worst(np.asarray(q, dtype=float)):
+            out, kept, after = np.array(q, dtype=float), 0, before
     info = {
         "polish": "margin",
         "polish_iterations": int(tries),

@@ -13,6 +13,10 @@ from hretr_bench.validation import InputError, as_choice, as_count, as_positive
 # (FABRIK's, one value for both of its implementations) [rad].
 SYMMETRY_BREAK_RAD = 1e-3
 
+# Refinements of the limit projection (solvers.admissible.project_modules) of the solvers that
+# project a step back onto the limits; each narrows the admissible fraction of a step by 32.
+PROJECTION_ROUNDS = 6
+
 POLISHES = ("margin",)  # the polishes a solver's ``polish`` setting takes
 POLISH_MAX_ITER = 8  # the polish's tries at most, by default
 POLISH_STEP_RAD = 0.1  # its first and largest step, by default [rad]

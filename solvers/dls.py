@@ -38,21 +38,23 @@ import pinocchio as pin
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
-from hretr_bench.solvers.limits import project_modules
+from hretr_bench.solvers._shared import PROJECTION_ROUNDS
+from hretr_bench.solvers.admissible import project_modules
 from hretr_bench.validation import as_count, as_positive
 
 
 def check_damped_step(settings) -> None:
     """Validate, in place, the damped step's settings that ``dls`` and ``dls-qp`` share
     (``damping``, ``damping_bias``, ``max_step_rad`` > 0, ``normal_weight_m`` > 0 or None,
-    ``stall_iterations`` >= 1) in a frozen settings' ``__post_init__``."""
+    ``stall_iterations`` and ``projection_rounds`` >= 1) in a frozen settings'
+    ``__post_init__``."""
     for name in ("damping", "damping_bias", "max_step_rad"):
         object.__setattr__(settings, name, as_positive(name, getattr(settings, name)))
     if settings.normal_weight_m is not None:
         weight = as_positive("normal_weight_m", settings.normal_weight_m)
         object.__setattr__(settings, "normal_weight_m", weight)
-    stall = as_count("stall_iterations", settings.stall_iterations)
-    object.__setattr__(settings, "stall_iterations", stall)
+    for name in ("stall_iterations", "projection_rounds"):
+        object.__setattr__(settings, name, as_count(name, getattr(settings, name)))
 
 
 @dataclass(frozen=True)
@@ -75,12 +77,10 @@ class DlsSettings:
     normal_weight_m: float | None = None
     max_step_rad: float = 0.3
     stall_iterations: int = 30
-    projection_rounds: int = 6
+    projection_rounds: int = PROJECTION_ROUNDS
 
     def __post_init__(self) -> None:
         check_damped_step(self)
-        rounds = as_count("projection_rounds", self.projection_rounds)
-        object.__setattr__(self, "projection_rounds", rounds)
 
     @classmethod
     def from_options(cls, **options) -> DlsSettings:
@@ -135,7 +135,7 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     The segment from the admissible anchor to the new angles is sampled at 33 points; the
     last admissible sample before the first inadmissible one brackets the limit, and
     ``rounds`` such refinements narrow it by 32 each (compiled:
-    :func:`hretr_bench.solvers.limits.project_modules`).
+    :func:`hretr_bench.solvers.admissible.project_modules`).
     """
     q = np.empty_like(q_new)
     project_modules(q_new, q_old, robot.twist_rotations, robot.params, rounds, q)

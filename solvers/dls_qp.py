@@ -12,18 +12,20 @@ pink, mink and placo do. Each iteration solves the small dense QP::
 for the task error e and Jacobian J of :mod:`~hretr_bench.solvers.dls` (the tip position and
 the normal's two degrees of freedom, the normal rows weighted by the last link), the same
 damping (Sugihara 2011: lambda = damping ||e||^2 + bias, scaled by 10 on a rejected step and
-back on an accepted one), and every mechanical limit of the robot's leg-frame model as a
-linearised row: g(q) the rows of the shared NLP (:func:`hretr_bench.solvers._nlp.build_nlp`:
-the U-joint cone, Eq. 15; leg stroke, Eq. 14; leg U joints, Eq. 20-23; spherical joints,
-Eq. 24-25) and G their Jacobian, both exact, from CasADi. ``gain`` < 1 lets one step close at
+back on an accepted one), and every limit the robot holds as a linearised row: g(q) the
+limits' rows of the shared NLP (:func:`hretr_bench.solvers._nlp.build_nlp`, ``robot.limits``:
+the mechanism's U-joint cone, Eq. 15; leg stroke, Eq. 14; leg U joints, Eq. 20-23; spherical
+joints, Eq. 24-25; then any limit added to the robot) and G their Jacobian, both exact, from
+CasADi. ``gain`` < 1 lets one step close at
 most that share of a limit's margin, so that the rows' curvature cannot carry the step past
 it. The QP is solved by DAQP (Arnström et al. 2022, pink's default), called through its own
 package (15 us a call here, against 550 us through CasADi's ``conic`` interface).
 
 A step is accepted when it lowers ||e||^2 and the trial configuration keeps every limit, by
-the framework's own evaluator (:func:`hretr_bench.margins.worst_margin`); otherwise, or when
+the judge's own measure (:func:`hretr_bench.margins.evaluator`); a trial past one of the
+mechanism's limits is first projected back onto it, module by module; otherwise, or when
 the QP fails, it is rejected and the damping grows. A start past a limit is first moved back
-module by module (:func:`hretr_bench.solvers.limits.project_modules`, as plain DLS does), so
+module by module (:func:`hretr_bench.solvers.admissible.project_modules`, as plain DLS does), so
 that every iterate is admissible and the step dq = 0 always satisfies the QP.
 
 Its products are elementwise and summed in order (:func:`hretr_bench.geometry.matmul`), the
@@ -42,6 +44,7 @@ from numba import njit
 from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from hretr_bench.solvers._shared import PROJECTION_ROUNDS
 from hretr_bench.solvers.dls import check_damped_step
 from hretr_bench.validation import as_choice, as_in_range
 
@@ -73,6 +76,8 @@ class DlsQpSettings:
         limit_gain: Share of a limit's margin one step may close (0, 1]; measured in
             ``results/README.md`` ("The optimisation baselines": 0.5 against 1.0 and 0.25).
         stall_iterations: Stop with ``stalled`` after this many rejected steps in a row.
+        projection_rounds: Refinements of the projection of a step the rows' curvature
+            carried past a limit (as plain DLS's).
         qp_solver: ``"daqp"``: DAQP through its own package; ``"casadi-daqp"``: the same
             solver through CasADi's ``conic`` interface (slower; for comparison).
     """
@@ -83,6 +88,7 @@ class DlsQpSettings:
     max_step_rad: float = 0.3
     limit_gain: float = 0.5
     stall_iterations: int = 30
+    projection_rounds: int = PROJECTION_ROUNDS
     qp_solver: str = "daqp"
 
     def __post_init__(self) -> None:
@@ -168,14 +174,15 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     the tip error after each, and in ``info`` the QPs that failed (``qp_failures``, each a
     rejected step).
     """
-    from hretr_bench.margins import worst_margin  # noqa: PLC0415 - numba
+    from hretr_bench.margins import evaluator  # noqa: PLC0415 - numba
     from hretr_bench.solvers._dls_kernel import _task  # noqa: PLC0415
     from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
-    from hretr_bench.solvers.limits import project_modules  # noqa: PLC0415
+    from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
 
     settings = DlsQpSettings.from_options(**options)
     robot, target = problem.robot, problem.target
     constrained = problem.constraints
+    worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
     rows = robot.memo(("dls-qp", "rows"), lambda: _Rows(robot)) if constrained else None
     if settings.qp_solver == "daqp":
         qp = _qp_daqp
@@ -195,7 +202,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     q = np.array(problem.q0, dtype=float)
     if constrained:  # a start past a limit: its modules moved back to admissible
         q = np.empty(nq)
-        project_modules(problem.q0, np.zeros(nq), twist_R, params, 6, q)
+        project_modules(problem.q0, np.zeros(nq), twist_R, params, settings.projection_rounds, q)
         lower_q, upper_q = rows.lower_q, rows.upper_q
     else:
         lower_q, upper_q = np.full(nq, -_INF), np.full(nq, _INF)
@@ -223,16 +230,19 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 qp_failures += 1
             else:
                 q_try = q + dq  # pin.integrate of revolute joints
-                if constrained and worst_margin(q_try, twist_R, params) < 0.0:
+                if constrained and worst(q_try) < 0.0:
                     # the rows' curvature carried the step past a limit: each module that
                     # breaks one moves back along its step to the limit
                     raw, q_try = q_try, np.empty(nq)
-                    project_modules(raw, q, twist_R, params, 6, q_try)
+                    project_modules(raw, q, twist_R, params, settings.projection_rounds, q_try)
                     projected += 1
-                pos_try, n_try = _task(
-                    q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try
-                )
-                cost_try = dot(e_try, e_try)
+                    if robot.added_limits and worst(q_try) < 0.0:
+                        q_try = None  # past a limit the projection does not know: rejected
+                if q_try is not None:
+                    pos_try, n_try = _task(
+                        q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try
+                    )
+                    cost_try = dot(e_try, e_try)
             if cost_try < cost:
                 q, cost, pos_err, n_err = q_try, cost_try, pos_try, n_try
                 e, e_try, J, J_try, T, T_try = e_try, e, J_try, J, T_try, T

@@ -31,7 +31,7 @@ from functools import cache, lru_cache
 import numpy as np
 
 from hretr_bench import geometry as geo
-from hretr_bench.constraints import LEG_KINDS, module_leg_margins
+from hretr_bench.limits import LEG_KINDS, MECHANISM, module_worst_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
 from hretr_bench.solvers._codes import CONVERGED, STATUS_OF_CODE, STATUS_VALUES
@@ -144,7 +144,7 @@ def _polisher():
 
 def _collinear(robot, q0: np.ndarray, target: np.ndarray) -> bool:
     """Whether the start chain is straight and the target lies on its line."""
-    B, _ = geo.frames(q0, robot.twists_rad)
+    B, _ = geo.chain_frames(q0, robot.twists_rad)
     axis = B[0][:, 2]
     if np.max(np.linalg.norm(np.cross(B[:, :, 2], axis), axis=1)) > 1e-12:
         return False
@@ -189,9 +189,10 @@ class _Chain:
         self.constrained = problem.constraints
         self.legs_on = bool(self.constrained and settings.variant != "cone" and settings.leg_rules)
         self.legs_forward = self.legs_on and settings.variant == "both"
+        self.rules = tuple(limit for limit in MECHANISM if limit.kind in settings.leg_rules)
         self.target = geo.iteration_target(problem.target.position, robot.p1_m)
         self.normal = problem.target.normal
-        B, F = geo.frames(q_start, robot.twists_rad)
+        B, F = geo.chain_frames(q_start, robot.twists_rad)
         self.B = B.copy()  # base frames of the last backward pass (n, 3, 3)
         self.P = geo.points_from_frames(B, self.d)  # P0..Pn (n+1, 3)
         self.q = np.empty(robot.nq)
@@ -201,18 +202,11 @@ class _Chain:
     def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
         """Smallest margin of module k's enforced leg constraints, base frame B (under the
         ``"paper"`` leg frames only its z axis, the base normal, counts)."""
-        m = self.robot.modules[k]
         if self.robot.leg_frames == "paper":  # the frames of the two normals alone
-            spin = geo.rot_z(self.tau[k])
-            B = geo.matmul(geo.normal_frames(B[:, 2]), spin)
-            F = geo.matmul(geo.normal_frames(moving_dir), spin)
-        else:
-            F = geo.moving_frame(B, moving_dir)
-        values = geo.module_leg_values(
-            B, F, m.link_length_m, m.r_base_m, m.r_moving_m, m.gamma0_rad
-        )
-        margins = module_leg_margins(m, *values)
-        return min(float(np.min(margins[kind])) for kind in self.settings.leg_rules)
+            R = geo.paper_relative_rotations(B[:, 2], moving_dir, self.tau[k])
+        else:  # the U joint that turns the base's z axis onto the new link
+            R = geo.ry_rx(*geo.yx_angles_of_direction(geo.matmul(B.T, moving_dir)))
+        return float(module_worst_margins(self.robot.modules[k], R, limits=self.rules)[0])
 
     def _reduce_theta(self, theta: float, margin_at) -> float:
         """The paper's rule: theta <- theta - delta_theta until the module's legs fit.
@@ -301,7 +295,7 @@ class _Chain:
             P[j] = P[j - 1] + d[j - 1] * u
             phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, u))
             q[2 * k], q[2 * k + 1] = phi_y, phi_x
-            B = geo.matmul(geo.matmul(B, geo.u_joint_rotation(phi_y, phi_x)), self.twist_R[k + 1])
+            B = geo.matmul(geo.matmul(B, geo.ry_rx(phi_y, phi_x)), self.twist_R[k + 1])
         # The last module turns link n into the virtual link n+1, the end normal: towards
         # the target normal under the same rules as every link (straight if none is asked).
         self.B[n - 1] = B

@@ -26,11 +26,11 @@ import casadi as ca
 import numpy as np
 
 from hretr_bench import geometry as geo
+from hretr_bench.limits import U_JOINT_ROWS
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._nlp import (
     OBJECTIVES,
-    U_JOINT_ROWS,
     IterateRecorder,
     build_nlp,
     parameters,

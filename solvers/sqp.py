@@ -16,12 +16,12 @@ for which a Cholesky factorisation succeeds. The target rows are elastic (Fletch
 Sl1QP): where their linearisation cannot be met, the straight start among others (there the
 tip cannot move along the chain's axis to first order), the QP takes the step that
 reduces their l1 error most instead of failing. The limits are kept hard, and every iterate
-keeps them (a start past one is first moved back, :func:`hretr_bench.solvers.limits.
+keeps them (a start past one is first moved back, :func:`hretr_bench.solvers.admissible.
 project_modules`), so that d = 0, s = |c_E| always satisfies the QP.
 
 Globalisation: a backtracking line search on the exact penalty f + rho ||c_E||_1 (Armijo,
-against the QP's predicted decrease), whose trial points must keep every limit by the
-framework's evaluator (:func:`hretr_bench.margins.worst_margin`), with a second-order
+against the QP's predicted decrease), whose trial points must keep every limit the robot
+holds by the judge's measure (:func:`hretr_bench.margins.evaluator`), with a second-order
 correction (against the Maratos effect, and for a limit whose curvature carried the full
 step past it) and, for a trial past a limit, the module-by-module projection back onto it.
 rho grows by 10 while the QP keeps more than half the target rows' linearised error, and
@@ -52,6 +52,7 @@ from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches
 from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
+from hretr_bench.solvers._shared import PROJECTION_ROUNDS
 from hretr_bench.validation import InputError, as_choice, as_count, as_positive
 
 _INF = 1e30  # DAQP's infinity
@@ -92,6 +93,8 @@ class SqpSettings:
         stall_iterations: Stop with ``stalled`` after this many steps in which the target
             error has not fallen by 10 % (or, the target reached, the merit by 0.1 %):
             crawling along a limit from a start on it, for one.
+        projection_rounds: Refinements of the projection of a trial step past a limit
+            back onto it (as DLS's).
         fallback: Where the SQP does not reach the target: ``"dls-qp"``, the QP-step DLS
             from the problem's start, then the SQP again from its answer for the least
             motion (stages in ``info["stages"]``); None: the SQP's own answer.
@@ -112,6 +115,7 @@ class SqpSettings:
     backoff: float = 1e-10
     hessian: str = "target"
     stall_iterations: int = 30
+    projection_rounds: int = PROJECTION_ROUNDS
     fallback: str | None = "dls-qp"
     objective: str = "motion"
 
@@ -120,8 +124,8 @@ class SqpSettings:
             object.__setattr__(self, name, as_positive(name, getattr(self, name)))
         object.__setattr__(self, "max_backtracks", as_count("max_backtracks", self.max_backtracks))
         as_choice("hessian", self.hessian, HESSIANS)
-        stall = as_count("stall_iterations", self.stall_iterations)
-        object.__setattr__(self, "stall_iterations", stall)
+        for name in ("stall_iterations", "projection_rounds"):
+            object.__setattr__(self, name, as_count(name, getattr(self, name)))
         if self.fallback is not None:
             as_choice("fallback", self.fallback, ("dls-qp",))
         as_choice("objective", self.objective, _OBJECTIVES)
@@ -369,9 +373,9 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     slack t."""
     import daqp  # noqa: PLC0415
 
-    from hretr_bench.margins import normalised_margins, worst_margin  # noqa: PLC0415 - numba
+    from hretr_bench.margins import evaluator, normalised_margins  # noqa: PLC0415 - numba
     from hretr_bench.solvers._nlp import parameters  # noqa: PLC0415
-    from hretr_bench.solvers.limits import project_modules  # noqa: PLC0415
+    from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
 
     robot, target = problem.robot, problem.target
     with_normal, constrained = target.normal is not None, problem.constraints
@@ -388,9 +392,12 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     q0 = np.asarray(problem.q0, dtype=float)
     twist_R, rparams = robot.twist_rotations, robot.params
     tol, normal_tol = problem.tol_m, problem.normal_tol_rad
+    rounds = settings.projection_rounds
+
+    worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
 
     def admissible(x) -> bool:
-        return not constrained or worst_margin(x[:nq], twist_R, rparams) >= 0.0
+        return not constrained or worst(x[:nq]) >= 0.0
 
     tip_, normal_, margins_ = np.empty(3), np.empty(3), np.empty(13 * robot.n_modules)
 
@@ -418,7 +425,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     q = np.array(start, dtype=float)
     if constrained and not admissible(q):  # a start past a limit: moved back, as DLS does
         raw, q = q, np.empty(nq)
-        project_modules(raw, np.zeros(nq), twist_R, rparams, 6, q)
+        project_modules(raw, np.zeros(nq), twist_R, rparams, settings.projection_rounds, q)
     if nv > nq:  # the slack from the margin the start keeps
         q = capped(np.append(q, 1.0))
     g = model.rows(q, params)
@@ -534,7 +541,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             if not ok:
                 # each module that breaks a limit moves back along its step to the limit
                 raw, q_try = q_try, q_try.copy()
-                project_modules(raw[:nq], q[:nq], twist_R, rparams, 6, q_try[:nq])
+                project_modules(raw[:nq], q[:nq], twist_R, rparams, rounds, q_try[:nq])
                 projected += 1
                 q_try = capped(q_try)
                 g_try = model.rows(q_try, params)

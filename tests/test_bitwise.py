@@ -43,7 +43,7 @@ KERNEL_MODULES = (
     "hretr_bench.solvers._fabrik_kernel",
     "hretr_bench.solvers._dls_kernel",
     "hretr_bench.solvers._linalg",
-    "hretr_bench.solvers.limits",
+    "hretr_bench.solvers.admissible",
     "hretr_bench.solvers.dls_qp",
     "hretr_bench.solvers.sqp",
 )

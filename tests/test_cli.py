@@ -275,5 +275,5 @@ def test_bad_input_exits_2_but_a_bug_shows_as_one(capsys, monkeypatch):
 
     monkeypatch.setattr(cli, "solve", broken)
     with pytest.raises(ValueError, match="internal invariant"):
-        main(["solve", "--target", "0.4", "0.4", "0.9"])
+        main(["solve", "--target", "0.4", "0.4", "0.9", "--solver", "dls"])
     assert capsys.readouterr().err == ""

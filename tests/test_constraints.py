@@ -5,13 +5,14 @@ import pytest
 
 from hretr_bench import Robot
 from hretr_bench.constraints import (
+    LEG_LIMITS,
     SAFE_BEND_BACKOFF_RAD,
     SAFE_BEND_STEP_RAD,
-    module_leg_margins,
     safe_bend_rad,
     worst_margins_local,
 )
-from hretr_bench.geometry import leg_values_local
+from hretr_bench.geometry import ry_rx
+from hretr_bench.limits import module_worst_margins
 
 
 def test_past_theta_max_names_the_module(robot):
@@ -96,16 +97,8 @@ def test_vectorised_module_margins_equal_check(robot, rng):
 def _leg_margins(module, theta, psi):
     """Smallest leg margin (length, leg U, spherical) of bends theta towards psi, (N,)."""
     lx, ly, lz = np.sin(theta) * np.cos(psi), np.sin(theta) * np.sin(psi), np.cos(theta)
-    lengths, leg_u, spherical = leg_values_local(
-        module.link_length_m,
-        module.r_base_m,
-        module.r_moving_m,
-        module.gamma0_rad,
-        np.arctan2(lx, lz),
-        -np.arcsin(ly),
-    )
-    margins = module_leg_margins(module, lengths, leg_u, spherical)  # elementwise, (N, ...)
-    return np.min([m.reshape(theta.size, -1).min(axis=1) for m in margins.values()], axis=0)
+    R = ry_rx(np.arctan2(lx, lz), -np.arcsin(ly))
+    return module_worst_margins(module, R, limits=LEG_LIMITS)
 
 
 @pytest.mark.parametrize("module", [*Robot.paper().modules, Robot.uniform(3).modules[0]])

@@ -4,6 +4,7 @@ import pytest
 ca = pytest.importorskip("casadi")
 
 from hretr_bench import Robot, Status, Target, paper, solve  # noqa: E402
+from hretr_bench.limits import U_JOINT_ROWS  # noqa: E402
 from hretr_bench.problem import default_normal_tol  # noqa: E402
 from hretr_bench.solvers import _nlp, ipopt  # noqa: E402
 from hretr_bench.targets import random_targets  # noqa: E402
@@ -27,19 +28,17 @@ def _module_worst(report, k: int) -> float:
     return min(float(np.min(m[k])) for m in report.margins.values())
 
 
-@pytest.mark.parametrize("u_rows", ipopt.U_JOINT_ROWS)
+@pytest.mark.parametrize("u_rows", U_JOINT_ROWS)
 @pytest.mark.parametrize("leg_frames", ["chain", "paper"])
 def test_symbolic_constraints_agree_with_the_shared_evaluator(leg_frames, u_rows, rng):
     robot = Robot.paper(leg_frames=leg_frames)
     q = ca.SX.sym("q", robot.nq)
-    rotations = _nlp.relative_leg_rotations(robot, q)
+    rows = _nlp.limit_rows(robot, _nlp.NlpChain(robot, q, u_rows=u_rows))
     g, bounds = [], []
-    for k, module in enumerate(robot.modules):
-        exprs, lo, hi = _nlp.module_constraints(
-            module, q[2 * k], q[2 * k + 1], rotations[k], u_rows
-        )
-        g.append(ca.Function(f"g{k}", [q], [ca.vertcat(*exprs)]))
-        bounds.append((np.array(lo), np.array(hi)))
+    for k in range(robot.n_modules):
+        mine = [r for r in rows if r.module == k]
+        g.append(ca.Function(f"g{k}", [q], [ca.vertcat(*(r.expr for r in mine))]))
+        bounds.append((np.array([r.lower for r in mine]), np.array([r.upper for r in mine])))
     agree = np.zeros(robot.n_modules)
     for _ in range(300):
         qv = rng.uniform(-0.6, 0.6, robot.nq)

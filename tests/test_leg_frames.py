@@ -9,6 +9,7 @@ import pytest
 from hretr_bench import Robot, paper
 from hretr_bench import geometry as geo
 from hretr_bench.targets import random_configurations_by_module
+from tests.helpers import world_frame_legs
 
 EPS_COLUMNS = list(paper.TABLE3_COLUMNS)
 
@@ -63,16 +64,20 @@ def test_both_models_share_the_chain_and_the_straight_legs(robot, paper_frames_r
     assert np.all(paper_frames_robot.safe_bends_rad == 0.0)
 
 
-def test_check_and_leg_values_agree_with_the_world_frames(paper_frames_robot, rng):
-    """check() works in each module's base leg frame; the leg endpoints, U and spherical
-    angles work in the world. Both must give the same legs."""
-    robot = paper_frames_robot
+def test_check_and_leg_values_agree_with_the_world_frames(any_robot, rng):
+    """check() works in each module's base leg frame; the legs from their endpoints and
+    frames in the world (an oracle of the test's own) must be the same."""
     for _ in range(20):
-        q = rng.uniform(-0.6, 0.6, robot.nq)
-        report = robot.check(q)
-        np.testing.assert_allclose(report.leg_length_m, robot.leg_lengths(q), atol=1e-12)
-        np.testing.assert_allclose(report.leg_u_rad, robot.leg_u_angles(q), atol=1e-12)
-        np.testing.assert_allclose(report.spherical_rad, robot.spherical_angles(q), atol=1e-12)
+        q = rng.uniform(-0.8, 0.8, any_robot.nq)
+        report = any_robot.check(q)
+        lengths, leg_u, spherical = world_frame_legs(any_robot, q)
+        np.testing.assert_allclose(report.leg_length_m, lengths, atol=1e-12)
+        np.testing.assert_allclose(any_robot.leg_lengths(q), lengths, atol=1e-12)
+        np.testing.assert_allclose(report.leg_u_rad, leg_u, atol=1e-12)
+        np.testing.assert_allclose(any_robot.leg_u_angles(q), leg_u, atol=1e-12)
+        # arccos is ill-conditioned near 0 (a socket along its leg): 1e-7 rad there
+        np.testing.assert_allclose(report.spherical_rad, spherical, atol=1e-7)
+        np.testing.assert_allclose(any_robot.spherical_angles(q), spherical, atol=1e-7)
 
 
 def test_module_angles_round_trip_in_both_conventions(robot, rng):

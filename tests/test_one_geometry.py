@@ -68,7 +68,7 @@ def test_the_numpy_reference_is_pinocchio(robot_, rng):
     normals = geo.chain_normals(Q, robot_.twists_rad)
     for i, q in enumerate(Q):
         B_pin, F_pin, P_pin, normal = _pinocchio(robot_, q)
-        B, F = geo.frames(q, robot_.twists_rad)
+        B, F = geo.chain_frames(q, robot_.twists_rad)
         np.testing.assert_allclose(B, B_pin, atol=1e-13)
         np.testing.assert_allclose(F, F_pin, atol=1e-13)
         # one configuration and a batch of them are the same walk, to the bit

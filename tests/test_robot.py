@@ -172,16 +172,5 @@ def test_q_from_points_rejects_bad_chains(robot):
 def test_yx_decomposition_inverts_u_joint(rng):
     for _ in range(20):
         a, b = rng.uniform(-1.5, 1.5, 2)
-        v = geo.u_joint_rotation(a, b)[:, 2]
+        v = geo.ry_rx(a, b)[:, 2]
         assert geo.yx_angles_of_direction(v) == pytest.approx((a, b), abs=1e-12)
-
-
-def test_check_values_equal_the_world_frame_legs(robot, rng):
-    # check works in each module's own base frame; the leg methods in the world frame
-    for _ in range(20):
-        q = rng.uniform(-1.0, 1.0, robot.nq)
-        report = robot.check(q)
-        np.testing.assert_allclose(report.leg_length_m, robot.leg_lengths(q), atol=1e-12)
-        np.testing.assert_allclose(report.leg_u_rad, robot.leg_u_angles(q), atol=1e-12)
-        # arccos is ill-conditioned near 0 (a socket along its leg): 1e-7 rad there
-        np.testing.assert_allclose(report.spherical_rad, robot.spherical_angles(q), atol=1e-7)

@@ -1,11 +1,12 @@
-"""The compiled limit tests agree with the shared evaluator, under both leg-frame models."""
+"""The compiled solvers' limit tests (solvers/admissible.py) agree with the shared evaluator,
+under both leg-frame models."""
 
 import numpy as np
 import pytest
 
 from hretr_bench import Robot
 from hretr_bench.constraints import worst_margins_local
-from hretr_bench.solvers.limits import module_admissible, project_modules
+from hretr_bench.solvers.admissible import module_admissible, project_modules
 from hretr_bench.targets import random_configurations
 
 EYE = np.eye(3)
