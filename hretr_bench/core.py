@@ -32,23 +32,28 @@ Imported on first use by the judge, so that importing the model does not load nu
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.geometry import LEG_ANGLES_RAD
+from hretr_bench.geometry import LEG_ANGLES_RAD, far_target_shift, iteration_target
 from hretr_bench.parameters import (
+    CONE_AT,
     COS_GAMMA0,
     COS_TAU,
     LEG_MAX,
     LEG_MIN,
+    LEG_U_AT,
     PAPER_FRAMES,
     R_BASE,
     R_MOVING,
     S_MAX,
     SIN_GAMMA0,
     SIN_TAU,
+    SPHERICAL_AT,
+    STROKE_AT,
     THETA_MAX,
     U_MAX,
     D,
@@ -146,12 +151,22 @@ def twist_step(R, twist_R, k, out):
 # ---- the chain's forward kinematics
 
 
+@njit(cache=True, inline="always")
+def next_base(B, phi_y, phi_x, twist_R, k, F, out):
+    """One step along the chain from a module's base frame B: its moving frame
+    F = B Ry(phi_y) Rx(phi_x), then the next module's base frame out = F Rz(twist_k)
+    (``twist_R[k]``, k the next module). ``out`` may not be B or F."""
+    mul3(B, ry_rx(phi_y, phi_x), F)
+    twist_step(F, twist_R, k, out)
+
+
 @njit(cache=True)
-def frames_and_points(q, twist_R, d, Bs, Fs, P):
+def frames_and_points(q, arrays, Bs, Fs, P):
     """The chain at q (Eq. 1-3, SPEC §1): each module's base frame B_k = F_(k-1)
     Rz(twist_k) into ``Bs[k]`` and moving frame F_k = B_k Ry Rx into ``Fs[k]`` (n, 3, 3),
-    the centres P_0..P_n, P_k = P_(k-1) + d_k B_k e_z, into ``P`` (n + 1, 3); ``d`` the
-    link lengths (n,). The tip is P[n], the end normal Fs[n - 1] e_z."""
+    the centres P_0..P_n, P_k = P_(k-1) + d_k B_k e_z, into ``P`` (n + 1, 3); ``arrays``
+    the robot's (``Robot.arrays``). The tip is P[n], the end normal Fs[n - 1] e_z."""
+    twist_R, d = arrays.twist_R, arrays.link_lengths
     n = twist_R.shape[0]
     P[0, :] = 0.0
     for k in range(n):
@@ -222,8 +237,9 @@ def module_worst(p, M):
 @njit(cache=True)
 def module_normalised(p, M, k, n, out):
     """One module's leg margins over the half-widths of their ranges
-    (:func:`hretr_bench.redundancy.normalised_margins`), written to ``out`` (13 n,) where
-    that function puts module k's (0-based); returns their smallest."""
+    (:func:`hretr_bench.redundancy.normalised_margins`), written to ``out``
+    (``MARGINS_PER_MODULE`` n,) where that function puts module k's (0-based: the layout of
+    :mod:`hretr_bench.parameters`); returns their smallest."""
     worst = math.inf
     half = (p[LEG_MAX] - p[LEG_MIN]) / 2.0
     for i in range(3):
@@ -232,77 +248,254 @@ def module_normalised(p, M, k, n, out):
         ux = (p[U_MAX] - abs(phi_x)) / p[U_MAX]
         uy = (p[U_MAX] - abs(phi_y)) / p[U_MAX]
         sph = (p[S_MAX] - spherical) / p[S_MAX]
-        out[n + 3 * k + i] = stroke
-        out[4 * n + 6 * k + 2 * i] = ux
-        out[4 * n + 6 * k + 2 * i + 1] = uy
-        out[10 * n + 3 * k + i] = sph
+        out[STROKE_AT * n + 3 * k + i] = stroke
+        out[LEG_U_AT * n + 6 * k + 2 * i] = ux
+        out[LEG_U_AT * n + 6 * k + 2 * i + 1] = uy
+        out[SPHERICAL_AT * n + 3 * k + i] = sph
         worst = min(worst, stroke, ux, uy, sph)
     return worst
 
 
+@njit(cache=True, inline="always")
+def module_terms(m, k, n, ref, beta):
+    """The soft minimum's terms exp(-beta (m_i - ref)) of module k's normalised margins in
+    ``m`` (the layout of :func:`module_normalised`), a term below exp(-40) counted 0
+    (negligible beside the smallest's 1): the margin polish's sum, module by module."""
+    s = _term(m[CONE_AT * n + k], ref, beta)
+    for i in range(3):
+        s += _term(m[STROKE_AT * n + 3 * k + i], ref, beta)
+        s += _term(m[LEG_U_AT * n + 6 * k + 2 * i], ref, beta)
+        s += _term(m[LEG_U_AT * n + 6 * k + 2 * i + 1], ref, beta)
+        s += _term(m[SPHERICAL_AT * n + 3 * k + i], ref, beta)
+    return s
+
+
+@njit(cache=True, inline="always")
+def _term(m, ref, beta):
+    return math.exp(-beta * (m - ref)) if m < ref + 40.0 / beta else 0.0
+
+
 # ---- the judge's walk: tip, end normal and margins in one pass
 
-_SCRATCH = 10  # 3x3 matrices of scratch after the frames (the last two rows: a tip, a normal)
+# What a walk along the chain works in: the frame below each module of the last walk that
+# stored them (below, (n, 3, 3)), two frames (R, B) and a tip and normal of its own.
+ChainWork = namedtuple("ChainWork", ("below", "R", "B", "tip", "normal"))
 
 
 @njit(cache=True)
-def chain_work(frames):
-    """The scratch :func:`walk` works in: ``frames`` frames, then its own matrices."""
-    return np.empty((frames + _SCRATCH, 3, 3))
+def chain_work(n):
+    """A :data:`ChainWork` for walks along a chain of n modules (0: none stored), in two
+    allocations."""
+    frames, vectors = np.empty((n + 2, 3, 3)), np.empty((2, 3))
+    return ChainWork(frames[:n], frames[n], frames[n + 1], vectors[0], vectors[1])
 
 
-@njit(cache=True)
-def walk(q, twist_R, params, tip, normal, out, first, work, store):
-    """The chain's frames, tip, end normal and each module's legs in the robot's leg-frame
-    model (the steps of :func:`frames_and_points`): the worst margin [m or rad], or where
-    ``out`` has room for them the normalised margins (written to it) and their smallest.
-    The whole chain where ``first`` < 0; else, with ``store``, the whole chain writing the
-    frame below each module to ``work``, or without, from module ``first`` up, the chain
-    restarting from ``work[first]`` (:func:`hretr_bench.margins.normalised_margins_from`).
-    ``work``: :func:`chain_work`, no allocation here."""
-    n = params.shape[0]
-    normalised = out.shape[0] > 0
-    base = work.shape[0] - _SCRATCH
-    R, B = work[base], work[base + 1]
-    if first < 0 or store:
-        first, last = 0, n
-        for i in range(3):
-            for j in range(3):
-                R[i, j] = 1.0 if i == j else 0.0
-    else:
-        last = n if params[0, PAPER_FRAMES] != 0.0 else first + 1
-        R[:, :] = work[first]
-    whole = first == 0 and last == n
+@njit(cache=True, inline="always")
+def leg_rotation(p, U, B, R):
+    """Module k's moving leg frame in its base leg frame (``p`` its row of
+    ``Robot.params``): the U joint's rotation U under the ``"chain"`` leg frames;
+    :func:`paper_relative` of its base frame B's and moving frame R's z axes (the platforms'
+    normals) under ``"paper"``. The one place the compiled model tells the two apart."""
+    if p[PAPER_FRAMES] == 0.0:
+        return U
+    return paper_relative(
+        B[0, 2], B[1, 2], B[2, 2], R[0, 2], R[1, 2], R[2, 2], p[COS_TAU], p[SIN_TAU]
+    )
+
+
+@njit(cache=True, inline="always")
+def _advance(q, k, arrays, R, B, tip):
+    """Module k along the chain (:func:`frames_and_points`' step): B = R Rz(twist_k) its
+    base frame, the tip moved by d_k B e_z, R = B U its moving frame; returns U, its bend's
+    cone margin theta_max - theta (Eq. 15) and its leg rotation."""
+    p = arrays.params[k]
+    U = ry_rx(q[2 * k], q[2 * k + 1])
+    cone = p[THETA_MAX] - math.acos(min(1.0, max(-1.0, U[8])))
+    twist_step(R, arrays.twist_R, k, B)
+    for i in range(3):
+        tip[i] += p[D] * B[i, 2]
+    mul3(B, U, R)
+    return cone, leg_rotation(p, U, B, R)
+
+
+@njit(cache=True, inline="always")
+def _start(R, tip):
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = 1.0 if i == j else 0.0
     tip[:] = 0.0
+
+
+@njit(cache=True)
+def chain_worst(q, arrays, tip, normal, work):
+    """The chain's tip P_n and end normal (into ``tip``, ``normal``) and the smallest margin
+    of the mechanism's limits [m or rad], ``Robot.check(q).worst_margin`` of the
+    mechanism's four, in one walk (``work``: :func:`chain_work`, no allocation here)."""
+    R, B = work.R, work.B
+    _start(R, tip)
     worst = math.inf
-    for k in range(first, last):
-        p = params[k]
-        if store:
-            work[k] = R
-        U = ry_rx(q[2 * k], q[2 * k + 1])
-        theta = math.acos(min(1.0, max(-1.0, U[8])))  # the cone, Eq. (15)
-        if normalised:
-            out[k] = (p[THETA_MAX] - theta) / p[THETA_MAX]
-            worst = min(worst, out[k])
-        else:
-            worst = min(worst, p[THETA_MAX] - theta)
-        twist_step(R, twist_R, k, B)
-        for i in range(3):
-            tip[i] += p[D] * B[i, 2]
-        mul3(B, U, R)
-        if p[PAPER_FRAMES] == 0.0:
-            M = U
-        else:
-            M = paper_relative(
-                B[0, 2], B[1, 2], B[2, 2], R[0, 2], R[1, 2], R[2, 2], p[COS_TAU], p[SIN_TAU]
-            )
-        if normalised:
-            worst = min(worst, module_normalised(p, M, k, n, out))
-        else:
-            worst = min(worst, module_worst(p, M))
+    for k in range(arrays.params.shape[0]):
+        cone, M = _advance(q, k, arrays, R, B, tip)
+        worst = min(worst, cone, module_worst(arrays.params[k], M))
     for i in range(3):
         normal[i] = R[i, 2]
-    if normalised and not whole:  # the modules not evaluated again count too
-        for i in range(out.shape[0]):
-            worst = min(worst, out[i])
     return worst
+
+
+@njit(cache=True)
+def chain_normalised(q, arrays, tip, normal, out, work, store):
+    """:func:`chain_worst`'s walk with every margin normalised, written to ``out``
+    (``MARGINS_PER_MODULE`` n,, the layout of :mod:`hretr_bench.parameters`); returns their
+    smallest. With ``store`` the frame below each module is kept in ``work.below``, from
+    which :func:`chain_normalised_from` restarts."""
+    params = arrays.params
+    n = params.shape[0]
+    R, B = work.R, work.B
+    _start(R, tip)
+    worst = math.inf
+    for k in range(n):
+        if store:
+            work.below[k] = R
+        cone, M = _advance(q, k, arrays, R, B, tip)
+        out[CONE_AT * n + k] = cone / params[k, THETA_MAX]
+        worst = min(worst, out[CONE_AT * n + k], module_normalised(params[k], M, k, n, out))
+    for i in range(3):
+        normal[i] = R[i, 2]
+    return worst
+
+
+@njit(cache=True)
+def chain_normalised_from(q, arrays, out, first, work):
+    """:func:`chain_normalised` of a q that differs from the last one walked with
+    ``store`` only in module ``first``'s joints (0-based): the chain restarts from
+    ``work.below[first]``, and only the modules that move are evaluated again (module
+    ``first`` alone under the ``"chain"`` leg frames; under ``"paper"`` every module from it
+    up: their platforms' normals move). ``out`` must hold that walk's margins; returns the
+    smallest of all of them. The tip is not computed."""
+    params = arrays.params
+    n = params.shape[0]
+    last = n if arrays.paper_frames else first + 1
+    R, B, tip = work.R, work.B, work.tip
+    R[:, :] = work.below[first]
+    tip[:] = 0.0
+    for k in range(first, last):
+        cone, M = _advance(q, k, arrays, R, B, tip)
+        out[CONE_AT * n + k] = cone / params[k, THETA_MAX]
+        module_normalised(params[k], M, k, n, out)
+    worst = math.inf
+    for i in range(out.shape[0]):  # the modules not evaluated again count too
+        worst = min(worst, out[i])
+    return worst
+
+
+# ---- the task of the damped least squares and the polish: tip and normal, with Jacobian
+
+# A task's target, by name: its position (3,), its normal (3,; ignored without one),
+# whether it has one, and the weight [m] that puts the normal's rows in metres.
+Aim = namedtuple("Aim", ("position", "normal", "has_normal", "weight"))
+# The task's error e (3 or 5), its Jacobian J (3 or 5, 2n) and the normal's tangent basis T
+# (2, 3), written by task().
+TaskWork = namedtuple("TaskWork", ("e", "J", "T"))
+
+
+def aim_of(problem, weight_m: float | None = None) -> tuple[Aim, float]:
+    """The :data:`Aim` of a problem's target (a target too far for squares aimed at a point
+    on its ray, :func:`hretr_bench.geometry.iteration_target`) with the normal's rows
+    weighted by ``weight_m`` (None: the last link's length), and what to add to an error
+    measured from the aim to get one from the target (:func:`~hretr_bench.geometry.
+    far_target_shift`)."""
+    robot, target = problem.robot, problem.target
+    has_normal = target.normal is not None
+    aim = Aim(
+        np.asarray(iteration_target(target.position, robot.p1_m), dtype=float),
+        np.asarray(target.normal, dtype=float) if has_normal else np.zeros(3),
+        has_normal,
+        float(weight_m or robot.link_lengths_m[-1]),
+    )
+    return aim, far_target_shift(target.position, robot.p1_m)
+
+
+@njit(cache=True)
+def task_work(has_normal, nq):
+    """A :data:`TaskWork` for a task with (5 rows) or without (3) a normal."""
+    m = 5 if has_normal else 3
+    return TaskWork(np.empty(m), np.empty((m, nq)), np.zeros((2, 3)))
+
+
+@njit(cache=True)
+def task(q, aim, arrays, work):
+    """The task's error and Jacobian at q into ``work`` (:data:`TaskWork`): the tip's error
+    P_t - P_n and, with a normal, the weight times the rotation vector that takes the end
+    normal onto the target's in the tangent basis T of the end normal; the Jacobian of the
+    chain (module k's joints at P_(k+1), about the y axis of B_k, then the x axis of
+    B_k Ry, which Rx keeps: F_k's; a joint of axis a at P moves the tip by a x (P_n - P)
+    and turns the normal by a, the world-aligned frame Jacobian Pinocchio gives). Returns
+    (tip position error [m], normal error [rad])."""
+    e, J, T = work.e, work.J, work.T
+    p_t, n_t, w = aim.position, aim.normal, aim.weight
+    n = arrays.twist_R.shape[0]
+    nq = 2 * n
+    Bs, Fs, P = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n + 1, 3))
+    frames_and_points(q, arrays, Bs, Fs, P)
+    tip, normal = P[n], Fs[n - 1, :, 2]
+    for i in range(3):
+        e[i] = p_t[i] - tip[i]
+    for j in range(nq):
+        k = j // 2
+        if j % 2 == 0:
+            a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
+        else:
+            a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+        r0 = tip[0] - P[k + 1, 0]
+        r1 = tip[1] - P[k + 1, 1]
+        r2 = tip[2] - P[k + 1, 2]
+        J[0, j] = a1 * r2 - a2 * r1
+        J[1, j] = a2 * r0 - a0 * r2
+        J[2, j] = a0 * r1 - a1 * r0
+    pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    if not aim.has_normal:
+        return pos_err, 0.0
+    # the rotation vector taking the normal onto the target's
+    ax0 = normal[1] * n_t[2] - normal[2] * n_t[1]
+    ax1 = normal[2] * n_t[0] - normal[0] * n_t[2]
+    ax2 = normal[0] * n_t[1] - normal[1] * n_t[0]
+    s = math.sqrt(ax0 * ax0 + ax1 * ax1 + ax2 * ax2)
+    angle = math.atan2(s, normal[0] * n_t[0] + normal[1] * n_t[1] + normal[2] * n_t[2])
+    t0, t1, t2 = perpendicular(normal[0], normal[1], normal[2])
+    T[0, 0], T[0, 1], T[0, 2] = t0, t1, t2
+    T[1, 0] = normal[1] * T[0, 2] - normal[2] * T[0, 1]
+    T[1, 1] = normal[2] * T[0, 0] - normal[0] * T[0, 2]
+    T[1, 2] = normal[0] * T[0, 1] - normal[1] * T[0, 0]
+    if s > 1e-15:
+        f = angle / s
+        r0, r1, r2 = ax0 * f, ax1 * f, ax2 * f
+    elif angle < 1.0:
+        r0, r1, r2 = 0.0, 0.0, 0.0
+    else:
+        r0, r1, r2 = T[0, 0] * angle, T[0, 1] * angle, T[0, 2] * angle
+    for i in range(2):
+        e[3 + i] = w * (T[i, 0] * r0 + T[i, 1] * r1 + T[i, 2] * r2)
+        for j in range(nq):
+            k = j // 2
+            if j % 2 == 0:
+                a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
+            else:
+                a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+            J[3 + i, j] = w * (T[i, 0] * a0 + T[i, 1] * a1 + T[i, 2] * a2)
+    return pos_err, angle
+
+
+@njit(cache=True, inline="always")
+def perpendicular(v0, v1, v2):
+    """A unit vector normal to the unit vector v: v x e_x, or v x e_y where v is within
+    about 26 deg of e_x (geometry.tangent_basis's first vector; FABRIK's bend axis of two
+    opposite links)."""
+    if abs(v0) < 0.9:
+        h0, h1, h2 = 1.0, 0.0, 0.0
+    else:
+        h0, h1, h2 = 0.0, 1.0, 0.0
+    t0 = v1 * h2 - v2 * h1
+    t1 = v2 * h0 - v0 * h2
+    t2 = v0 * h1 - v1 * h0
+    norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    return t0 / norm, t1 / norm, t2 / norm

@@ -3,9 +3,9 @@
 
 :func:`worst_margin` is ``Robot.check(q).worst_margin`` in one compiled call: the same
 formulas (Eq. 5, 14, 15, 20-25, :func:`hretr_bench.geometry.leg_values_of_rotation` and
-:func:`hretr_bench.constraints.leg_margins`) on the robot's flat arrays (``Robot.params``,
-``Robot.twist_rotations``), under either leg-frame model, by the core's walk along the chain
-(:func:`hretr_bench.core.walk`). ``tests/test_margins.py`` holds it equal to
+the mechanism's limits of :mod:`hretr_bench.limits`) on the robot's flat arrays
+(``Robot.arrays``), under either leg-frame model, by the core's walk along the chain
+(:func:`hretr_bench.core.chain_worst`). ``tests/test_margins.py`` holds it equal to
 ``Robot.check`` to round-off. The full :class:`~hretr_bench.constraints.ConstraintReport`,
 with every value and violation, stays ``Robot.check``'s: a judged ``Result`` builds it only
 when it is asked for.
@@ -21,15 +21,23 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.core import chain_work, module_worst, ry_rx, walk
+from hretr_bench.core import (
+    chain_normalised,
+    chain_normalised_from,
+    chain_work,
+    chain_worst,
+    module_worst,
+    ry_rx,
+)
 from hretr_bench.limits import State, worst_margins
+from hretr_bench.parameters import MARGINS_PER_MODULE
 
 
 @njit(cache=True)
-def worst_margin(q, twist_R, params):
-    """``Robot.check(q).worst_margin``: the smallest margin of every limit [rad or m]."""
-    tip, normal = np.empty(3), np.empty(3)
-    return tip_normal_margin(q, twist_R, params, tip, normal)
+def worst_margin(q, arrays):
+    """``Robot.check(q).worst_margin`` of the mechanism's limits [rad or m] (``arrays``:
+    ``Robot.arrays``)."""
+    return chain_worst(q, arrays, np.empty(3), np.empty(3), chain_work(0))
 
 
 def evaluator(robot):
@@ -38,13 +46,12 @@ def evaluator(robot):
     (:func:`hretr_bench.limits.worst_margins`). Made once per robot."""
 
     def build():
-        twist_R, params = robot.twist_rotations, robot.params
-        added = robot.added_limits
+        arrays, added = robot.arrays, robot.added_limits
         if not added:
-            return lambda q: float(worst_margin(q, twist_R, params))
+            return lambda q: float(worst_margin(q, arrays))
 
         def worst(q):
-            mechanism = float(worst_margin(q, twist_R, params))
+            mechanism = float(worst_margin(q, arrays))
             return min(mechanism, float(worst_margins(State(robot, q), added)[0]))
 
         return worst
@@ -53,54 +60,45 @@ def evaluator(robot):
 
 
 @njit(cache=True, nogil=True)
-def judge_many(Q, twist_R, params, tips, normals, worst):
+def judge_many(Q, arrays, tips, normals, worst):
     """For each row of Q (N, 2n): its tip, end normal (the point chain of
-    ``Robot.forward_many``) and worst margin, into ``tips``, ``normals`` (N, 3) and ``worst``
-    (N,). Releases the GIL: the judge runs chunks of rows on threads
+    ``Robot.forward_many``) and the mechanism's worst margin, into ``tips``, ``normals``
+    (N, 3) and ``worst`` (N,). Releases the GIL: the judge runs chunks of rows on threads
     (:func:`hretr_bench.threads.run_chunks`), each row computed exactly as alone."""
-    none, work = np.empty(0), chain_work(1)
+    work = chain_work(0)
     for i in range(Q.shape[0]):
-        worst[i] = walk(Q[i], twist_R, params, tips[i], normals[i], none, -1, work, False)
+        worst[i] = chain_worst(Q[i], arrays, tips[i], normals[i], work)
 
 
 @njit(cache=True)
-def tip_normal_margin(q, twist_R, params, tip, normal):
-    """The worst margin of q (:func:`worst_margin`); its tip P_n and end normal, by the
-    point chain P_k = P_{k-1} + d_k B_k e_z, are written to ``tip`` and ``normal``."""
-    return walk(q, twist_R, params, tip, normal, np.empty(0), -1, chain_work(1), False)
+def normalised_margins(q, arrays, tip, normal, out):
+    """Every limit's normalised margin of q into ``out`` (``MARGINS_PER_MODULE`` n,), in the
+    order of :func:`hretr_bench.redundancy.normalised_margins` (the NumPy reference it is
+    tested against); returns their smallest. The tip and end normal are written to ``tip``
+    and ``normal``."""
+    return chain_normalised(q, arrays, tip, normal, out, chain_work(0), False)
 
 
 @njit(cache=True)
-def normalised_margins(q, twist_R, params, tip, normal, out):
-    """Every limit's normalised margin of q into ``out`` (13 n,), in the order of
-    :func:`hretr_bench.redundancy.normalised_margins` (the NumPy reference it is tested
-    against); returns their smallest. The tip and end normal as :func:`tip_normal_margin`."""
-    return walk(q, twist_R, params, tip, normal, out, -1, chain_work(1), False)
-
-
-@njit(cache=True)
-def normalised_margins_from(q, twist_R, params, out, first, work, store):
+def normalised_margins_from(q, arrays, out, first, work, store):
     """:func:`normalised_margins` of a q that differs from the last one evaluated with
-    ``store`` only in module ``first``'s joints (0-based). ``work`` is
-    :func:`chain_work` (n) whose first n frames hold the frame below each module of that
-    evaluation, from which the chain restarts; only the modules that move are evaluated
-    again (under the ``"chain"`` leg frames module ``first`` alone, under the ``"paper"``
-    ones every module from it up: their platforms' normals move). ``out`` must hold that
-    evaluation's margins. With ``store`` the evaluation is of the whole q (``first`` is
-    ignored), whose frames are written to ``work``. Returns the smallest margin; the tip is
-    computed only with ``store``."""
-    tip, normal = work[-1, 0], work[-1, 1]  # rows of the scratch, not needed after
-    return walk(q, twist_R, params, tip, normal, out, first, work, store)
+    ``store`` only in module ``first``'s joints (0-based), restarting the chain from the
+    frame below it (:func:`hretr_bench.core.chain_normalised_from`); with ``store`` the
+    whole q, its frames kept in ``work`` (:func:`hretr_bench.core.chain_work` (n)).
+    Returns the smallest margin."""
+    if store:
+        return chain_normalised(q, arrays, work.tip, work.normal, out, work, True)
+    return chain_normalised_from(q, arrays, out, first, work)
 
 
 @njit(cache=True, nogil=True)
-def worst_normalised_many(Q, twist_R, params, worst):
+def worst_normalised_many(Q, arrays, worst):
     """The smallest normalised margin of each row of Q (N, 2n) into ``worst`` (N,)."""
     tip, normal = np.empty(3), np.empty(3)
-    out = np.empty(13 * params.shape[0])
-    work = chain_work(1)
+    out = np.empty(MARGINS_PER_MODULE * arrays.params.shape[0])
+    work = chain_work(0)
     for i in range(Q.shape[0]):
-        worst[i] = walk(Q[i], twist_R, params, tip, normal, out, -1, work, False)
+        worst[i] = chain_normalised(Q[i], arrays, tip, normal, out, work, False)
 
 
 @njit(cache=True)

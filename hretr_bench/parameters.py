@@ -9,6 +9,7 @@ there. Plain NumPy: the model does not depend on the compiler.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -20,6 +21,18 @@ COS_GAMMA0, SIN_GAMMA0, SIN_U_MAX, COS_U_MAX, COS_S_MAX = range(13, 18)
 # which the "paper" model turns both of its leg frames (geometry.paper_leg_frames).
 PAPER_FRAMES, COS_TAU, SIN_TAU = range(18, 21)
 N_PARAMS = 21
+
+# Where each kind's normalised margins of an n-module chain begin in the compiled layout,
+# in units of n (kind by kind, as hretr_bench.limits.MECHANISM lists them: each module's
+# cone, then its 3 strokes, its 3 x 2 leg U-joint angles and its 3 spherical joints), and
+# how many margins each module has.
+CONE_AT, STROKE_AT, LEG_U_AT, SPHERICAL_AT = 0, 1, 4, 10
+MARGINS_PER_MODULE = 13
+
+# The robot as every compiled kernel takes it, one record by name (Robot.arrays):
+# twist_R, Rz(twist_k) of each module's base frame (n, 3, 3); params, each module's row
+# (n, N_PARAMS); link_lengths, d_k (n,); paper_frames, the "paper" leg-frame model.
+RobotArrays = namedtuple("RobotArrays", ("twist_R", "params", "link_lengths", "paper_frames"))
 
 
 def module_row(

@@ -57,7 +57,7 @@ def worst_normalised_margin(robot, Q) -> np.ndarray:
 
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     worst = np.empty(Q.shape[0])
-    margins.worst_normalised_many(Q, robot.twist_rotations, robot.params, worst)
+    margins.worst_normalised_many(Q, robot.arrays, worst)
     if robot.added_limits:  # the limits the compiled core does not know, by their NumPy own
         added = limits.normalised_margins(State(robot, Q), robot.added_limits)
         worst = np.minimum(worst, added.min(axis=1, initial=np.inf))

@@ -357,10 +357,10 @@ def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
     margins = _margins()
     N = Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
-    twist_R, params = robot.twist_rotations, robot.params
+    arrays = robot.arrays
 
     def judge(lo: int, hi: int) -> None:
-        margins.judge_many(Q[lo:hi], twist_R, params, tips[lo:hi], ends[lo:hi], worst[lo:hi])
+        margins.judge_many(Q[lo:hi], arrays, tips[lo:hi], ends[lo:hi], worst[lo:hi])
 
     run_chunks(judge, N, workers, min_per_thread=256)  # 2-5 us a row
     if robot.added_limits:

@@ -323,6 +323,16 @@ class Robot:
         return _read_only(np.array(rows))
 
     @cached_property
+    def arrays(self) -> parameters.RobotArrays:
+        """The robot as every compiled kernel takes it, by name
+        (:data:`hretr_bench.parameters.RobotArrays`): twists, parameter rows, link lengths
+        and the leg-frame model."""
+        lengths = _read_only(np.array(self.link_lengths_m))
+        return parameters.RobotArrays(
+            self.twist_rotations, self.params, lengths, self.leg_frames == "paper"
+        )
+
+    @cached_property
     def twist_rotations(self) -> np.ndarray:
         """Rz(twist) of every module's base frame, (n, 3, 3), read-only."""
         return _read_only(parameters.twist_rotations(self.twists_rad))

@@ -29,8 +29,8 @@ bullets took the Table III call from 79 to about 20 us; splitting the cone test 
 (inlining the whole of ``_limit`` into the loop had made every link pay for its rare slow
 path).
 
-Inputs: the robot as ``arrays = (twist_R, params)`` (``Robot.twist_rotations``,
-``Robot.params``) and the run's settings as one named tuple ``config``
+Inputs: the robot as one named record ``arrays`` (``Robot.arrays``) and the run's settings
+as one named tuple ``config``
 (:data:`FabrikConfig`), both built in one place, :func:`solvers.fabrik.kernel_inputs`.
 
 Status codes: those of :mod:`hretr_bench.solvers._codes`, shared with the DLS loop.
@@ -246,8 +246,8 @@ def _workspace(n):
 def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=None):
     """Run the iteration from q0 towards one target.
 
-    ``arrays = (twist_R, params)``: the modules' twists (n, 3, 3) and geometry and limits
-    (n, N_PARAMS); ``config``: the settings, in the order of :data:`CONFIG_FIELDS`.
+    ``arrays``: the robot's (``Robot.arrays``: the modules' twists, geometry and limits);
+    ``config``: the settings, by the names of :data:`CONFIG_FIELDS`.
     ``q_out`` (2n,) receives the joint angles. ``history`` (any length >= 1) receives the
     tip errors; when the iterations outrun it, a buffer twice as long replaces it, so that
     memory grows with the iterations made, not with the cap. ``workspace``
@@ -257,7 +257,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
         ``(iterations, status code, history)``: the history buffer holding the errors in
         its first ``iterations`` entries (``history`` itself unless it had to grow).
     """
-    twist_R, params = arrays
+    twist_R, params = arrays.twist_R, arrays.params
     has_normal, tol, normal_tol = config.has_normal, config.tol, config.normal_tol
     max_iter, constrained, legs_on = config.max_iter, config.constrained, config.legs_on
     legs_forward, rules, delta = config.legs_forward, config.rules, config.delta
@@ -268,13 +268,12 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     else:
         Bs, Fs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
     R, tmpR = np.empty((3, 3)), np.empty((3, 3))
-    d = params[:, D]
     S = np.empty((4, 3))  # scratch for _limit: the bend axis and three vectors
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     cand, loc = np.empty(3), np.empty(3)
 
     def start_chain(qs):  # the chain at qs; R its end frame
-        frames_and_points(qs, twist_R, d, Bs, Fs, P)
+        frames_and_points(qs, arrays, Bs, Fs, P)
         R[:, :] = Fs[n - 1]
 
     q_out[:] = q0
@@ -419,7 +418,7 @@ def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iteratio
     ``normals`` is (N, 3) (ignored without normals); ``q_out`` (N, 2n), ``iterations`` and
     ``codes`` (N,) receive the answers."""
     history = np.empty(min(config.max_iter, HISTORY_START))
-    workspace = _workspace(arrays[0].shape[0])
+    workspace = _workspace(arrays.twist_R.shape[0])
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
         it, code, history = fabrik_kernel(

@@ -26,7 +26,7 @@ and its tip and normal are within the tolerances the solve was asked for; the fr
 judges it as every answer. Every try counts as a polish iteration, reported apart from
 the solver's own (``info["polish_iterations"]``).
 
-The task error and Jacobian are DLS's (:func:`hretr_bench.solvers._dls_kernel._task`),
+The task error and Jacobian are DLS's (:func:`hretr_bench.core.task`),
 the margins the judge's chain (:mod:`hretr_bench.margins`). No BLAS: the small solves are
 :mod:`~hretr_bench.solvers._linalg`'s, in a fixed order.
 """
@@ -40,9 +40,9 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.margins import chain_work, evaluator, normalised_margins_from
-from hretr_bench.parameters import PAPER_FRAMES
-from hretr_bench.solvers._dls_kernel import _task
+from hretr_bench.core import Aim, chain_work, module_terms, task, task_work
+from hretr_bench.margins import evaluator, normalised_margins_from
+from hretr_bench.parameters import MARGINS_PER_MODULE
 from hretr_bench.solvers._linalg import cholesky, cholesky_substitute
 
 # The polish's settings, by name (numba reads a named tuple's fields by name).
@@ -64,25 +64,6 @@ SHARPNESS = 40.0
 CORRECTIONS = 4
 _FD_STEP = 1e-7  # forward-difference step of the gradient [rad]
 _MU = 1e-12  # regularisation of J J^T [m^2]
-
-
-@njit(cache=True, inline="always")
-def _term(m, ref, beta):
-    """exp(-beta (m - ref)), or 0 below exp(-40) (negligible beside the smallest's 1)."""
-    return math.exp(-beta * (m - ref)) if m < ref + 40.0 / beta else 0.0
-
-
-@njit(cache=True)
-def _module_sum(m, k, n, ref, beta):
-    """The soft minimum's terms of module k's 13 margins (where
-    :func:`hretr_bench.margins.normalised_margins` puts them)."""
-    s = _term(m[k], ref, beta)
-    for i in range(3):
-        s += _term(m[n + 3 * k + i], ref, beta)
-        s += _term(m[4 * n + 6 * k + 2 * i], ref, beta)
-        s += _term(m[4 * n + 6 * k + 2 * i + 1], ref, beta)
-        s += _term(m[10 * n + 3 * k + i], ref, beta)
-    return s
 
 
 @njit(cache=True)
@@ -111,27 +92,29 @@ def _min_norm_step(J, r, JJ, y, out):
 
 
 @njit(cache=True)
-def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
-    """Polish the answer q0 (module docstring) into ``q_out``. Returns (tries, kept steps,
-    worst normalised margin before, after); q0 itself where it is not within tolerance."""
-    has_normal, beta = config.has_normal, config.sharpness
+def polish_kernel(q0, aim, arrays, config, q_out):
+    """Polish the answer q0 (module docstring) to the target ``aim``
+    (:data:`hretr_bench.core.Aim`) into ``q_out``, on the robot's ``arrays``. Returns
+    (tries, kept steps, worst normalised margin before, after); q0 itself where it is not
+    within tolerance."""
+    beta = config.sharpness
     tol, normal_tol = config.tol, config.normal_tol
     nq = q0.shape[0]
-    n = params.shape[0]
-    m_rows = 5 if has_normal else 3
-    w = d[n - 1]  # the normal rows in metres, as DLS weighs them
-    m, m_fd, m_try = np.empty(13 * n), np.empty(13 * n), np.empty(13 * n)
+    n = arrays.params.shape[0]
+    m_rows = 5 if aim.has_normal else 3
+    size = MARGINS_PER_MODULE * n
+    m, m_fd, m_try = np.empty(size), np.empty(size), np.empty(size)
     work, work_try = chain_work(n), chain_work(n)
     sums = np.empty(n)
-    paper = params[0, PAPER_FRAMES] != 0.0
-    e, J, T = np.empty(m_rows), np.empty((m_rows, nq)), np.zeros((2, 3))
+    tw = task_work(aim.has_normal, nq)
+    e, J = tw.e, tw.J
     JJ, y = np.empty((m_rows, m_rows)), np.empty(m_rows)
     g, Jg, dq = np.empty(nq), np.empty(m_rows), np.empty(nq)
     q, q_try = q0.copy(), np.empty(nq)
     q_out[:] = q0
-    worst = normalised_margins_from(q, twist_R, params, m, 0, work, True)
+    worst = normalised_margins_from(q, arrays, m, 0, work, True)
     before = worst
-    pos, ang = _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
+    pos, ang = task(q, aim, arrays, tw)
     if not (pos <= tol and ang <= normal_tol) or not math.isfinite(worst):
         return 0, 0, before, worst
     step = config.step
@@ -143,17 +126,17 @@ def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
             # of the terms: a module's change of S is its new terms less its old
             total = 0.0
             for k in range(n):
-                sums[k] = _module_sum(m, k, n, worst, beta)
+                sums[k] = module_terms(m, k, n, worst, beta)
                 total += sums[k]
             q_try[:] = q
             for j in range(nq):
                 k = j // 2
                 q_try[j] += _FD_STEP
                 m_fd[:] = m
-                normalised_margins_from(q_try, twist_R, params, m_fd, k, work, False)
+                normalised_margins_from(q_try, arrays, m_fd, k, work, False)
                 change = 0.0
-                for kk in range(k, n if paper else k + 1):  # the modules that moved
-                    change += _module_sum(m_fd, kk, n, worst, beta) - sums[kk]
+                for kk in range(k, n if arrays.paper_frames else k + 1):  # the modules moved
+                    change += module_terms(m_fd, kk, n, worst, beta) - sums[kk]
                 g[j] = -math.log1p(change / total) / (beta * _FD_STEP)
                 q_try[j] = q[j]
             for i in range(m_rows):  # J g
@@ -177,7 +160,7 @@ def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
             q_try[c] = q[c] + step * g[c]
         ok = False
         for _ in range(config.corrections + 1):
-            pos, ang = _task(q_try, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
+            pos, ang = task(q_try, aim, arrays, tw)
             if pos <= tol and ang <= normal_tol:
                 ok = True
                 break
@@ -186,12 +169,12 @@ def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
             for c in range(nq):
                 q_try[c] += dq[c]
         if ok:
-            w_try = normalised_margins_from(q_try, twist_R, params, m_try, 0, work_try, True)
+            w_try = normalised_margins_from(q_try, arrays, m_try, 0, work_try, True)
             ok = w_try > worst
         if ok:
             q[:] = q_try
             m[:] = m_try
-            work[:] = work_try
+            work.below[:] = work_try.below
             worst = w_try
             kept += 1
             fresh = True
@@ -204,13 +187,14 @@ def polish_kernel(q0, p_t, n_t, twist_R, d, params, config, q_out):
 
 
 @njit(cache=True, nogil=True)
-def polish_many(Q, P, N, twist_R, d, params, config, todo):
+def polish_many(Q, P, N, arrays, config, todo):
     """:func:`polish_kernel` on each row i of Q (in place) with ``todo[i]``, to the target
-    (P[i], N[i])."""
+    (P[i], N[i]; the normal rows weighted by the last link, as DLS weighs them)."""
     q_out = np.empty(Q.shape[1])
+    weight = arrays.link_lengths[-1]
     for i in range(Q.shape[0]):
         if todo[i]:
-            polish_kernel(Q[i], P[i], N[i], twist_R, d, params, config, q_out)
+            polish_kernel(Q[i], Aim(P[i], N[i], config.has_normal, weight), arrays, config, q_out)
             Q[i, :] = q_out
 
 
@@ -240,15 +224,15 @@ def polish_answer(problem, q: np.ndarray, max_iter: int, step: float) -> tuple[n
     robot = problem.robot
     normal = problem.target.normal
     out = np.empty(robot.nq)
-    tries, kept, before, after = polish_kernel(
-        np.ascontiguousarray(q, dtype=float),
+    aim = Aim(
         np.asarray(problem.target.position, dtype=float),
         _ZERO3 if normal is None else np.asarray(normal, dtype=float),
-        robot.twist_rotations,
-        robot.link_lengths_m,
-        robot.params,
-        config_of(normal is not None, problem.tol_m, problem.normal_tol_rad, max_iter, step),
-        out,
+        normal is not None,
+        float(robot.link_lengths_m[-1]),
+    )
+    config = config_of(normal is not None, problem.tol_m, problem.normal_tol_rad, max_iter, step)
+    tries, kept, before, after = polish_kernel(
+        np.ascontiguousarray(q, dtype=float), aim, robot.arrays, config, out
     )
     if robot.added_limits and kept:
         # its steps raise the mechanism's margins; a limit added to the robot it does not

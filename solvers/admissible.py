@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.core import direction_frame, leg_vector, mul3, paper_relative, ry_rx, twist_step
+from hretr_bench.core import direction_frame, leg_vector, next_base, paper_relative, ry_rx
 from hretr_bench.parameters import (
     COS_GAMMA0,
     COS_S_MAX,
@@ -108,16 +108,7 @@ def module_admissible(k, phi_y, phi_x, params, base):
 
 
 @njit(cache=True)
-def _advance(base, twist_R, k, phi_y, phi_x, out):
-    """out = base Ry(phi_y) Rx(phi_x) Rz(twist_k): the next module's base frame
-    (:func:`hretr_bench.core.frames_and_points`' step)."""
-    F = np.empty((3, 3))
-    mul3(base, ry_rx(phi_y, phi_x), F)
-    twist_step(F, twist_R, k, out)
-
-
-@njit(cache=True)
-def project_modules(q_new, q_old, twist_R, params, rounds, out):
+def project_modules(q_new, q_old, arrays, rounds, out):
     """Move each module that breaks a limit back along its step to an admissible point.
 
     For module k the segment from its admissible anchor (``q_old``'s angles, or the
@@ -126,11 +117,11 @@ def project_modules(q_new, q_old, twist_R, params, rounds, out):
     ``rounds`` refinements narrows the bracket by 32. Writes the result to ``out``. Modules
     are taken from the base, so that under the ``"paper"`` leg frames each is judged on the
     base normal the modules below it have settled (the straight module is admissible under
-    both models: its leg frames coincide).
+    both models: its leg frames coincide). ``arrays``: ``Robot.arrays``.
     """
+    twist_R, params = arrays.twist_R, arrays.params
     n = params.shape[0]
-    base = np.empty((3, 3))
-    nxt = np.empty((3, 3))
+    base, moving, nxt = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             base[i, j] = twist_R[0, i, j]
@@ -158,5 +149,5 @@ def project_modules(q_new, q_old, twist_R, params, rounds, out):
                 )
             out[2 * k], out[2 * k + 1] = ay + lo * (ny - ay), ax + lo * (nx - ax)
         if k + 1 < n:
-            _advance(base, twist_R, k + 1, out[2 * k], out[2 * k + 1], nxt)
+            next_base(base, out[2 * k], out[2 * k + 1], twist_R, k + 1, moving, nxt)
             base[:, :] = nxt

@@ -138,7 +138,7 @@ def _project(robot, q_new: np.ndarray, q_old: np.ndarray, rounds: int) -> np.nda
     :func:`hretr_bench.solvers.admissible.project_modules`).
     """
     q = np.empty_like(q_new)
-    project_modules(q_new, q_old, robot.twist_rotations, robot.params, rounds, q)
+    project_modules(q_new, q_old, robot.arrays, rounds, q)
     return q
 
 
@@ -146,22 +146,15 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with Levenberg-Marquardt damped least squares (see the module docstring), in
     the compiled loop (:mod:`hretr_bench.solvers._dls_kernel`); :func:`dls_reference` is
     the same loop on Pinocchio, which the tests hold it equal to."""
+    from hretr_bench.core import aim_of  # noqa: PLC0415 - numba
     from hretr_bench.solvers._codes import STATUS_OF_CODE  # noqa: PLC0415
-    from hretr_bench.solvers._dls_kernel import DlsConfig, dls_kernel  # noqa: PLC0415 - numba
+    from hretr_bench.solvers._dls_kernel import DlsConfig, dls_kernel  # noqa: PLC0415
 
     settings = DlsSettings.from_options(**options)
-    robot = problem.robot
-    target = problem.target
-    p_t = geo.iteration_target(target.position, robot.p1_m)
-    shift = geo.far_target_shift(target.position, robot.p1_m)
-    has_normal = target.normal is not None
-    n_t = target.normal if has_normal else np.zeros(3)
-    w = settings.normal_weight_m or float(robot.link_lengths_m[-1])
-    q = np.empty(robot.nq)
+    aim, shift = aim_of(problem, settings.normal_weight_m)
+    q = np.empty(problem.robot.nq)
     history = np.empty(problem.max_iter)
     config = DlsConfig(
-        has_normal=has_normal,
-        w=w,
         constrained=problem.constraints,
         tol=problem.tol_m,
         normal_tol=problem.normal_tol_rad,
@@ -172,10 +165,7 @@ def dls_solve_problem(problem: Problem, **options) -> SolverOutput:
         stall_iterations=settings.stall_iterations,
         rounds=settings.projection_rounds,
     )
-    count, code = dls_kernel(
-        problem.q0, np.asarray(p_t, dtype=float), np.asarray(n_t, dtype=float),
-        robot.twist_rotations, robot.link_lengths_m, robot.params, config, q, history,
-    )  # fmt: skip
+    count, code = dls_kernel(problem.q0, aim, problem.robot.arrays, config, q, history)
     return SolverOutput(
         q=q, iterations=count, history=history[:count] + shift, status=STATUS_OF_CODE[code]
     )

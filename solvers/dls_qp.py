@@ -41,7 +41,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hretr_bench import geometry as geo
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._shared import PROJECTION_ROUNDS
@@ -174,14 +173,13 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     the tip error after each, and in ``info`` the QPs that failed (``qp_failures``, each a
     rejected step).
     """
-    from hretr_bench.margins import evaluator  # noqa: PLC0415 - numba
-    from hretr_bench.solvers._dls_kernel import _task  # noqa: PLC0415
+    from hretr_bench.core import aim_of, task, task_work  # noqa: PLC0415 - numba
+    from hretr_bench.margins import evaluator  # noqa: PLC0415
     from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
     from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
 
     settings = DlsQpSettings.from_options(**options)
-    robot, target = problem.robot, problem.target
-    constrained = problem.constraints
+    robot, constrained = problem.robot, problem.constraints
     worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
     rows = robot.memo(("dls-qp", "rows"), lambda: _Rows(robot)) if constrained else None
     if settings.qp_solver == "daqp":
@@ -189,27 +187,21 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     else:
         m = rows.m if constrained else 0
         qp = robot.memo(("dls-qp", "casadi-qp", m), lambda: _CasadiQp(robot.nq, m))
-    p_t = np.asarray(geo.iteration_target(target.position, robot.p1_m), dtype=float)
-    shift = geo.far_target_shift(target.position, robot.p1_m)
-    has_normal = target.normal is not None
-    n_t = np.asarray(target.normal, dtype=float) if has_normal else np.zeros(3)
-    w = settings.normal_weight_m or float(robot.link_lengths_m[-1])
-    twist_R, d, params = robot.twist_rotations, robot.link_lengths_m, robot.params
-    nq, k = robot.nq, 5 if has_normal else 3
+    aim, shift = aim_of(problem, settings.normal_weight_m)
+    arrays, nq, rounds = robot.arrays, robot.nq, settings.projection_rounds
     tol, normal_tol = problem.tol_m, problem.normal_tol_rad
     gain, step = settings.limit_gain, settings.max_step_rad
 
     q = np.array(problem.q0, dtype=float)
     if constrained:  # a start past a limit: its modules moved back to admissible
         q = np.empty(nq)
-        project_modules(problem.q0, np.zeros(nq), twist_R, params, settings.projection_rounds, q)
+        project_modules(problem.q0, np.zeros(nq), arrays, rounds, q)
         lower_q, upper_q = rows.lower_q, rows.upper_q
     else:
         lower_q, upper_q = np.full(nq, -_INF), np.full(nq, _INF)
-    e, J, T = np.empty(k), np.empty((k, nq)), np.zeros((2, 3))
-    e_try, J_try, T_try = np.empty(k), np.empty((k, nq)), np.zeros((2, 3))
-    pos_err, n_err = _task(q, p_t, n_t, has_normal, w, twist_R, d, e, J, T)
-    cost = dot(e, e)
+    work, trial = task_work(aim.has_normal, nq), task_work(aim.has_normal, nq)
+    pos_err, n_err = task(q, aim, arrays, work)
+    cost = dot(work.e, work.e)
     history: list[float] = []
     status = Status.MAX_ITERATIONS
     scale, rejected, qp_failures, projected = 1.0, 0, 0, 0
@@ -222,7 +214,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     else:
         for _ in range(problem.max_iter):
             lam = scale * (settings.damping * cost + settings.damping_bias)
-            damped_normal_equations(J, e, lam, H, f)  # H = J^T J + lam I, f = J^T e
+            damped_normal_equations(work.J, work.e, lam, H, f)  # H = J^T J + lam I, f = J^T e
             _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper)
             dq = qp(H, -f, G, lower, upper)
             cost_try = math.inf
@@ -234,18 +226,16 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                     # the rows' curvature carried the step past a limit: each module that
                     # breaks one moves back along its step to the limit
                     raw, q_try = q_try, np.empty(nq)
-                    project_modules(raw, q, twist_R, params, settings.projection_rounds, q_try)
+                    project_modules(raw, q, arrays, rounds, q_try)
                     projected += 1
                     if robot.added_limits and worst(q_try) < 0.0:
                         q_try = None  # past a limit the projection does not know: rejected
                 if q_try is not None:
-                    pos_try, n_try = _task(
-                        q_try, p_t, n_t, has_normal, w, twist_R, d, e_try, J_try, T_try
-                    )
-                    cost_try = dot(e_try, e_try)
+                    pos_try, n_try = task(q_try, aim, arrays, trial)
+                    cost_try = dot(trial.e, trial.e)
             if cost_try < cost:
                 q, cost, pos_err, n_err = q_try, cost_try, pos_try, n_try
-                e, e_try, J, J_try, T, T_try = e_try, e, J_try, J, T_try, T
+                work, trial = trial, work
                 if constrained:
                     g, G = rows(q)
                 scale = max(scale / 10.0, 1.0)

@@ -429,7 +429,7 @@ def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> 
         delta=settings.delta_theta_rad,
         stall_iterations=settings.stall_iterations,
     )
-    return (robot.twist_rotations, robot.params), config
+    return robot.arrays, config
 
 
 _ZERO3 = np.zeros(3)
@@ -504,8 +504,8 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
         )  # fmt: skip
         if polish is not None:  # the converged answers, to the targets themselves
             _polisher().polish_many(
-                Q[lo:hi], batch.positions[lo:hi], normals[lo:hi], robot.twist_rotations,
-                robot.link_lengths_m, robot.params, polish, codes[lo:hi] == CONVERGED,
+                Q[lo:hi], batch.positions[lo:hi], normals[lo:hi], robot.arrays, polish,
+                codes[lo:hi] == CONVERGED,
             )  # fmt: skip
 
     if batch.chain and polish is not None:  # a path: each target from the polished answer

@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit
 
 from hretr_bench import geometry as geo
+from hretr_bench.parameters import MARGINS_PER_MODULE
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches
 from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
@@ -390,7 +391,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     motion = settings.objective == "motion"
     params = parameters(target, np.asarray(problem.q0, dtype=float))
     q0 = np.asarray(problem.q0, dtype=float)
-    twist_R, rparams = robot.twist_rotations, robot.params
+    arrays = robot.arrays
     tol, normal_tol = problem.tol_m, problem.normal_tol_rad
     rounds = settings.projection_rounds
 
@@ -399,13 +400,17 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     def admissible(x) -> bool:
         return not constrained or worst(x[:nq]) >= 0.0
 
-    tip_, normal_, margins_ = np.empty(3), np.empty(3), np.empty(13 * robot.n_modules)
+    tip_, normal_, margins_ = (
+        np.empty(3),
+        np.empty(3),
+        np.empty(MARGINS_PER_MODULE * robot.n_modules),
+    )
 
     def capped(x):
         """x with the slack t at most the worst normalised margin its q keeps (every slack
         row then holds); x itself without a slack."""
         if nv > nq:
-            worst = normalised_margins(x[:nq], twist_R, rparams, tip_, normal_, margins_)
+            worst = normalised_margins(x[:nq], arrays, tip_, normal_, margins_)
             x[nq] = min(x[nq], max(worst - 1e-9, 0.0))
         return x
 
@@ -425,7 +430,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     q = np.array(start, dtype=float)
     if constrained and not admissible(q):  # a start past a limit: moved back, as DLS does
         raw, q = q, np.empty(nq)
-        project_modules(raw, np.zeros(nq), twist_R, rparams, settings.projection_rounds, q)
+        project_modules(raw, np.zeros(nq), arrays, rounds, q)
     if nv > nq:  # the slack from the margin the start keeps
         q = capped(np.append(q, 1.0))
     g = model.rows(q, params)
@@ -541,7 +546,7 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
             if not ok:
                 # each module that breaks a limit moves back along its step to the limit
                 raw, q_try = q_try, q_try.copy()
-                project_modules(raw[:nq], q[:nq], twist_R, rparams, rounds, q_try[:nq])
+                project_modules(raw[:nq], q[:nq], arrays, rounds, q_try[:nq])
                 projected += 1
                 q_try = capped(q_try)
                 g_try = model.rows(q_try, params)

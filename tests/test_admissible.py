@@ -61,7 +61,7 @@ def test_projection_lands_on_the_boundary_along_the_step(leg_frames):
     for old, step in zip(q_old, steps, strict=True):
         new = old + step
         out = np.empty_like(new)
-        project_modules(new, old, robot.twist_rotations, params, rounds, out)
+        project_modules(new, old, robot.arrays, rounds, out)
         assert robot.check(out).ok
         B, _ = robot.frames(out)  # each module judged on the base the projection settled
         for k in range(robot.n_modules):

@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 
 from hretr_bench import Robot, Status, Target, paper, solve
+from hretr_bench.core import Aim, task, task_work
 from hretr_bench.problem import Problem
-from hretr_bench.solvers._dls_kernel import _task
 from hretr_bench.solvers.dls import dls_reference, dls_solve_problem
 from hretr_bench.targets import nearby_starts, random_targets
 from tests.helpers import random_feasible_q
@@ -64,8 +64,9 @@ def test_the_kernels_fk_and_jacobian_are_pinocchios(any_robot):
     for q in rng.uniform(-0.6, 0.6, (5, r.nq)):
         n_t = np.array([0.3, -0.2, 0.9]) / np.linalg.norm([0.3, -0.2, 0.9])
         p_t = np.array([0.2, 0.1, 0.9])
-        e, J, T = np.empty(5), np.empty((5, r.nq)), np.zeros((2, 3))
-        pos, ang = _task(q, p_t, n_t, True, 0.2, r.twist_rotations, r.link_lengths_m, e, J, T)
+        work = task_work(True, r.nq)
+        pos, ang = task(q, Aim(p_t, n_t, True, 0.2), r.arrays, work)
+        e, J, T = work
         pin.computeJointJacobians(r.model, r.data, q)
         M = pin.updateFramePlacement(r.model, r.data, r.end_frame_id)
         Jp = pin.getFrameJacobian(r.model, r.data, r.end_frame_id, pin.LOCAL_WORLD_ALIGNED)

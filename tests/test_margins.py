@@ -14,6 +14,7 @@ from hretr_bench.margins import (
     safe_bend,
     worst_margin,
 )
+from hretr_bench.parameters import MARGINS_PER_MODULE
 from hretr_bench.redundancy import normalised_margins as reference
 from hretr_bench.targets import random_configurations
 
@@ -27,7 +28,7 @@ def test_equal_to_check(make, leg_frames, rng):
     )
     signs = set()
     for q in Q:
-        compiled = worst_margin(q, robot.twist_rotations, robot.params)
+        compiled = worst_margin(q, robot.arrays)
         assert compiled == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
         signs.add(compiled >= 0)
     assert signs == {True, False}  # both feasible and broken configurations
@@ -67,7 +68,7 @@ def test_the_batch_judge_is_check_row_by_row(leg_frames, rng):
     robot = Robot.paper(leg_frames=leg_frames)
     Q = rng.uniform(-0.7, 0.7, (64, robot.nq))
     tips, normals, worst = np.empty((64, 3)), np.empty((64, 3)), np.empty(64)
-    judge_many(Q, robot.twist_rotations, robot.params, tips, normals, worst)
+    judge_many(Q, robot.arrays, tips, normals, worst)
     for i, q in enumerate(Q):
         assert worst[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
 
@@ -79,19 +80,18 @@ def test_the_compiled_normalised_margins_are_the_numpy_reference(make, any_robot
     expected = reference(robot, Q)
     n, tip, normal = robot.n_modules, np.empty(3), np.empty(3)
     for q, want in zip(Q, expected, strict=True):
-        out = np.empty(13 * n)
-        worst = normalised_margins(q, robot.twist_rotations, robot.params, tip, normal, out)
+        out = np.empty(MARGINS_PER_MODULE * n)
+        worst = normalised_margins(q, robot.arrays, tip, normal, out)
         np.testing.assert_allclose(out, want, rtol=0, atol=1e-12)
         assert worst == pytest.approx(want.min(), abs=1e-12)
         np.testing.assert_allclose(tip, robot.end_pose(q)[0], atol=1e-12)
         # a change of one module's joints, evaluated from the stored frames: the same
         work = chain_work(n)
-        normalised_margins_from(q, robot.twist_rotations, robot.params, out, 0, work, True)
+        normalised_margins_from(q, robot.arrays, out, 0, work, True)
         k = int(rng.integers(n))
         moved = q.copy()
         moved[2 * k : 2 * k + 2] += rng.uniform(-0.2, 0.2, 2)
         part = out.copy()
-        twist_R, params = robot.twist_rotations, robot.params
-        w = normalised_margins_from(moved, twist_R, params, part, k, work, False)
+        w = normalised_margins_from(moved, robot.arrays, part, k, work, False)
         np.testing.assert_allclose(part, reference(robot, moved)[0], rtol=0, atol=1e-12)
         assert w == pytest.approx(part.min(), abs=0)

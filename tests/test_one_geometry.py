@@ -40,20 +40,20 @@ def _configurations(robot: Robot, rng) -> np.ndarray:
 @pytest.mark.parametrize("robot_", ROBOTS, ids=IDS)
 def test_the_compiled_core_is_pinocchio(robot_, rng):
     # the chain every compiled path walks (core.frames_and_points), and the judge's walk
-    # with the margins (core.walk, through the batch judge), under both leg-frame models
+    # with the margins (core.chain_worst, through the batch judge), both leg-frame models
     Q = _configurations(robot_, rng)
     n = robot_.n_modules
     Bs, Fs, P = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n + 1, 3))
     for q in Q:
         B_pin, F_pin, P_pin, normal = _pinocchio(robot_, q)
-        frames_and_points(q, robot_.twist_rotations, robot_.link_lengths_m, Bs, Fs, P)
+        frames_and_points(q, robot_.arrays, Bs, Fs, P)
         np.testing.assert_allclose(Bs, B_pin, atol=1e-13)
         np.testing.assert_allclose(Fs, F_pin, atol=1e-13)
         np.testing.assert_allclose(P, P_pin, atol=1e-13)
     for model in ("chain", "paper"):
         robot = robot_.with_leg_frames(model)
         tips, normals, worst = np.empty((len(Q), 3)), np.empty((len(Q), 3)), np.empty(len(Q))
-        judge_many(Q, robot.twist_rotations, robot.params, tips, normals, worst)
+        judge_many(Q, robot.arrays, tips, normals, worst)
         for i, q in enumerate(Q):
             _, _, P_pin, normal = _pinocchio(robot, q)
             np.testing.assert_allclose(tips[i], P_pin[-1], atol=1e-13)
