@@ -240,14 +240,3 @@ def write_tables(
         paths.append(out_dir / f"{name}.md")
         paths[-1].write_text(report)
     return paths
-
-
-def vocabulary_markdown() -> str:
-    """The vocabulary as a Markdown table (for ``results/README.md``)."""
-    lines = ["| column | meaning |", "|---|---|"]
-    lines += [f"| `{k}` | {v} |" for k, v in COLUMNS.items()]
-    lines += [
-        "| `paper_<column>` | the paper's printed value of `<column>` |",
-        "| `q<j>` | joint angle j [rad], in the robot's order |",
-    ]
-    return "\n".join(lines)

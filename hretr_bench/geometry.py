@@ -149,6 +149,14 @@ def chain_frames(Q, twists_rad) -> tuple[np.ndarray, np.ndarray]:
     return (B[0], F[0]) if Q.ndim == 1 else (B, F)
 
 
+def next_base(B, phi_y, phi_x, twist_rad) -> np.ndarray:
+    """One step along the chain from a module's base frame(s) B (..., 3, 3): the next
+    module's base frame ``B Ry(phi_y) Rx(phi_x) Rz(twist)`` (the moving frame turned by the
+    next module's twist; :func:`chain_frames`' step, the NumPy twin of
+    :func:`hretr_bench.core.next_base`)."""
+    return matmul(matmul(B, ry_rx(phi_y, phi_x)), rot_z(twist_rad))
+
+
 def tips_and_normals(
     Q: np.ndarray, twists_rad: np.ndarray, link_lengths_m: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:

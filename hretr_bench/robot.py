@@ -440,10 +440,6 @@ class Robot:
         """Platform centres P0..Pn [m], (n+1, 3), from Pinocchio."""
         return self.forward(q)[0]
 
-    def end_normal(self, q) -> np.ndarray:
-        """Unit normal of the last moving platform, (3,), from Pinocchio."""
-        return self.forward(q)[1]
-
     def end_position(self, q) -> np.ndarray:
         """Tip position P_n [m], (3,), from Pinocchio."""
         return self.forward(q)[0][-1]

@@ -122,8 +122,7 @@ def _paper_configurations_by_module(robot: Robot, count: int, rng, scale: float)
             out[pending[ok], 2 * k : 2 * k + 2] = cand[ok]
             pending = pending[~ok]
         if k + 1 < robot.n_modules:
-            turn = geo.ry_rx(out[:, 2 * k], out[:, 2 * k + 1])
-            base = geo.matmul(geo.matmul(base, turn), geo.rot_z(robot.twists_rad[k + 1]))
+            base = geo.next_base(base, out[:, 2 * k], out[:, 2 * k + 1], robot.twists_rad[k + 1])
     return out
 
 

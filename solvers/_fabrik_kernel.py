@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.core import direction_frame, frames_and_points, mul3, twist_step
+from hretr_bench.core import direction_frame, frames_and_points, mul3, perpendicular, twist_step
 from hretr_bench.parameters import (
     COS_FAST,
     COS_THETA_MAX,
@@ -76,6 +76,9 @@ CONFIG_FIELDS = (
     "stall_iterations",  # iterations without progress before "stalled"
 )
 FabrikConfig = namedtuple("FabrikConfig", CONFIG_FIELDS)
+# What _limit works in: the modules' base frames (n, 3, 3) and four vectors (the bend axis
+# and three of its own).
+Scratch = namedtuple("Scratch", ("Bs", "S"))
 
 
 @njit(cache=True, inline="always")
@@ -145,8 +148,10 @@ def _local_aligned(R, z_new, v, tmp, out):
 
 
 @njit(cache=True, inline="always")
-def _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
-    """Whether module k's legs fit when the new link is ``fixed`` turned by (c, s) about h."""
+def _fits_at(k, fixed, h, c, s, align, params, rules, scratch):
+    """Whether module k's legs fit when the new link is ``fixed`` turned by (c, s) about h
+    (``scratch``: :data:`Scratch`, its base frame ``scratch.Bs[k]``)."""
+    S, B_legs = scratch.S, scratch.Bs[k]
     tmp, new, loc = S[1], S[2], S[3]
     _rotate(fixed, h, c, s, new)
     if params[k, PAPER_FRAMES] != 0.0:  # the paper's leg frames: from the two normals alone
@@ -173,35 +178,29 @@ def _within(k, fixed, candidate, use_legs, params):
 
 
 @njit(cache=True)
-def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, S):
-    """The cone rule and the Delta-theta leg rule for module k (fabrik._Chain._limit).
+def _limit(k, fixed, candidate, out, use_legs, align, params, config, scratch):
+    """The cone rule and the Delta-theta leg rule for module k (fabrik._Chain._limit), with
+    the run's ``config`` (its leg rules and Delta-theta) and ``scratch`` (:data:`Scratch`).
 
-    With ``align``, the module's base frame is ``Bs[k]`` turned onto the new direction and
-    the moving direction is ``fixed`` (forward pass); otherwise the base frame is ``Bs[k]``
-    and the moving direction is the new one (backward pass). ``fixed`` and ``candidate``
-    are unit vectors. Called only where :func:`_within` is false: the common case, a bend
-    within the cone and the safe bend, is decided in the loop without a call.
+    With ``align``, the module's base frame is ``scratch.Bs[k]`` turned onto the new
+    direction and the moving direction is ``fixed`` (forward pass); otherwise the base frame
+    is ``scratch.Bs[k]`` and the moving direction is the new one (backward pass). ``fixed``
+    and ``candidate`` are unit vectors. Called only where :func:`_within` is false: the
+    common case, a bend within the cone and the safe bend, is decided in the loop without a
+    call.
     """
+    rules, delta = config.rules, config.delta
     dot = fixed[0] * candidate[0] + fixed[1] * candidate[1] + fixed[2] * candidate[2]
     p = params[k]
-    B_legs = Bs[k]
     c0 = fixed[1] * candidate[2] - fixed[2] * candidate[1]
     c1 = fixed[2] * candidate[0] - fixed[0] * candidate[2]
     c2 = fixed[0] * candidate[1] - fixed[1] * candidate[0]
     cn = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-    h = S[0]
+    h = scratch.S[0]
     if cn > 1e-14:  # the bend axis h = fixed x candidate (Eq. 17, 19)
         h[0], h[1], h[2] = c0 / cn, c1 / cn, c2 / cn
     else:  # opposite: a deterministic axis normal to `fixed` (fabrik._bend_axis)
-        if abs(fixed[0]) < 0.9:
-            hx, hy, hz = 1.0, 0.0, 0.0
-        else:
-            hx, hy, hz = 0.0, 1.0, 0.0
-        h[0] = fixed[1] * hz - fixed[2] * hy
-        h[1] = fixed[2] * hx - fixed[0] * hz
-        h[2] = fixed[0] * hy - fixed[1] * hx
-        hn = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-        h[0], h[1], h[2] = h[0] / hn, h[1] / hn, h[2] / hn
+        h[0], h[1], h[2] = perpendicular(fixed[0], fixed[1], fixed[2])
     # the cone rule: beyond theta_max, rotate by theta_max about h; (c, s) is the bend's
     # cosine and sine (the candidate's own: dot and |fixed x candidate| of unit vectors)
     at_max = dot < p[COS_THETA_MAX]
@@ -213,7 +212,7 @@ def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, 
     if (
         use_legs
         and (not at_max or p[THETA_MAX] > p[SAFE])
-        and not _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S)
+        and not _fits_at(k, fixed, h, c, s, align, params, rules, scratch)
     ):
         # theta <- theta - delta until the legs fit; (c, s) follow by the angle-difference
         # formulas, and directly where the step is clipped at 0
@@ -224,7 +223,7 @@ def _limit(k, fixed, candidate, out, use_legs, Bs, align, params, rules, delta, 
                 low, c, s = 0.0, 1.0, 0.0
             else:
                 c, s = c * cd + s * sd, s * cd - c * sd
-            if low <= p[SAFE] or _fits_at(k, fixed, h, c, s, align, B_legs, params, rules, S):
+            if low <= p[SAFE] or _fits_at(k, fixed, h, c, s, align, params, rules, scratch):
                 break
             low -= delta
         changed = True
@@ -260,7 +259,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     twist_R, params = arrays.twist_R, arrays.params
     has_normal, tol, normal_tol = config.has_normal, config.tol, config.normal_tol
     max_iter, constrained, legs_on = config.max_iter, config.constrained, config.legs_on
-    legs_forward, rules, delta = config.legs_forward, config.rules, config.delta
+    legs_forward = config.legs_forward
     stall_iterations = config.stall_iterations
     n = twist_R.shape[0]
     if workspace is None:
@@ -268,7 +267,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     else:
         Bs, Fs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
     R, tmpR = np.empty((3, 3)), np.empty((3, 3))
-    S = np.empty((4, 3))  # scratch for _limit: the bend axis and three vectors
+    scratch = Scratch(Bs, np.empty((4, 3)))
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     cand, loc = np.empty(3), np.empty(3)
 
@@ -334,7 +333,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
             if have_nxt and constrained:
                 if not _within(j - 1, nxt, u, legs_forward, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
-                    _limit(j - 1, nxt, cand, u, legs_forward, Bs, True, params, rules, delta, S)
+                    _limit(j - 1, nxt, cand, u, legs_forward, True, params, config, scratch)
             dk = params[j - 1, D]
             for i in range(3):
                 P[j - 1, i] = P[j, i] - dk * u[i]
@@ -362,7 +361,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
             if constrained:
                 if not _within(k, fixed, u, legs_on, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
-                    _limit(k, fixed, cand, u, legs_on, Bs, False, params, rules, delta, S)
+                    _limit(k, fixed, cand, u, legs_on, False, params, config, scratch)
             dk = params[j - 1, D]
             for i in range(3):
                 P[j, i] = P[j - 1, i] + dk * u[i]
@@ -383,7 +382,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
             if not constrained or _within(n - 1, fixed, normal, legs_on, params):
                 end[0], end[1], end[2] = normal[0], normal[1], normal[2]
             else:
-                _limit(n - 1, fixed, normal, end, legs_on, Bs, False, params, rules, delta, S)
+                _limit(n - 1, fixed, normal, end, legs_on, False, params, config, scratch)
         _local_unit(R, end, loc)
         L[n - 1, 0], L[n - 1, 1], L[n - 1, 2] = loc[0], loc[1], loc[2]
         # ---- stop test (Fig. 8)

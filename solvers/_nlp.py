@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from hretr_bench import geometry as geo
+from hretr_bench.solvers._shared import OBJECTIVES
 
 
 def _axis_rotation(kind: str, angle):
@@ -249,7 +250,6 @@ def parameters(target, q0: np.ndarray) -> np.ndarray:
     return np.concatenate([target.position, n_t, t1, t2, q0])
 
 
-OBJECTIVES = ("motion", "margin", "bend")
 # The weight of the least-motion term that makes the margin and bend optima unique (the
 # trunk's 7 redundant DOF leave them flat in some directions); small against their own.
 REGULARISATION = 1e-4

@@ -17,6 +17,11 @@ SYMMETRY_BREAK_RAD = 1e-3
 # project a step back onto the limits; each narrows the admissible fraction of a step by 32.
 PROJECTION_ROUNDS = 6
 
+# Which of a target's answers the optimisers find (their ``objective``): the least motion
+# from the start, the largest worst normalised margin, the least total bend
+# (solvers._nlp.build_nlp writes each).
+OBJECTIVES = ("motion", "margin", "bend")
+
 POLISHES = ("margin",)  # the polishes a solver's ``polish`` setting takes
 POLISH_MAX_ITER = 8  # the polish's tries at most, by default
 POLISH_STEP_RAD = 0.1  # its first and largest step, by default [rad]

@@ -52,7 +52,8 @@ _INF = 1e30  # DAQP's infinity
 
 
 def check_available() -> None:
-    """Raise ``RuntimeError`` naming what to install if DAQP or CasADi is missing."""
+    """Raise ``RuntimeError`` naming what to install if DAQP is missing (CasADi, which the
+    registry also requires, it checks before importing this module)."""
     try:
         import daqp  # noqa: F401, PLC0415
     except ImportError:

@@ -158,15 +158,13 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 
 
 def _bend_axis(fixed: np.ndarray, candidate: np.ndarray) -> np.ndarray:
-    """Unit rotation axis h = fixed x candidate (Eq. 17, 19); any normal if they are parallel."""
-    h = np.cross(fixed, candidate)
+    """Unit rotation axis h = fixed x candidate (Eq. 17, 19); where they are parallel or
+    opposite, a deterministic axis normal to ``fixed`` (:func:`geometry.tangent_basis`')."""
+    h = geo.cross3(fixed, candidate)
     n = math.sqrt(geo.dot3(h, h))
     if n > 1e-14:
         return h / n
-    # Parallel or opposite: pick a deterministic axis normal to `fixed`.
-    helper = np.array([1.0, 0.0, 0.0]) if abs(fixed[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    h = np.cross(fixed, helper)
-    return h / math.sqrt(geo.dot3(h, h))
+    return geo.tangent_basis(fixed)[0]
 
 
 def _rotate(fixed: np.ndarray, h: np.ndarray, theta: float) -> np.ndarray:
@@ -393,9 +391,6 @@ def _output(chain: _Chain, history: list[float], status: Status, target) -> Solv
         status=status,
         info={"variant": chain.settings.variant, "backend": "reference"},
     )
-
-
-# The compiled kernel's status codes, as statuses (index = code).
 
 
 @lru_cache(maxsize=64)

@@ -30,11 +30,11 @@ from hretr_bench.limits import U_JOINT_ROWS
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._nlp import (
-    OBJECTIVES,
     IterateRecorder,
     build_nlp,
     parameters,
 )
+from hretr_bench.solvers._shared import OBJECTIVES
 from hretr_bench.validation import InputError, as_choice, as_flag, as_non_negative, as_positive
 
 # IPOPT's linear solvers (its `linear_solver` option); only MUMPS ships with CasADi's wheel,

@@ -53,14 +53,13 @@ from hretr_bench.parameters import MARGINS_PER_MODULE
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches
 from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
-from hretr_bench.solvers._shared import PROJECTION_ROUNDS
+from hretr_bench.solvers._shared import OBJECTIVES, PROJECTION_ROUNDS
 from hretr_bench.validation import InputError, as_choice, as_count, as_positive
 
 _INF = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense of an equality row
 _MAX_PENALTY = 1e6
 HESSIANS = ("exact", "target")  # SqpSettings.hessian
-_OBJECTIVES = ("motion", "margin", "bend")  # the NLP's (_nlp.OBJECTIVES, tested equal)
 
 
 def check_available() -> None:
@@ -129,7 +128,7 @@ class SqpSettings:
             object.__setattr__(self, name, as_count(name, getattr(self, name)))
         if self.fallback is not None:
             as_choice("fallback", self.fallback, ("dls-qp",))
-        as_choice("objective", self.objective, _OBJECTIVES)
+        as_choice("objective", self.objective, OBJECTIVES)
         backoff = self.backoff
         if (
             isinstance(backoff, bool)
@@ -151,6 +150,7 @@ class _Model:
     def __init__(
         self,
         robot,
+        *,
         with_normal: bool,
         constraints: bool,
         backoff: float,
@@ -372,242 +372,322 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
     """The SQP iteration from ``start``, least motion from ``problem.q0`` (or the
     settings' other objective). The iterate is the NLP's x: q, then the margin objective's
     slack t."""
-    import daqp  # noqa: PLC0415
+    return _Run(problem, settings).run(start)
 
-    from hretr_bench.margins import evaluator, normalised_margins  # noqa: PLC0415 - numba
-    from hretr_bench.solvers._nlp import parameters  # noqa: PLC0415
-    from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
 
-    robot, target = problem.robot, problem.target
-    with_normal, constrained = target.normal is not None, problem.constraints
-    if settings.objective == "margin" and not constrained:
-        raise InputError("objective='margin' needs the limits (constraints=True)")
-    key = (with_normal, constrained, settings.backoff, settings.hessian)
-    if settings.objective != "motion":  # the default's key as it was: one model for it
-        key += (settings.objective,)
-    model = robot.memo(("sqp", *key), lambda: _Model(robot, *key))
-    nq, m, n_eq = model.nq, model.m, model.n_eq
-    nv = model.nx  # the QP's step: q's, then the slack's if any
-    motion = settings.objective == "motion"
-    params = parameters(target, np.asarray(problem.q0, dtype=float))
-    q0 = np.asarray(problem.q0, dtype=float)
-    arrays = robot.arrays
-    tol, normal_tol = problem.tol_m, problem.normal_tol_rad
-    rounds = settings.projection_rounds
+# Armijo's sufficient decrease: a trial step must lower the merit by this share of the
+# decrease the QP model predicts for it.
+ARMIJO = 1e-4
 
-    worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
 
-    def admissible(x) -> bool:
-        return not constrained or worst(x[:nq]) >= 0.0
+class _Qp:
+    """The QPs of one run, DAQP's way: the plain one (the step d) and the elastic one (d
+    and the target rows' slacks s+, s-), their matrices and bounds made once."""
 
-    tip_, normal_, margins_ = (
-        np.empty(3),
-        np.empty(3),
-        np.empty(MARGINS_PER_MODULE * robot.n_modules),
-    )
+    def __init__(self, nv: int, m: int, n_eq: int, elastic_weight: float) -> None:
+        self.nv, self.n_eq = nv, n_eq
+        self.nx = nx = nv + 2 * n_eq
+        self.H, self.scratch = np.empty((nv, nv)), np.empty((nv, nv))
+        self.Hx = np.zeros((nx, nx))
+        self.Hx[nv:, nv:] = elastic_weight * np.eye(2 * n_eq)
+        self.fx = np.zeros(nx)
+        self.Ax = np.zeros((m, nx))
+        self.Ax[:n_eq, nv : nv + n_eq] = -np.eye(n_eq)
+        self.Ax[:n_eq, nv + n_eq :] = np.eye(n_eq)
+        self.upper, self.lower = np.empty(nv + m), np.empty(nv + m)
+        self.upper_x, self.lower_x = np.empty(nx + m), np.empty(nx + m)
+        self.upper_x[nv:nx], self.lower_x[nv:nx] = _INF, 0.0
+        self.sense = np.zeros(nv + m, dtype=np.int32)
+        self.sense[nv : nv + n_eq] = _EQUALITY
+        self.sense_x = np.zeros(nx + m, dtype=np.int32)
+        self.sense_x[nx : nx + n_eq] = _EQUALITY
 
-    def capped(x):
+    def solve(self, grad, J, g, radius: float, rho: float):
+        """The step of the QP with the Hessian in ``H`` and the bounds in ``lower`` and
+        ``upper``: the plain QP first; where the target rows' linearisation cannot be met in
+        the box (the straight start, among others), the elastic one. Returns (d, the rows'
+        multipliers, the slacks' sum, elastic) or None where DAQP solves neither."""
+        import daqp  # noqa: PLC0415
+
+        nv, nx, n_eq = self.nv, self.nx, self.n_eq
+        flag = 0
+        if not n_eq or np.max(np.abs(g[:n_eq])) < 0.5 * radius:
+            x, _, flag, info = daqp.solve(self.H, grad, J, self.upper, self.lower, self.sense)
+            if flag > 0:
+                return x, info["lam"][nv:], 0.0, False
+        if not n_eq:
+            return None
+        self.Hx[:nv, :nv] = self.H
+        self.fx[:nv], self.fx[nv:] = grad, rho
+        self.Ax[:, :nv] = J
+        self.upper_x[:nv], self.lower_x[:nv] = self.upper[:nv], self.lower[:nv]
+        self.upper_x[nx:], self.lower_x[nx:] = self.upper[nv:], self.lower[nv:]
+        x, _, flag, info = daqp.solve(
+            self.Hx, self.fx, self.Ax, self.upper_x, self.lower_x, self.sense_x
+        )
+        if flag > 0:
+            return x[:nv], info["lam"][nx:], float(np.sum(x[nv:])), True
+        return None
+
+
+class _Run:
+    """One run of the SQP of the module docstring: the problem's model and the pieces of
+    its iteration (the QP step, the line search), called by :meth:`run`."""
+
+    def __init__(self, problem: Problem, settings: SqpSettings) -> None:
+        from hretr_bench.margins import evaluator  # noqa: PLC0415 - numba
+        from hretr_bench.solvers._nlp import parameters  # noqa: PLC0415
+
+        robot, target = problem.robot, problem.target
+        self.problem, self.settings, self.robot = problem, settings, robot
+        self.with_normal, self.constrained = target.normal is not None, problem.constraints
+        if settings.objective == "margin" and not self.constrained:
+            raise InputError("objective='margin' needs the limits (constraints=True)")
+        key = {
+            "with_normal": self.with_normal,
+            "constraints": self.constrained,
+            "backoff": settings.backoff,
+            "hessian": settings.hessian,
+            "objective": settings.objective,
+        }
+        # the default's memo key as it was: one model for it
+        memo = tuple(key.values())[:4] if settings.objective == "motion" else tuple(key.values())
+        self.model = model = robot.memo(("sqp", *memo), lambda: _Model(robot, **key))
+        self.nq, self.n_eq = model.nq, model.n_eq
+        self.nv = model.nx  # the QP's step: q's, then the slack's if any
+        self.motion = settings.objective == "motion"
+        self.params = parameters(target, np.asarray(problem.q0, dtype=float))
+        self.q0 = np.asarray(problem.q0, dtype=float)
+        self.worst = evaluator(robot)  # every limit the robot holds, as the judge measures
+        self._margins = np.empty(MARGINS_PER_MODULE * robot.n_modules)
+        self.qp = _Qp(self.nv, model.m, self.n_eq, settings.elastic_weight)
+        self.corrections = self.projected = 0
+
+    def admissible(self, x) -> bool:
+        return not self.constrained or self.worst(x[: self.nq]) >= 0.0
+
+    def capped(self, x):
         """x with the slack t at most the worst normalised margin its q keeps (every slack
         row then holds); x itself without a slack."""
-        if nv > nq:
-            worst = normalised_margins(x[:nq], arrays, tip_, normal_, margins_)
-            x[nq] = min(x[nq], max(worst - 1e-9, 0.0))
+        from hretr_bench.margins import normalised_margins  # noqa: PLC0415 - numba
+
+        if self.nv > self.nq:
+            tip, normal = np.empty(3), np.empty(3)
+            worst = normalised_margins(x[: self.nq], self.robot.arrays, tip, normal, self._margins)
+            x[self.nq] = min(x[self.nq], max(worst - 1e-9, 0.0))
         return x
 
-    def merit(x, g, rho) -> float:
-        if motion:
-            return _merit(x, q0, g, n_eq, rho)
-        return _merit_of(model.objective_value(x, params), g, n_eq, rho)
+    def merit(self, x, g, rho) -> float:
+        if self.motion:
+            return _merit(x, self.q0, g, self.n_eq, rho)
+        return _merit_of(self.model.objective_value(x, self.params), g, self.n_eq, rho)
 
-    def errors(x) -> tuple[float, float]:
-        tip, normal = robot.end_pose(x[:nq])
+    def errors(self, x) -> tuple[float, float]:
+        target = self.problem.target
+        tip, normal = self.robot.end_pose(x[: self.nq])
         e = tip - target.position
         pos = math.hypot(e[0], e[1], e[2])
-        if not with_normal:
+        if not self.with_normal:
             return pos, 0.0
         return pos, float(geo.angle_between(normal, target.normal))
 
-    q = np.array(start, dtype=float)
-    if constrained and not admissible(q):  # a start past a limit: moved back, as DLS does
-        raw, q = q, np.empty(nq)
-        project_modules(raw, np.zeros(nq), arrays, rounds, q)
-    if nv > nq:  # the slack from the margin the start keeps
-        q = capped(np.append(q, 1.0))
-    g = model.rows(q, params)
-    lam = np.zeros(m)
-    rho = settings.penalty
-    radius = settings.radius_rad
-    # the plain QP (the step d) and the elastic one (d and the target rows' slacks s+, s-)
-    H, scratch = np.empty((nv, nv)), np.empty((nv, nv))
-    nx = nv + 2 * n_eq
-    Hx = np.zeros((nx, nx))
-    Hx[nv:, nv:] = settings.elastic_weight * np.eye(2 * n_eq)
-    fx = np.zeros(nx)
-    Ax = np.zeros((m, nx))
-    Ax[:n_eq, nv : nv + n_eq] = -np.eye(n_eq)
-    Ax[:n_eq, nv + n_eq :] = np.eye(n_eq)
-    upper, lower = np.empty(nv + m), np.empty(nv + m)
-    upper_x, lower_x = np.empty(nx + m), np.empty(nx + m)
-    upper_x[nv:nx], lower_x[nv:nx] = _INF, 0.0
-    sense = np.zeros(nv + m, dtype=np.int32)
-    sense[nv : nv + n_eq] = _EQUALITY
-    sense_x = np.zeros(nx + m, dtype=np.int32)
-    sense_x[nx : nx + n_eq] = _EQUALITY
-    history: list[float] = []
-    status, stop = Status.MAX_ITERATIONS, "max_iter"
-    qp_failures = corrections = elastic = projected = searches_failed = 0
-    J, HL = model.derivatives(q, params, lam)
-    pos, ang = errors(q)
-    best_merit, best_rho, since_best = math.inf, rho, 0
-    weight = float(robot.link_lengths_m[-1])
-    checkpoint = pos + weight * ang
-    for _ in range(problem.max_iter):
-        if motion:
-            _regularise(HL, J[:n_eq], H, scratch)
-            grad = 2.0 * (q - q0)
-        else:  # the objective's own Hessian and gradient
-            f_q, grad, hess_f = model.objective_terms(q, params)
-            _regularise(HL + hess_f, J[:n_eq], H, scratch, 0.0)
-        _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
-                lower, upper, nv)  # fmt: skip
-        # the plain QP first; where the target rows' linearisation cannot be met in the
-        # box (the straight start, among others), the elastic one
-        d, x, flag, info = None, None, 0, None
-        if not n_eq or np.max(np.abs(g[:n_eq])) < 0.5 * radius:
-            x, _, flag, info = daqp.solve(H, grad, J, upper, lower, sense)
-        if flag > 0:
-            d, qp_lam, slack = x, info["lam"][nv:], 0.0
-        elif n_eq:
-            Hx[:nv, :nv] = H
-            fx[:nv], fx[nv:] = grad, rho
-            Ax[:, :nv] = J
-            upper_x[:nv], lower_x[:nv] = upper[:nv], lower[:nv]
-            upper_x[nx:], lower_x[nx:] = upper[nv:], lower[nv:]
-            x, _, flag, info = daqp.solve(Hx, fx, Ax, upper_x, lower_x, sense_x)
-            if flag > 0:
-                d, qp_lam, slack = x[:nv], info["lam"][nx:], float(np.sum(x[nv:]))
-                elastic += 1
-        reached = pos <= tol and ang <= normal_tol
-        if d is None:  # never a step: a smaller box, and again
-            qp_failures += 1
-            if reached:  # at the target, where the rows' gradients are dependent
-                stop = "qp_failed_at_target"
-                break
-            radius /= 4.0
-            history.append(pos)
-            if radius < settings.step_tol_rad:
-                status, stop = Status.STALLED, "qp_failed"
-                break
-            continue
-        if n_eq and slack > 0.5 * float(np.sum(np.abs(g[:n_eq]))):
-            # the QP kept more than half the target rows' linearised error, trading it for
-            # less motion: weigh the target more
-            rho = min(10.0 * rho, _MAX_PENALTY)
-        elif n_eq:
-            # the linearisation met: rho back to twice the target rows' multipliers (which
-            # keeps the penalty exact) or the initial weight, so that the least-motion steps
-            # along the target's manifold are not drowned by their curvature's error
-            biggest = 2.0 * float(np.max(np.abs(qp_lam[:n_eq])))
-            rho = min(max(settings.penalty, biggest), _MAX_PENALTY)
-        step = float(np.max(np.abs(d)))
-        if step <= settings.step_tol_rad and reached:
-            # the least motion to first order: the last step taken where it keeps every
-            # limit and the target (it is the next iterate's, without another QP)
-            q_last = capped(q + d)
-            pos_last, ang_last = errors(q_last)
-            if admissible(q_last) and pos_last <= tol and ang_last <= normal_tol:
-                q, pos = q_last, pos_last
-            status, stop = Status.CONVERGED, "step_tol"
-            history.append(pos)
-            break
-        # a backtracking line search on the merit, against the model's decrease
-        predicted = max(_predicted(grad, d, H, g, J, n_eq, rho), 0.0)
-        phi = _merit(q, q0, g, n_eq, rho) if motion else _merit_of(f_q, g, n_eq, rho)
-        alpha, accepted = 1.0, False
-        for k in range(settings.max_backtracks + 1):
-            q_try = capped(q + alpha * d)
+    def project(self, x, anchor):
+        """x with each module that breaks a limit moved back along its step from
+        ``anchor`` (the straight module for a start) to the limit, then capped."""
+        from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
+
+        out = x.copy()
+        project_modules(
+            x[: self.nq], anchor[: self.nq], self.robot.arrays, self.settings.projection_rounds,
+            out[: self.nq],
+        )  # fmt: skip
+        return out
+
+    def start(self, start):
+        q = np.array(start, dtype=float)
+        if self.constrained and not self.admissible(q):  # a start past a limit: moved back
+            q = self.project(q, np.zeros(self.nq))
+        if self.nv > self.nq:  # the slack from the margin the start keeps
+            q = self.capped(np.append(q, 1.0))
+        return q
+
+    def line_search(self, q, d, g, J, phi, predicted, rho):
+        """A backtracking line search on the merit, against the model's decrease: (the
+        accepted point, its rows, the step's share alpha), or None where no trial is
+        accepted."""
+        model, params, alpha = self.model, self.params, 1.0
+        for k in range(self.settings.max_backtracks + 1):
+            q_try = self.capped(q + alpha * d)
             g_try = model.rows(q_try, params)
-            ok = admissible(q_try)
-            if ok and merit(q_try, g_try, rho) <= phi - 1e-4 * alpha * predicted:
-                accepted = True
-                break
+            ok = self.admissible(q_try)
+            if ok and self.merit(q_try, g_try, rho) <= phi - ARMIJO * alpha * predicted:
+                return q_try, g_try, alpha
             if k == 0:
                 # a second-order correction (against the Maratos effect, and for a limit
                 # whose curvature carried the full step past it): the least change that
                 # puts the target rows, and every row the step broke, back on their bounds
-                q_soc = _second_order_correction(q_try, g_try, J, n_eq, model, scratch)
-                if q_soc is not None and admissible(q_soc):
-                    q_soc = capped(q_soc)
+                q_soc = _second_order_correction(q_try, g_try, J, self.n_eq, model, self.qp.scratch)
+                if q_soc is not None and self.admissible(q_soc):
+                    q_soc = self.capped(q_soc)
                     g_soc = model.rows(q_soc, params)
-                    if merit(q_soc, g_soc, rho) <= phi - 1e-4 * predicted:
-                        q_try, g_try, accepted = q_soc, g_soc, True
-                        corrections += 1
-                        break
+                    if self.merit(q_soc, g_soc, rho) <= phi - ARMIJO * predicted:
+                        self.corrections += 1
+                        return q_soc, g_soc, alpha
             if not ok:
                 # each module that breaks a limit moves back along its step to the limit
-                raw, q_try = q_try, q_try.copy()
-                project_modules(raw[:nq], q[:nq], arrays, rounds, q_try[:nq])
-                projected += 1
-                q_try = capped(q_try)
+                q_try = self.capped(self.project(q_try, q))
+                self.projected += 1
                 g_try = model.rows(q_try, params)
-                if admissible(q_try) and (
-                    merit(q_try, g_try, rho) <= phi - 1e-4 * alpha * predicted
+                if self.admissible(q_try) and (
+                    self.merit(q_try, g_try, rho) <= phi - ARMIJO * alpha * predicted
                 ):
-                    accepted = True
-                    break
+                    return q_try, g_try, alpha
             alpha *= 0.5
-        if not accepted:
-            searches_failed += 1
-            since_best += 1
-            if reached:  # at the target: no step lowers the merit, least motion as found
-                stop = "line_search_at_target"
+        return None
+
+    def run(self, start) -> SolverOutput:
+        """The iteration from ``start`` (the module docstring)."""
+        problem, settings, model, qp = self.problem, self.settings, self.model, self.qp
+        params, n_eq, nv = self.params, self.n_eq, self.nv
+        tol, normal_tol = problem.tol_m, problem.normal_tol_rad
+        q = self.start(start)
+        g = model.rows(q, params)
+        lam = np.zeros(model.m)
+        rho, radius = settings.penalty, settings.radius_rad
+        history: list[float] = []
+        status, stop = Status.MAX_ITERATIONS, "max_iter"
+        qp_failures = elastic = searches_failed = 0
+        J, HL = model.derivatives(q, params, lam)
+        pos, ang = self.errors(q)
+        weight = float(self.robot.link_lengths_m[-1])
+        progress = _Progress(settings.stall_iterations, weight, rho)
+        progress.short(pos, ang)
+        for _ in range(problem.max_iter):
+            if self.motion:
+                _regularise(HL, J[:n_eq], qp.H, qp.scratch)
+                grad = 2.0 * (q - self.q0)
+            else:  # the objective's own Hessian and gradient
+                f_q, grad, hess_f = model.objective_terms(q, params)
+                _regularise(HL + hess_f, J[:n_eq], qp.H, qp.scratch, 0.0)
+            _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
+                    qp.lower, qp.upper, nv)  # fmt: skip
+            found = qp.solve(grad, J, g, radius, rho)
+            reached = pos <= tol and ang <= normal_tol
+            if found is None:  # never a step: a smaller box, and again
+                qp_failures += 1
+                if reached:  # at the target, where the rows' gradients are dependent
+                    stop = "qp_failed_at_target"
+                    break
+                radius /= 4.0
+                history.append(pos)
+                if radius < settings.step_tol_rad:
+                    status, stop = Status.STALLED, "qp_failed"
+                    break
+                continue
+            d, qp_lam, slack, was_elastic = found
+            elastic += was_elastic
+            rho = _penalty(rho, slack, g, qp_lam, n_eq, settings.penalty)
+            if float(np.max(np.abs(d))) <= settings.step_tol_rad and reached:
+                # the least motion to first order: the last step taken where it keeps every
+                # limit and the target (it is the next iterate's, without another QP)
+                q_last = self.capped(q + d)
+                pos_last, ang_last = self.errors(q_last)
+                if self.admissible(q_last) and pos_last <= tol and ang_last <= normal_tol:
+                    q, pos = q_last, pos_last
+                status, stop = Status.CONVERGED, "step_tol"
                 history.append(pos)
                 break
-            radius /= 4.0
+            predicted = max(_predicted(grad, d, qp.H, g, J, n_eq, rho), 0.0)
+            phi = _merit(q, self.q0, g, n_eq, rho) if self.motion else _merit_of(f_q, g, n_eq, rho)
+            accepted = self.line_search(q, d, g, J, phi, predicted, rho)
+            if accepted is None:
+                searches_failed += 1
+                progress.since_best += 1
+                if reached:  # at the target: no step lowers the merit, least motion as found
+                    stop = "line_search_at_target"
+                    history.append(pos)
+                    break
+                radius /= 4.0
+                history.append(pos)
+                if radius < settings.step_tol_rad:
+                    status, stop = Status.STALLED, "line_search"
+                    break
+                continue
+            q, g, alpha = accepted
+            lam = qp_lam
+            J, HL = model.derivatives(q, params, lam)
+            pos, ang = self.errors(q)
             history.append(pos)
-            if radius < settings.step_tol_rad:
-                status, stop = Status.STALLED, "line_search"
+            if pos > tol or ang > normal_tol:
+                progress.short(pos, ang)
+            else:
+                progress.at_target(self.merit(q, g, rho), rho)
+            if progress.stalled():
+                status, stop = Status.STALLED, "no_progress"
                 break
-            continue
-        q, g, lam = q_try, g_try, qp_lam
-        J, HL = model.derivatives(q, params, lam)
-        pos, ang = errors(q)
-        history.append(pos)
-        # progress: short of the target, its error (the normal's weighted by the last
-        # link) down by 10 % every stall_iterations steps; at it, the merit down by 0.1 %
-        error = pos + weight * ang
-        if pos > tol or ang > normal_tol:
-            if error < 0.9 * checkpoint:
-                checkpoint, since_best = error, 0
-            else:
-                since_best += 1
+            if alpha == 1.0:
+                radius = min(settings.radius_rad, 2.0 * radius)
+        return self.output(q, history, status, stop, rho, qp_failures, elastic, searches_failed)
+
+    def output(self, q, history, status, stop, rho, qp_failures, elastic, searches_failed):
+        nq = self.nq
+        info = {} if self.motion else {"objective": self.settings.objective}
+        if self.nv > nq:
+            info["slack"] = float(q[nq])
+        return SolverOutput(
+            q=q[:nq].copy() if self.nv > nq else q,
+            iterations=len(history),
+            history=np.array(history),
+            status=status,
+            info={
+                "qp_failures": qp_failures,
+                "elastic_qps": elastic,
+                "corrections": self.corrections,
+                "projected_steps": self.projected,
+                "line_searches_failed": searches_failed,
+                "penalty": rho,
+                "stop": stop,
+                **info,
+            },
+        )
+
+
+def _penalty(rho: float, slack: float, g, qp_lam, n_eq: int, initial: float) -> float:
+    """The merit's weight of the target rows after a QP: where it kept more than half their
+    linearised error, trading it for less motion, weigh the target more (x 10); where the
+    linearisation was met, back to twice their multipliers (which keeps the penalty exact)
+    or the initial weight, so that the least-motion steps along the target's manifold are
+    not drowned by their curvature's error."""
+    if not n_eq:
+        return rho
+    if slack > 0.5 * float(np.sum(np.abs(g[:n_eq]))):
+        return min(10.0 * rho, _MAX_PENALTY)
+    biggest = 2.0 * float(np.max(np.abs(qp_lam[:n_eq])))
+    return min(max(initial, biggest), _MAX_PENALTY)
+
+
+class _Progress:
+    """The SQP's progress test: short of the target, its error (the normal's weighted by
+    the last link) down by 10 % every ``stall_iterations`` steps; at it, the merit down by
+    0.1 % (or the penalty changed)."""
+
+    def __init__(self, stall_iterations: int, weight: float, rho: float) -> None:
+        self.stall_iterations, self.weight = stall_iterations, weight
+        self.checkpoint = math.inf
+        self.best_merit, self.best_rho, self.since_best = math.inf, rho, 0
+
+    def short(self, pos: float, ang: float) -> None:
+        error = pos + self.weight * ang
+        if error < 0.9 * self.checkpoint:
+            self.checkpoint, self.since_best = error, 0
         else:
-            value = merit(q, g, rho)
-            if value < best_merit - 1e-3 * abs(best_merit) - 1e-12 or rho != best_rho:
-                best_merit, best_rho, since_best = value, rho, 0
-            else:
-                since_best += 1
-        if since_best >= settings.stall_iterations:
-            status, stop = Status.STALLED, "no_progress"
-            break
-        if alpha == 1.0:
-            radius = min(settings.radius_rad, 2.0 * radius)
-    info = {} if motion else {"objective": settings.objective}
-    if nv > nq:
-        info["slack"] = float(q[nq])
-    return SolverOutput(
-        q=q[:nq].copy() if nv > nq else q,
-        iterations=len(history),
-        history=np.array(history),
-        status=status,
-        info={
-            "qp_failures": qp_failures,
-            "elastic_qps": elastic,
-            "corrections": corrections,
-            "projected_steps": projected,
-            "line_searches_failed": searches_failed,
-            "penalty": rho,
-            "stop": stop,
-            **info,
-        },
-    )
+            self.since_best += 1
+
+    def at_target(self, value: float, rho: float) -> None:
+        if value < self.best_merit - 1e-3 * abs(self.best_merit) - 1e-12 or rho != self.best_rho:
+            self.best_merit, self.best_rho, self.since_best = value, rho, 0
+        else:
+            self.since_best += 1
+
+    def stalled(self) -> bool:
+        return self.since_best >= self.stall_iterations

@@ -10,7 +10,6 @@ import pytest
 from hretr_bench import Target, paper, solutions, solve
 from hretr_bench.cli import main
 from hretr_bench.redundancy import normalised_margins, total_bend, worst_normalised_margin
-from hretr_bench.solvers import _nlp, sqp
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
@@ -198,7 +197,3 @@ def test_the_objectives_find_more_margin_and_less_bend(any_robot, solver):
 def test_objective_options_are_validated(robot, solver, options, says):
     with pytest.raises(ValueError, match=says):
         solve(robot, TABLE3, solver=solver, **options)
-
-
-def test_sqp_takes_the_nlps_objectives():
-    assert sqp._OBJECTIVES == _nlp.OBJECTIVES
