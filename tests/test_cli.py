@@ -108,7 +108,17 @@ def test_run_a_timing_experiment_quick(tmp_path, capsys, name):
     csv, md = tmp_path / "quick" / f"{name}.csv", tmp_path / "quick" / f"{name}.md"
     assert f"wrote {csv}" in out and f"wrote {md}" in out
     df = pd.read_csv(csv)
-    assert set(df["solver"]) >= {"fabrik", "ipopt", "dls"} and (df["median_time_s"] > 0).all()
+    assert set(df["solver"]) >= set(solvers.ours())  # every solver of ours, timed
+    if name == "perf":  # the quick size: 10 random targets, the Table III solves converged
+        random = df[(df["case"] == "random targets solve()") & (df["run"] == "fabrik")]
+        assert random["n_samples"].tolist() == [10] and random["success_rate"].tolist() == [1.0]
+        table3 = df[df["case"] == "table3 solve()"]
+        assert set(table3["status"]) == {"converged"}
+        assert set(df["case"]) >= {"one target: solve_batch of 1", "one target: solve()"}
+    else:  # one row per trunk length and solver, every target converged on the short trunks
+        assert sorted(set(df["n_modules"])) == [6, 12]
+        assert len(df) == 2 * len(solvers.ours())
+    assert (df["p95_time_s"] >= df["median_time_s"]).all()
     assert "machine:" in md.read_text()  # provenance
 
 

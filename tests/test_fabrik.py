@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from hretr_bench import Robot, Status, Target, paper, solve
+from hretr_bench import Robot, Status, Target, paper, solve, solve_batch
 from hretr_bench.solvers.fabrik import VARIANTS, FabrikSettings
 from tests.helpers import random_feasible_q
 
@@ -170,3 +170,21 @@ def test_defaults_are_the_documented_reading():
     assert s.delta_theta_rad == pytest.approx(math.radians(1.0))
     assert s.leg_rules == ("leg_length", "leg_u", "spherical") and s.stall_iterations == 25
     assert FabrikSettings.from_options() == s
+
+
+def test_refine_lands_the_leg_rule_on_the_limit(robot):
+    """refine=True brackets the limit between the last two Delta-theta steps (Brent's
+    method): the constrained module's bend lands on its leg limit, not up to Delta-theta
+    inside it, and the answer is judged as every answer."""
+    plain = solve(robot, TABLE3, tol=1e-6, backend="reference")
+    refined = solve(robot, TABLE3, tol=1e-6, refine=True)
+    assert refined.converged and refined.info["backend"] == "reference"
+    assert robot.check(refined.q).ok
+    # the leg rules bind on Table III: refined, some module's legs sit on a limit to
+    # round-off, where the plain rule leaves every bend a step inside
+    legs = ("leg_length", "leg_u", "spherical")
+    closest = min(float(refined.constraints.margins[kind].min()) for kind in legs)
+    assert 0.0 <= closest < 1e-9
+    assert min(float(plain.constraints.margins[kind].min()) for kind in legs) > closest
+    with pytest.raises(ValueError, match="refine=True is not compiled"):
+        solve_batch(robot, np.array([TABLE3.position]), np.array([TABLE3.normal]), refine=True)

@@ -108,3 +108,26 @@ def test_the_casadi_chain_is_pinocchio(robot_, rng):
             np.testing.assert_allclose(p_all[3 * j : 3 * j + 3, 0], want.translation, atol=1e-13)
         np.testing.assert_allclose(R, data.oMf[robot_.end_frame_id].rotation, atol=1e-13)
         np.testing.assert_allclose(p[:, 0], data.oMf[robot_.end_frame_id].translation, atol=1e-13)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_the_paper_frame_of_a_normal_along_y_is_guarded_in_every_copy(sign):
+    """A(n) = Ry(atan2(n_x, n_z)) Rx(-asin n_y) is singular at n = +-e_y, where atan2(0, 0)
+    is taken as 0 by the compiled, NumPy and CasADi copies alike: a finite rotation that
+    turns e_z onto n, the limit of A along n = (0, +-cos e, sin e) as e -> 0."""
+    ca = pytest.importorskip("casadi")
+    from hretr_bench.core import direction_frame  # noqa: PLC0415 - numba
+    from hretr_bench.solvers import _nlp  # noqa: PLC0415 - CasADi
+
+    n = np.array([0.0, sign, 0.0])
+    numpy_A = geo.normal_frames(n)
+    compiled_A = np.array(direction_frame(*n)).reshape(3, 3)
+    casadi_A = np.array(ca.Function("A", [], [_nlp._normal_frame(ca.DM(n))])()["o0"])
+    for A in (numpy_A, compiled_A, casadi_A):
+        assert np.all(np.isfinite(A))
+        np.testing.assert_allclose(A @ A.T, np.eye(3), atol=1e-15)
+        np.testing.assert_allclose(A[:, 2], n, atol=1e-15)
+    np.testing.assert_array_equal(casadi_A, compiled_A)  # both by square roots
+    np.testing.assert_allclose(compiled_A, numpy_A, atol=1e-15)  # cos(asin 1) is 6e-17
+    near = geo.normal_frames(np.array([0.0, sign * np.cos(1e-9), np.sin(1e-9)]))
+    np.testing.assert_allclose(near, numpy_A, atol=1e-8)

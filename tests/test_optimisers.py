@@ -181,3 +181,47 @@ def test_a_path_with_restarts_goes_on_from_the_answer_kept(robot):
     assert plain.converged.sum() < 30 and helped.converged.all()
     assert (helped.restart > 0).any() and helped.restart[0] > 0
     assert (helped.worst_margin >= -1e-12).all()
+
+
+def test_the_sqp_with_the_exact_hessian_finds_the_same_least_motion_answers(robot):
+    """hessian="exact" adds the limits' curvature to the QP's Hessian: the same NLP, so the
+    same answers (to the step tolerance) where the least motion is unique, and each stop is
+    one of the two at the target that converge."""
+    _, positions, normals = random_targets(robot, 10, seed=2718)
+    stops = set()
+    for p, n in zip(positions, normals, strict=True):
+        approx = solve(robot, Target(p, n), solver="sqp", tol=1e-9)
+        exact = solve(robot, Target(p, n), solver="sqp", tol=1e-9, hessian="exact")
+        assert approx.converged and exact.converged, (approx, exact)
+        np.testing.assert_allclose(exact.q, approx.q, atol=1e-5)
+        stops.add(exact.info["stages"][-1]["stop"])
+    assert stops <= {"step_tol", "line_search_at_target"} and "step_tol" in stops
+
+
+def test_the_sqp_stops_at_a_start_that_is_already_the_least_motion_answer(robot):
+    """From its own answer the least-motion step is 0: one QP, the step taken, the same
+    configuration."""
+    target = Target([0.4, 0.4, 0.9], [0, 0, 1])
+    first = solve(robot, target, solver="sqp", tol=1e-9)
+    again = solve(robot, target, solver="sqp", tol=1e-9, q0=first.q)
+    assert again.converged and again.iterations == 1
+    assert again.info["stages"][-1]["stop"] == "step_tol"
+    np.testing.assert_allclose(again.q, first.q, atol=1e-9)
+
+
+def test_ipopt_alone_is_one_attempt_and_the_policy_restarts_it(robot):
+    """Trajectory 1's ninth point warm-started from the eighth's answer: IPOPT alone fails
+    (no retry of its own); restarts=1 solves it again from the straight configuration, as
+    for every solver, and reports both attempts."""
+    positions, normals = circle_path(12)
+    q = robot.q_home()
+    for i in range(8):
+        q = solve(robot, Target(positions[i], normals[i]), solver="ipopt", tol=1e-4, q0=q).q
+    target = Target(positions[8], normals[8])
+    alone = solve(robot, target, solver="ipopt", tol=1e-4, q0=q)
+    assert not alone.converged and "first_ipopt_status" not in alone.info
+    helped = solve(robot, target, solver="ipopt", tol=1e-4, q0=q, restarts=1)
+    assert helped.converged
+    assert [a["start"] for a in helped.info["restarts"]] == ["given", "restart 1: straight"]
+    assert helped.info["restarts"][0]["status"] == alone.status.value
+    assert helped.iterations == alone.iterations + helped.info["restarts"][1]["iterations"]

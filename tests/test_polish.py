@@ -7,7 +7,7 @@ import pytest
 
 from hretr_bench import Target, paper, solve, solve_batch
 from hretr_bench.problem import default_normal_tol
-from hretr_bench.redundancy import worst_normalised_margin
+from hretr_bench.redundancy import normalised_margins, worst_normalised_margin
 from hretr_bench.solvers._shared import POLISH_MAX_ITER
 from hretr_bench.targets import circle_path, random_targets
 
@@ -86,8 +86,13 @@ def test_a_polished_path_starts_each_point_from_the_polished_answer(robot):
 
 
 def test_the_reference_backend_is_polished_too(robot):
+    plain = solve(robot, TABLE3, solver="fabrik", backend="reference")
     ref = solve(robot, TABLE3, solver="fabrik", backend="reference", polish="margin")
-    assert ref.converged and ref.info["polish_margin_after"] >= ref.info["polish_margin_before"]
+    assert ref.converged and ref.info["polish_steps"] > 0
+    # measured by the NumPy reference of the margins, apart from the polish's own account
+    before, after = (float(normalised_margins(robot, r.q).min()) for r in (plain, ref))
+    assert after > before + 0.02  # measured: 0.042 from a limit (0)
+    assert after == pytest.approx(ref.info["polish_margin_after"], abs=1e-12)
 
 
 @pytest.mark.parametrize("solver", ["fabrik", "fabrik-plus"])

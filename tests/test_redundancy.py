@@ -71,8 +71,8 @@ def test_the_margin_first_answer_is_at_least_any_single_solves(robot):
     best = solutions(robot, TABLE3, 8, solver="fabrik-plus", tol=1e-6)[0]
     for name in ("fabrik", "fabrik-plus", "dls"):
         single = solve(robot, TABLE3, solver=name, tol=1e-6)
-        if single.converged:
-            assert _by_hand(robot, best.q) >= _by_hand(robot, single.q) - 1e-12
+        assert single.converged, name
+        assert _by_hand(robot, best.q) >= _by_hand(robot, single.q) - 1e-12
 
 
 def test_fewer_answers_are_said_not_padded(robot):

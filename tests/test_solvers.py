@@ -14,13 +14,12 @@ from hretr_bench.problem import default_normal_tol
 from hretr_bench.targets import random_targets
 
 TABLE3 = Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)
-SOLVERS = [name for name in solvers.available() if name not in solvers.PEERS]
-# Fewest of the seeded random targets each solver must solve (measured: all 30 for each).
-MIN_SOLVED = {"fabrik": 29, "dls": 28, "ipopt": 30, "fabrik-plus": 30}
+SOLVERS = solvers.ours()
 
 
-def test_the_builtin_solvers_are_registered():
-    assert {"fabrik", "dls"} <= set(SOLVERS)
+def test_ours_are_every_builtin_solver_but_the_peers_in_the_comparisons_order():
+    builtin = [name for name in solvers._BUILTIN if name not in solvers.PEERS]
+    assert SOLVERS == builtin == ["fabrik", "fabrik-plus", "dls", "dls-qp", "sqp", "ipopt"]
 
 
 @pytest.mark.parametrize("name", SOLVERS)
@@ -50,7 +49,7 @@ def test_seeded_random_targets_and_no_false_success(any_robot, name):
             assert robot.check(res.q).ok
         else:
             assert res.status in (Status.STALLED, Status.MAX_ITERATIONS, Status.FAILED)
-    assert solved >= MIN_SOLVED.get(name, 27), f"{name}: {solved}/30"
+    assert solved == 30, f"{name}: {solved}/30"  # as measured, every solver, both models
 
 
 @pytest.mark.parametrize("name", SOLVERS)
@@ -81,7 +80,7 @@ def test_solve_batch_is_solve_target_by_target(any_robot, name):
         one = solve(robot, Target(positions[i], normals[i]), solver=name, tol=1e-6)
         assert batch.status[i] == one.status.value
         assert batch.iterations[i] == one.iterations
-        np.testing.assert_allclose(batch.q[i], one.q, atol=1e-9)
+        np.testing.assert_array_equal(batch.q[i], one.q)  # the same bits
     assert batch.status[-1] == "unreachable"
 
 

@@ -166,7 +166,7 @@ def test_serial_and_a_two_worker_cluster_give_identical_rows(tmp_path):
     b = sw.read_dataset(spec, tmp_path / "cluster")
     assert len(a) == 2 * spec.n_targets
     pd.testing.assert_frame_equal(without_time(a), without_time(b))
-    assert (a.time_s > 0).all()
+    assert a.groupby("solver").size().tolist() == [spec.n_targets] * 2  # each target once
 
 
 def test_a_rerun_skips_what_is_written_and_reads_back_the_same(tmp_path):
