@@ -268,8 +268,10 @@ def angle_between(a, b):
         b0, b1, b2 = b.tolist()
         c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
         return math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a0 * b0 + a1 * b1 + a2 * b2)
-    cross = np.cross(a, b)
-    return np.arctan2(np.sqrt(np.sum(cross * cross, axis=-1)), np.sum(a * b, axis=-1))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    return np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a0 * b0 + a1 * b1 + a2 * b2)
 
 
 def tangent_basis(n: np.ndarray) -> np.ndarray:
@@ -431,6 +433,8 @@ def iteration_target(position: np.ndarray, p1: np.ndarray) -> np.ndarray:
     if offset.ndim == 1:  # one target: no array overhead on the common path
         distance = math.hypot(offset[0], offset[1], offset[2])
         return position if distance <= FAR_M else p1 + offset * (FAR_M / distance)
+    if np.abs(offset).max() <= 0.5 * FAR_M:  # every row well within: no norm to take
+        return position
     distance = norm3(offset)
     far = distance > FAR_M
     if not np.any(far):

@@ -60,14 +60,35 @@ def evaluator(robot):
 
 
 @njit(cache=True, nogil=True)
-def judge_many(Q, arrays, tips, normals, worst):
-    """For each row of Q (N, 2n): its tip, end normal (the point chain of
-    ``Robot.forward_many``) and the mechanism's worst margin, into ``tips``, ``normals``
-    (N, 3) and ``worst`` (N,). Releases the GIL: the judge runs chunks of rows on threads
+def judge_many(Q, arrays, targets, normals, has_normal, tips, ends, worst, errors, angles):
+    """For each row of Q (N, 2n), judged against its target (``targets`` (N, 3), and
+    ``normals`` (N, 3) where ``has_normal``): its tip and end normal (the point chain of
+    ``Robot.forward_many``) into ``tips`` and ``ends`` (N, 3), the mechanism's worst margin
+    into ``worst``, the tip's distance to its target into ``errors`` (hypot(hypot(e_x,
+    e_y), e_z): no overflow for far targets) and the angle to its normal into ``angles``
+    (atan2 of |n x n_t| and n . n_t, as :func:`hretr_bench.geometry.angle_between`; NaN
+    without normals), each (N,). Releases the GIL: the judge runs chunks of rows on threads
     (:func:`hretr_bench.threads.run_chunks`), each row computed exactly as alone."""
     work = chain_work(0)
     for i in range(Q.shape[0]):
-        worst[i] = chain_worst(Q[i], arrays, tips[i], normals[i], work)
+        worst[i] = chain_worst(Q[i], arrays, tips[i], ends[i], work)
+        e0, e1, e2 = (
+            tips[i, 0] - targets[i, 0],
+            tips[i, 1] - targets[i, 1],
+            tips[i, 2] - targets[i, 2],
+        )
+        errors[i] = math.hypot(math.hypot(e0, e1), e2)
+        if has_normal:
+            a, b = ends[i], normals[i]
+            c0, c1, c2 = (
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            )
+            dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+            angles[i] = math.atan2(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), dot)
+        else:
+            angles[i] = math.nan
 
 
 @njit(cache=True)

@@ -166,6 +166,8 @@ class BatchProblem:
             Q0 = np.tile(robot.validate_q(q0), (N, 1))
         else:
             Q0 = as_rows("q0", q0, robot.nq, N)
+        # read-only views: the caller's own arrays stay as they were
+        P, Q0 = P.view(), Q0.view()
         for arr in (P, Nn, Q0):
             if arr is not None:
                 arr.setflags(write=False)

@@ -68,6 +68,10 @@ class BatchOutput:
     status: np.ndarray
 
 
+_VALUES = np.array([status.value for status in Status])  # converged first
+_CODE = {value: code for code, value in enumerate(_VALUES.tolist())}
+
+
 def decide_status(reached, feasible, constraints: bool, unreachable, own):
     """The judged status of one answer (a :class:`Status`) or of many (arrays of its values).
 
@@ -84,10 +88,14 @@ def decide_status(reached, feasible, constraints: bool, unreachable, own):
             return Status.UNREACHABLE
         own = Status(own)
         return Status.MAX_ITERATIONS if own is Status.CONVERGED else own
-    own = np.where(own == Status.CONVERGED.value, Status.MAX_ITERATIONS.value, own)
-    own = np.where(unreachable, Status.UNREACHABLE.value, own)
-    judged = np.where(constraints & ~np.asarray(feasible), Status.INFEASIBLE.value, "converged")
-    return np.where(reached, judged, own)
+    codes = np.fromiter(map(_CODE.__getitem__, own), np.int64, len(own))
+    codes[codes == _CODE["converged"]] = _CODE["max_iterations"]
+    codes[unreachable] = _CODE["unreachable"]
+    if constraints:
+        codes[reached] = np.where(np.asarray(feasible)[reached], 0, _CODE["infeasible"])
+    else:
+        codes[reached] = _CODE["converged"]
+    return _VALUES[codes]
 
 
 def _time_text(seconds: float) -> str:
@@ -351,21 +359,27 @@ def worst_margin(robot, q: np.ndarray) -> float:
     return _margins().evaluator(robot)(q)
 
 
-def _compiled_judge_many(robot, Q: np.ndarray, workers: int):
-    """Tips (N, 3), end normals (N, 3) and worst margins (N,) of the rows of Q: the
-    mechanism's compiled, then any added limit's, by its NumPy margins."""
+def _compiled_judge_many(batch, Q: np.ndarray, workers: int):
+    """Tips (N, 3), end normals (N, 3), worst margins (N,) and tip and normal errors (N,)
+    of the rows of Q for the batch's targets: the mechanism's margins compiled, then any
+    added limit's, by its NumPy margins."""
     margins = _margins()
-    N = Q.shape[0]
+    robot, N = batch.robot, Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
-    arrays = robot.arrays
+    errors, angles = np.empty(N), np.empty(N)
+    normals = batch.normals if batch.normals is not None else batch.positions  # unread
+    arrays, targets, has_normal = robot.arrays, batch.positions, batch.normals is not None
 
     def judge(lo: int, hi: int) -> None:
-        margins.judge_many(Q[lo:hi], arrays, tips[lo:hi], ends[lo:hi], worst[lo:hi])
+        margins.judge_many(
+            Q[lo:hi], arrays, targets[lo:hi], normals[lo:hi], has_normal, tips[lo:hi],
+            ends[lo:hi], worst[lo:hi], errors[lo:hi], angles[lo:hi],
+        )  # fmt: skip
 
     run_chunks(judge, N, workers, min_per_thread=256)  # 2-5 us a row
     if robot.added_limits:
         worst = np.minimum(worst, worst_margins(State(robot, Q), robot.added_limits))
-    return tips, ends, worst
+    return tips, ends, worst, errors, angles
 
 
 @cache
@@ -381,22 +395,15 @@ def judge_batch(
 ) -> BatchResult:
     """:func:`judge` for a :class:`~hretr_bench.problem.BatchProblem`, vectorised.
 
-    The tip, normal and worst margin of every answer come from one compiled call
-    (:func:`hretr_bench.margins.judge_many`, on ``workers`` threads: the point chain of
-    :meth:`Robot.forward_many`, tested equal to Pinocchio's FK, and ``Robot.check``'s worst
-    margin, tested equal to it).
+    The tip, normal, their errors and the worst margin of every answer come from one
+    compiled call (:func:`hretr_bench.margins.judge_many`, on ``workers`` threads: the
+    point chain of :meth:`Robot.forward_many`, tested equal to Pinocchio's FK, and
+    ``Robot.check``'s worst margin, tested equal to it), with any limit added to the robot
+    by its NumPy margins.
     """
-    robot = batch.robot
     Q = np.ascontiguousarray(out.q, dtype=float)
-    tips, ends, margins = _compiled_judge_many(robot, Q, workers)
-    e = tips - batch.positions
-    pos_err = np.hypot(np.hypot(e[:, 0], e[:, 1]), e[:, 2])  # no overflow for far targets
-    if batch.normals is None:
-        n_err = np.full(len(batch), np.nan)
-        reached = within_tolerance(batch, pos_err, np.zeros(len(batch)))
-    else:
-        n_err = angle_between(ends, batch.normals)
-        reached = within_tolerance(batch, pos_err, n_err)
+    _, ends, margins, pos_err, n_err = _compiled_judge_many(batch, Q, workers)
+    reached = within_tolerance(batch, pos_err, 0.0 if batch.normals is None else n_err)
     status = decide_status(
         reached,
         margins >= -FEASIBLE_TOL,

@@ -17,13 +17,15 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable
+from functools import cache
 
 # chunks per thread: a slow run of items then does not hold one thread back for long
 CHUNKS_PER_THREAD = 4
 
 
+@cache
 def machine_cores() -> int:
-    """The cores of this machine: the most threads a batch runs on."""
+    """The cores of this machine: the most threads a batch runs on (counted once)."""
     return os.cpu_count() or 1
 
 

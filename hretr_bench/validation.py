@@ -59,6 +59,17 @@ def as_rows(name: str, value, width: int, count: int | None = None) -> np.ndarra
 
     ``count`` fixes N; ``ValueError`` naming ``name`` for another shape or a non-finite entry.
     """
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.ndim == 2
+        and value.shape[1] == width
+        and value.shape[0] > 0
+        and (count is None or value.shape[0] == count)
+        and value.flags.c_contiguous
+        and math.isfinite(float(value.sum()))
+    ):  # the common case, a float array as it should be: one check (as_vector's)
+        return value
     arr = _float_array(name, value, f"an array of shape (N, {width})")
     if arr.ndim != 2 or arr.shape[1] != width or (count is not None and arr.shape[0] != count):
         want = f"({'N' if count is None else count}, {width})"
@@ -75,10 +86,11 @@ def unit_rows(name: str, rows: np.ndarray) -> np.ndarray:
     """``rows`` (N, 3) scaled to unit length; ``ValueError`` naming ``name`` for a zero row.
     Each row is normalised as :class:`~hretr_bench.Target` normalises its normal: the sum
     of squares in index order, no BLAS."""
-    norms = np.sqrt(rows[:, 0] * rows[:, 0] + rows[:, 1] * rows[:, 1] + rows[:, 2] * rows[:, 2])
-    zero = norms < 1e-12
-    if np.any(zero):
-        raise InputError(f"{name} must be non-zero (rows {np.flatnonzero(zero)[:5].tolist()})")
+    squares = rows * rows
+    norms = np.sqrt(squares[:, 0] + squares[:, 1] + squares[:, 2])
+    if norms.min() < 1e-12:
+        zero = np.flatnonzero(norms < 1e-12)[:5].tolist()
+        raise InputError(f"{name} must be non-zero (rows {zero})")
     return rows / norms[:, None]
 
 

@@ -99,6 +99,11 @@ class Solver:
     solve: SolveFunction
     batch: BatchFunction | None = None
     declaration: Declaration = Declaration()
+    batch_takes_workers: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        takes = self.batch is not None and _takes_workers(self.batch)
+        object.__setattr__(self, "batch_takes_workers", takes)
 
     @property
     def peer(self) -> bool:
@@ -121,7 +126,7 @@ class Solver:
         if workers is not None:
             as_count("workers", workers)
         if self.batch is not None:
-            if _takes_workers(self.batch):
+            if self.batch_takes_workers:
                 return self.batch(batch, workers=workers, **options)
             return self.batch(batch, **options)
         N = len(batch)

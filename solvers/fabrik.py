@@ -393,38 +393,42 @@ def _output(chain: _Chain, history: list[float], status: Status, target) -> Solv
     )
 
 
-@lru_cache(maxsize=64)
-def _rules(constraints: bool, settings: FabrikSettings) -> tuple:
-    """(legs_on, legs_forward, rules) of the compiled kernel, as ``_Chain`` derives them."""
-    legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
-    rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
-    rules.setflags(write=False)
-    return legs_on, legs_on and settings.variant == "both", rules
-
-
 def kernel_inputs(problem: Problem | BatchProblem, settings: FabrikSettings) -> tuple:
     """``(arrays, config)`` of the compiled kernel for a problem or a batch: the one place
-    its inputs are built (``config`` a :data:`_fabrik_kernel.FabrikConfig`)."""
-    robot = problem.robot
+    its inputs are built (``config`` a :data:`_fabrik_kernel.FabrikConfig`, made once per
+    set of settings)."""
     has_normal = (
         problem.target.normal is not None
         if isinstance(problem, Problem)
         else problem.normals is not None
     )
-    legs_on, legs_forward, rules = _rules(problem.constraints, settings)
-    config = _kernel().FabrikConfig(
+    config = _config(
+        has_normal, problem.tol_m, problem.normal_tol_rad, problem.max_iter,
+        problem.constraints, settings,
+    )  # fmt: skip
+    return problem.robot.arrays, config
+
+
+@lru_cache(maxsize=256)
+def _config(has_normal, tol, normal_tol, max_iter, constraints, settings: FabrikSettings):
+    """The kernel's :data:`_fabrik_kernel.FabrikConfig`: the leg rules on where the limits
+    are and the variant has them (in both passes for ``"both"``), as ``_Chain`` derives
+    them."""
+    legs_on = bool(constraints and settings.variant != "cone" and settings.leg_rules)
+    rules = np.array([kind in settings.leg_rules for kind in LEG_KINDS])
+    rules.setflags(write=False)
+    return _kernel().FabrikConfig(
         has_normal=has_normal,
-        tol=problem.tol_m,
-        normal_tol=problem.normal_tol_rad,
-        max_iter=problem.max_iter,
-        constrained=problem.constraints,
+        tol=tol,
+        normal_tol=normal_tol,
+        max_iter=max_iter,
+        constrained=constraints,
         legs_on=legs_on,
-        legs_forward=legs_forward,
+        legs_forward=legs_on and settings.variant == "both",
         rules=rules,
         delta=settings.delta_theta_rad,
         stall_iterations=settings.stall_iterations,
     )
-    return robot.arrays, config
 
 
 _ZERO3 = np.zeros(3)

@@ -136,3 +136,13 @@ def test_a_batch_row_as_a_result_is_the_one_target_judges(robot, with_normal):
         np.testing.assert_array_equal(row.q, alone.q)
         assert row.info == {"k": i} and row.time_s == 0.5
         assert row.constraints.ok == alone.constraints.ok  # the report, built from the robot
+
+
+def test_a_batch_leaves_the_callers_arrays_writable(robot):
+    positions = np.array([[0.4, 0.4, 0.9], [0.3, -0.2, 0.8]])
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    starts = np.zeros((2, robot.nq))
+    solve_batch(robot, positions, normals, tol=1e-4, q0=starts)
+    for arr in (positions, normals, starts):
+        assert arr.flags.writeable
+    positions[0, 0] = 0.41  # the caller's to change

@@ -6,6 +6,7 @@ import pytest
 
 from hretr_bench import Robot, Target, paper, solve
 from hretr_bench.constraints import safe_bend_rad
+from hretr_bench.geometry import angle_between
 from hretr_bench.margins import (
     chain_work,
     judge_many,
@@ -67,10 +68,18 @@ def test_the_batch_judge_is_check_row_by_row(leg_frames, rng):
     # its tips and normals are Pinocchio's: tests/test_one_geometry.py
     robot = Robot.paper(leg_frames=leg_frames)
     Q = rng.uniform(-0.7, 0.7, (64, robot.nq))
-    tips, normals, worst = np.empty((64, 3)), np.empty((64, 3)), np.empty(64)
-    judge_many(Q, robot.arrays, tips, normals, worst)
+    targets, normals = rng.uniform(-0.5, 1.5, (64, 3)), rng.normal(size=(64, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    tips, ends, worst = np.empty((64, 3)), np.empty((64, 3)), np.empty(64)
+    errors, angles = np.empty(64), np.empty(64)
+    judge_many(Q, robot.arrays, targets, normals, True, tips, ends, worst, errors, angles)
     for i, q in enumerate(Q):
         assert worst[i] == pytest.approx(robot.check(q).worst_margin, abs=1e-12)
+        tip, end = robot.end_pose(q)
+        assert errors[i] == pytest.approx(np.linalg.norm(tip - targets[i]), abs=1e-13)
+        assert angles[i] == pytest.approx(angle_between(end, normals[i]), abs=1e-12)
+    judge_many(Q, robot.arrays, targets, normals, False, tips, ends, worst, errors, angles)
+    assert np.isnan(angles).all()
 
 
 @pytest.mark.parametrize("make", [Robot.paper, lambda **kw: Robot.uniform(9, **kw)])

@@ -52,8 +52,9 @@ def test_the_compiled_core_is_pinocchio(robot_, rng):
         np.testing.assert_allclose(P, P_pin, atol=1e-13)
     for model in ("chain", "paper"):
         robot = robot_.with_leg_frames(model)
-        tips, normals, worst = np.empty((len(Q), 3)), np.empty((len(Q), 3)), np.empty(len(Q))
-        judge_many(Q, robot.arrays, tips, normals, worst)
+        N = len(Q)
+        tips, normals, worst, scratch = np.empty((N, 3)), np.empty((N, 3)), np.empty(N), np.empty(N)
+        judge_many(Q, robot.arrays, tips, tips, False, tips, normals, worst, scratch, scratch)
         for i, q in enumerate(Q):
             _, _, P_pin, normal = _pinocchio(robot, q)
             np.testing.assert_allclose(tips[i], P_pin[-1], atol=1e-13)
