@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from hretr_bench import solvers
+from hretr_bench.collision import with_scene
 from hretr_bench.problem import (
     DEFAULT_MAX_ITER,
     DEFAULT_TOL_M,
@@ -30,7 +31,7 @@ from hretr_bench.result import (
     judge,
     judge_batch,
 )
-from hretr_bench.validation import as_count, as_natural
+from hretr_bench.validation import as_count, as_flag, as_natural
 
 
 def solve(
@@ -44,6 +45,8 @@ def solve(
     normal_tol: float | None = None,
     restarts: int = 0,
     seed: int = 0,
+    scene=None,
+    withhold_scene: bool = False,
     **options,
 ) -> Result:
     """Solve the inverse displacement of ``robot`` for ``target`` with a registered solver.
@@ -63,16 +66,25 @@ def solve(
             first converged answer (:mod:`hretr_bench.restarts`; ``info["restarts"]`` lists
             the attempts).
         seed: Seed of those starts.
+        scene: Obstacles (:class:`~hretr_bench.scene.Scene`, a list of obstacles, a scene
+            file's path, or a :class:`~hretr_bench.collision.Clearance` with its own
+            collision model): the answer is judged by the clearance too (``collision``: an
+            answer that reaches the target but collides is ``infeasible``), and the solver
+            is given it in its own way (``docs/obstacles.md``). An empty scene is none.
+        withhold_scene: Judge by the scene's clearance but solve without it: the
+            obstacle-unaware baseline (with ``restarts``, sample and reject).
         **options: Solver-specific settings; unknown ones raise ``ValueError``.
 
     Returns:
         The :class:`~hretr_bench.result.Result`, judged by the shared FK and ``robot.check``.
     """
     restarts, seed = as_natural("restarts", restarts), as_natural("seed", seed)
+    withhold_scene = as_flag("withhold_scene", withhold_scene)
     function = solvers.get(solver)
-    problem = Problem.make(robot, target, tol, max_iter, q0, constraints, normal_tol)
+    judged = with_scene(robot, scene)
+    problem = Problem.make(judged, target, tol, max_iter, q0, constraints, normal_tol)
 
-    attempt = _attempt(function, solver, options)
+    attempt = _attempt(function, solver, options, robot if withhold_scene else None)
     return with_restarts(problem, attempt(problem), attempt, restarts, seed)
 
 
@@ -90,6 +102,8 @@ def solve_batch(
     workers: int | None = None,
     restarts: int = 0,
     seed: int = 0,
+    scene=None,
+    withhold_scene: bool = False,
     **options,
 ) -> BatchResult:
     """Solve N targets; judged like :func:`solve`, target by target, vectorised.
@@ -116,19 +130,27 @@ def solve_batch(
             path, before the next target, which starts from the answer kept).
             ``BatchResult.restart`` says which attempt gave each answer (0: the start).
         seed: Seed of the restarts' starts.
+        scene, withhold_scene: As :func:`solve`: every answer is judged by the scene's
+            clearance, and the solver given it unless withheld.
         **options: The solver's settings (for FABRIK, :class:`~hretr_bench.solvers.fabrik.
             FabrikSettings` fields; ``refine`` is not compiled and is refused here).
     """
     restarts, seed = as_natural("restarts", restarts), as_natural("seed", seed)
+    withhold_scene = as_flag("withhold_scene", withhold_scene)
     function = solvers.get(solver)
+    plain, robot = robot, with_scene(robot, scene)
+    unaware = plain if withhold_scene and robot is not plain else None
     batch = BatchProblem.make(
         robot, positions, normals, tol, max_iter, q0, constraints, normal_tol, chain
     )
     threads = available_cores() if workers is None else as_count("workers", workers)
     if restarts and chain:
-        return _path_with_restarts(function, batch, solver, threads, restarts, seed, options)
+        return _path_with_restarts(
+            function, batch, solver, threads, restarts, seed, options, unaware
+        )
     start = time.perf_counter()
-    out = function.solve_batch(batch, workers=workers, **options)
+    given = batch if unaware is None else replace(batch, robot=unaware)
+    out = function.solve_batch(given, workers=workers, **options)
     elapsed = time.perf_counter() - start
     result = judge_batch(batch, out, solver=solver, time_s=elapsed, workers=threads)
     if not restarts or result.converged.all():
@@ -141,7 +163,8 @@ def solve_batch(
     for i in np.flatnonzero(~result.converged):
         problem = batch.problem(i)
         first = judge(problem, _row(out, i), solver=solver, time_s=0.0)
-        kept = with_restarts(problem, first, _attempt(function, solver, options), restarts, seed)
+        attempt = _attempt(function, solver, options, unaware)
+        kept = with_restarts(problem, first, attempt, restarts, seed)
         Q[i], iterations[i], status[i] = kept.q, kept.iterations, kept.status.value
         restart[i] = kept.info.get("restart", 0)
     elapsed += time.perf_counter() - start
@@ -154,18 +177,21 @@ def _row(out: BatchOutput, i: int) -> SolverOutput:
     return SolverOutput(out.q[i], int(out.iterations[i]), np.zeros(0), Status(out.status[i]))
 
 
-def _attempt(function, solver: str, options: dict):
-    """One judged solve of a problem by ``function``, timed: what the policy repeats."""
+def _attempt(function, solver: str, options: dict, unaware=None):
+    """One judged solve of a problem by ``function``, timed: what the policy repeats. With
+    ``unaware`` (the robot without the scene's clearance) the solver is given that robot,
+    and the answer judged by the problem's."""
 
     def attempt(problem: Problem) -> Result:
         start = time.perf_counter()
-        out = function.solve(problem, **options)
+        given = problem if unaware is None else replace(problem, robot=unaware)
+        out = function.solve(given, **options)
         return judge(problem, out, solver=solver, time_s=time.perf_counter() - start)
 
     return attempt
 
 
-def _path_with_restarts(function, batch, solver, threads, restarts, seed, options):
+def _path_with_restarts(function, batch, solver, threads, restarts, seed, options, unaware):
     """A path (``chain``) under the restart policy: target by target, each from the answer
     kept for the one before."""
     N = len(batch)
@@ -173,7 +199,7 @@ def _path_with_restarts(function, batch, solver, threads, restarts, seed, option
     iterations = np.empty(N, dtype=np.int64)
     status = np.empty(N, dtype=object)
     restart = np.zeros(N, dtype=np.int64)
-    attempt = _attempt(function, solver, options)
+    attempt = _attempt(function, solver, options, unaware)
     start = time.perf_counter()
     for i in range(N):
         problem = batch.problem(i, Q[i - 1] if i > 0 else None)

@@ -23,6 +23,7 @@ from hretr_bench.geometry import LEG_FRAMES
 from hretr_bench.problem import Problem
 from hretr_bench.result import judge
 from hretr_bench.robot import Robot
+from hretr_bench.scene import Scene
 from hretr_bench.solvers import PeerRunnerError
 from hretr_bench.validation import MAX_ITER_CAP, InputError, as_choice, as_count, as_positive
 
@@ -98,8 +99,13 @@ def _cmd_solutions(args, robot: Robot, position, normal) -> int:
         raise UsageError("--solutions takes no --no-constraints: every answer keeps every limit")
     if args.restarts:
         raise UsageError("--solutions takes no --restarts: its --starts replace them")
+    from hretr_bench.collision import with_scene  # noqa: PLC0415
     from hretr_bench.redundancy import RANKS, solutions, total_bend  # noqa: PLC0415
 
+    options = _secondary(args)
+    if options.pop("withhold_scene", False):
+        raise UsageError("--solutions takes no --withhold-scene: its answers keep the scene")
+    robot = with_scene(robot, options.pop("scene", None))  # every answer clear of it
     found = solutions(
         robot,
         (position, normal),
@@ -110,7 +116,7 @@ def _cmd_solutions(args, robot: Robot, position, normal) -> int:
         max_iter=as_count("--max-iter", args.max_iter, MAX_ITER_CAP),
         seed=_count_or_zero("--seed", args.seed),
         starts=as_count("--starts", args.starts),
-        **_secondary(args),
+        **options,
     )
     q0 = robot.q_home()
     rows = []
@@ -152,6 +158,12 @@ def _secondary(args) -> dict:
         options["objective"] = args.objective
     if args.polish is not None:
         options["polish"] = args.polish
+    if getattr(args, "scene", None) is not None:
+        options["scene"] = Scene.from_file(args.scene)
+        if args.withhold_scene:
+            options["withhold_scene"] = True
+    elif getattr(args, "withhold_scene", False):
+        raise InputError("--withhold-scene needs --scene")
     return options
 
 
@@ -178,6 +190,7 @@ def _solve_one(robot, target, solver: str, max_iter: int, backend, **common):
         and common.get("restarts", 0) == 0
         and "polish" not in common
         and "objective" not in common
+        and "scene" not in common
     )
     if quick:
         first = _solve_reference(
@@ -234,6 +247,7 @@ def _cmd_solve(args, robot: Robot) -> int:
             "history",
         )
         data = result.as_dict()
+        keys += tuple(k for k in ("closest_pair", "closest_distance_m") if k in data)
         backend = {"backend": result.info["backend"]} if "backend" in result.info else {}
         print(json.dumps({"leg_frames": robot.leg_frames, **{k: data[k] for k in keys}, **backend}))
     else:
@@ -260,6 +274,9 @@ def _cmd_solve(args, robot: Robot) -> int:
                 f"P{k + 1} = ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) m"
             )
         print("constraints:", result.constraints.summary())
+        if result.constraints.closest is not None:
+            where, distance = result.constraints.closest
+            print(f"closest pair: {where}, {distance * 1e3:.4g} mm apart")
     return 0 if result.converged else 1
 
 
@@ -437,6 +454,15 @@ def _add_solve(sub) -> None:
         help="fabrik: compiled (the numba kernel) or reference (its NumPy implementation); "
         f"unset, a single fabrik solve runs the reference for up to {QUICK_ITERATIONS} "
         "iterations, then the kernel",
+    )  # fmt: skip
+    p.add_argument(
+        "--scene", metavar="FILE",
+        help="obstacles (a JSON scene file, docs/obstacles.md): the answer is judged by its "
+        "clearance and the solver given it in its own way",
+    )  # fmt: skip
+    p.add_argument(
+        "--withhold-scene", action="store_true",
+        help="with --scene: judge by the scene but solve without it (the unaware baseline)",
     )  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object (a list)")
     _leg_frames(p)

@@ -80,6 +80,7 @@ class ConstraintReport:
         units: Per kind, ``"m"`` or ``"rad"``.
         violations: Every broken limit, base to tip (then those placed by no module).
         robot: The robot the report is of.
+        limits: The limits it reports, in order.
 
     The mechanism's own values also read as before: ``theta_rad`` (n,), ``leg_length_m``
     (n, 3), ``leg_u_rad`` (n, 3, 2), ``spherical_rad`` (n, 3), with the modules' limits
@@ -93,6 +94,7 @@ class ConstraintReport:
     units: dict = field(repr=False)
     violations: tuple[Violation, ...]
     robot: object = field(default=None, repr=False, compare=False)
+    limits: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -108,6 +110,18 @@ class ConstraintReport:
     def worst_margin(self) -> float:
         """Smallest margin of all constraints (rad for angles, m for lengths)."""
         return min(self.min_margins.values())
+
+    @property
+    def closest(self) -> tuple[str, float] | None:
+        """The closest pair of a scene's clearance (the limit ``collision``): where, in
+        words (``"link 3 and obstacle 'ball'"``), and its signed distance [m]; None without
+        a scene."""
+        for limit in self.limits:
+            if limit.kind == "collision":
+                values = self.values[limit.kind]
+                index = np.unravel_index(int(np.argmin(values)), values.shape)
+                return limit.detail(tuple(int(i) for i in index)), float(values[index])
+        return None
 
     def summary(self) -> str:
         if self.ok:
@@ -170,6 +184,7 @@ def evaluate(
         units=units,
         violations=tuple(v for _, v in broken),
         robot=state.robot,
+        limits=tuple(limits),
     )
 
 

@@ -124,6 +124,26 @@ class State:
         return lengths.reshape(N, n, 3), leg_u.reshape(N, n, 3, 2), spherical.reshape(N, n, 3)
 
     @cached_property
+    def leg_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every leg's base point b_i and moving point a_i in the world [m] (Eq. 4), each
+        (N, n, 3, 3): leg i at angle beta_i on both platforms, in the module's leg frames
+        of the robot's leg-frame model (:meth:`hretr_bench.robot.Robot.leg_frames_of`)."""
+        robot = self.robot
+        if robot.leg_frames == "chain":
+            B, F = geo.chain_frames(self.Q, robot.twists_rad)
+        else:
+            normals = geo.chain_normals(self.Q, robot.twists_rad)
+            B, F = geo.paper_leg_frames(normals, robot.twists_rad)
+        angles = geo.LEG_ANGLES_RAD
+        u = np.stack([np.cos(angles), np.sin(angles), np.zeros(3)], axis=1)
+        r_base = np.array([m.r_base_m for m in robot.modules])[None, :, None, None]
+        r_moving = np.array([m.r_moving_m for m in robot.modules])[None, :, None, None]
+        P = self.centres
+        b = P[:, :-1, None, :] + r_base * np.einsum("nkij,lj->nkli", B, u)
+        a = P[:, 1:, None, :] + r_moving * np.einsum("nkij,lj->nkli", F, u)
+        return b, a
+
+    @cached_property
     def centres(self) -> np.ndarray:
         """The platform centres P0..Pn [m], (N, n+1, 3), by the point chain
         P_k = P_(k-1) + d_k B_k e_z (:func:`hretr_bench.geometry.chain_frames`)."""

@@ -10,7 +10,10 @@ start is not the straight configuration (a warm start, a path's previous answer)
 straight one comes first, as the canonical cold start; then admissible configurations, each
 drawn module by module (:func:`hretr_bench.targets.random_configurations_by_module`, each
 module's angles within ``RESTART_SCALE`` of its theta_max), draw i from the seed ``(S, i)``,
-so that the first k draws of N are those of ``restarts=k``.
+so that the first k draws of N are those of ``restarts=k``. With a scene (a limit added to
+the robot, :mod:`hretr_bench.collision`), a draw that collides is drawn again, from the
+seeds ``(S, i, j)``, until one is clear (up to ``CLEAR_TRIES``), and the straight
+configuration is left out where it collides: the starts are collision-free where they can be.
 
 A restart is a new problem: its start is both the solver's initial point and, for the
 least-motion solvers (``ipopt``, ``sqp``), the reference of their objective. Every attempt
@@ -29,11 +32,13 @@ from dataclasses import replace
 
 import numpy as np
 
+from hretr_bench.limits import State, worst_margins
 from hretr_bench.result import Result
 from hretr_bench.targets import random_configurations_by_module
 from hretr_bench.validation import as_natural
 
 RESTART_SCALE = 0.8  # restarts draw each module's angles within this share of theta_max
+CLEAR_TRIES = 32  # redraws of a start that collides with a scene (_clear_draw)
 
 
 def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
@@ -46,10 +51,27 @@ def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
         out = np.empty((restarts, robot.nq))
         for i in range(restarts):
             out[i] = random_configurations_by_module(robot, 1, [seed, i], RESTART_SCALE)[0]
+            if robot.added_limits:  # a scene: redrawn (seeds (S, i, j)) until clear
+                out[i] = _clear_draw(robot, out[i], seed, i)
         out.setflags(write=False)
         return out
 
     return robot.memo(("restarts", restarts, seed), draw)
+
+
+def _clear_draw(robot, q: np.ndarray, seed: int, i: int) -> np.ndarray:
+    """Draw i, or where it breaks a limit added to the robot (a start in collision) the
+    first of up to ``CLEAR_TRIES`` redraws from the seeds (seed, i, j) that keeps them all,
+    else the one nearest to it (the largest worst margin)."""
+    best, best_margin = q, float(worst_margins(State(robot, q), robot.added_limits)[0])
+    for j in range(1, CLEAR_TRIES + 1):
+        if best_margin >= 0.0:
+            break
+        candidate = random_configurations_by_module(robot, 1, [seed, i, j], RESTART_SCALE)[0]
+        margin = float(worst_margins(State(robot, candidate), robot.added_limits)[0])
+        if margin > best_margin:
+            best, best_margin = candidate, margin
+    return best
 
 
 def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.ndarray]]:
@@ -60,11 +82,16 @@ def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.n
     home = np.array(robot.q_home(), dtype=float)
     home.setflags(write=False)
     out = []
-    if restarts and not np.array_equal(problem.q0, home):
+    if restarts and not np.array_equal(problem.q0, home) and _clear(robot, home):
         out.append(("straight", home))
     draws = restart_starts(robot, restarts - len(out), seed)
     out += [(f"draw {i + 1}", q) for i, q in enumerate(draws)]
     return out
+
+
+def _clear(robot, q: np.ndarray) -> bool:
+    """Whether q keeps every limit added to the robot (a scene's clearance)."""
+    return not robot.added_limits or worst_margins(State(robot, q), robot.added_limits)[0] >= 0
 
 
 def better(a: Result, b: Result) -> bool:

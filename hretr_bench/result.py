@@ -197,7 +197,11 @@ class Result:
             + (", within tolerance" if self.reached else ", outside the tolerance"),
         ]
         if self.robot is not None:
-            lines.append(f"limits: {self.constraints.summary()}")
+            report = self.constraints
+            lines.append(f"limits: {report.summary()}")
+            if report.closest is not None:
+                where, distance = report.closest
+                lines.append(f"closest pair: {where}, {distance * 1e3:.3g} mm apart")
         else:
             lines.append(f"limits: worst margin {self.worst_margin:.3g}")
         return "\n".join(lines)
@@ -217,10 +221,19 @@ class Result:
             ),
             "constraints_ok": self.constraints_ok,
             "violations": [v.as_dict() for v in self.constraints.violations],
+            **_closest(self.constraints),
             "time_s": float(self.time_s),
             "history": [float(e) for e in self.history],
             "info": self.info,
         }
+
+
+def _closest(report) -> dict:
+    """The closest pair of a scene, for :meth:`Result.as_dict` (nothing without one)."""
+    if report.closest is None:
+        return {}
+    where, distance = report.closest
+    return {"closest_pair": where, "closest_distance_m": distance}
 
 
 @dataclass(frozen=True)

@@ -593,21 +593,30 @@ class Robot:
         return geo.bend_angles(self.validate_q(q))
 
     def check(
-        self, q, angle_tol_rad: float = FEASIBLE_TOL, length_tol_m: float = FEASIBLE_TOL
+        self,
+        q,
+        scene=None,
+        angle_tol_rad: float = FEASIBLE_TOL,
+        length_tol_m: float = FEASIBLE_TOL,
     ) -> ConstraintReport:
         """Every limit the robot holds (:attr:`limits`: the mechanism's of Section 3.2.2,
-        then any added) for configuration ``q``.
+        then any added) for configuration ``q``, and the clearance from ``scene``.
 
         Args:
             q: Joint angles [rad], (2n,).
+            scene: Obstacles (:func:`hretr_bench.collision.with_scene`): the report adds
+                the limit ``collision`` and its closest pair (``report.closest``).
             angle_tol_rad: Allowance on every angle limit [rad] (round-off; 1e-12 default),
                 finite and >= 0.
-            length_tol_m: Allowance on every leg-length limit [m], finite and >= 0.
+            length_tol_m: Allowance on every length limit [m], finite and >= 0.
         """
+        from hretr_bench.collision import with_scene  # noqa: PLC0415 - coal on first use
+
         q = self.validate_q(q)
         angle_tol_rad = as_non_negative("angle_tol_rad", angle_tol_rad)
         length_tol_m = as_non_negative("length_tol_m", length_tol_m)
-        return evaluate(State(self, q), self.limits, angle_tol_rad, length_tol_m)
+        robot = with_scene(self, scene)
+        return evaluate(State(robot, q), robot.limits, angle_tol_rad, length_tol_m)
 
     def module_worst_margin(self, k: int, phi_y: float, phi_x: float) -> float:
         """Smallest margin of every constraint of module ``k`` (0-based) at its own angles.

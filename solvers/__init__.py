@@ -39,8 +39,11 @@ from hretr_bench.validation import InputError, as_count
 
 # The options every solver is asked about, whichever takes them: which of a target's answers
 # to find (``objective``: "motion", "margin", "bend") and the margin polish after convergence
-# (``polish="margin"``). A solver that takes none of them refuses it by name.
-SHARED_OPTIONS = ("objective", "polish")
+# (``polish="margin"``). A solver that takes none of them refuses it by name. ``scene``: it
+# keeps clear of a scene's obstacles (``solve(..., scene=)`` gives the scene's clearance to
+# every solver as a limit of the problem's robot; one that does not take it is judged by it
+# all the same, as the obstacle-unaware baseline).
+SHARED_OPTIONS = ("objective", "polish", "scene")
 
 SolveFunction = Callable[..., SolverOutput]
 BatchFunction = Callable[..., BatchOutput]
@@ -184,13 +187,16 @@ _BUILTIN = {
         ".fabrik_plus", "fabrik_plus_solve_problem", ("numba",), "numba", takes=("polish",)
     ),
     "dls": _ours_spec(".dls", "dls_solve_problem", ("numba",), "numba"),
-    "dls-qp": _ours_spec(".dls_qp", "dls_qp_solve_problem", ("numba", "casadi", "daqp"), "daqp"),
+    "dls-qp": _ours_spec(
+        ".dls_qp", "dls_qp_solve_problem", ("numba", "casadi", "daqp"), "daqp", takes=("scene",)
+    ),
     "sqp": _ours_spec(
-        ".sqp", "sqp_solve_problem", ("numba", "casadi", "daqp"), "daqp", takes=("objective",)
+        ".sqp", "sqp_solve_problem", ("numba", "casadi", "daqp"), "daqp",
+        takes=("objective", "scene"),
     ),
     "ipopt": _ours_spec(
         ".ipopt", "ipopt_solve_problem", ("casadi",), "casadi",
-        takes=("objective",), timing={"record_history": False},
+        takes=("objective", "scene"), timing={"record_history": False},
         # its functions compiled by CasADi's JIT; each leg U joint's limits as one row each
         variants={"jit": {"jit": True}, "paired": {"u_joint_rows": "paired"}},
     ),

@@ -159,6 +159,7 @@ class NlpChain:
         self.placements = casadi_placements(robot.model, q) if placements is None else placements
         self._rotations = relative_leg_rotations(robot, q, self.placements)
         self._legs: dict = {}
+        self._frames: dict = {}
 
     def angles(self, k: int) -> tuple:
         """Module k's U-joint angles (phi_y, phi_x)."""
@@ -182,6 +183,30 @@ class NlpChain:
             length = ca.sqrt(ca.dot(leg, leg))
             self._legs[k, i] = (leg, length, leg / length)
         return self._legs[k, i]
+
+    def world_leg_frames(self, k: int) -> tuple:
+        """Module k's base and moving leg frames in the world (3x3 each): under ``"chain"``
+        the chain's frames (the moving one the placement of its Rx joint), under
+        ``"paper"`` A(n_(k-1)) Rz(tau_k) and A(n_k) Rz(tau_k); the moving one is the base
+        one turned by :meth:`leg_rotation`."""
+        if k not in self._frames:
+            moving = self.placements[2 * k + 2][0]
+            if self.robot.leg_frames == "chain":
+                base = moving @ self._rotations[k].T
+            else:
+                tau = geo.cumulative_twists(self.robot.twists_rad)[k]
+                below = ca.DM([0.0, 0.0, 1.0]) if k == 0 else self.placements[2 * k][0][:, 2]
+                base = _normal_frame(below) @ ca.DM(geo.rot_z(tau))
+            self._frames[k] = (base, base @ self._rotations[k])
+        return self._frames[k]
+
+    def leg_points(self, k: int, i: int) -> tuple:
+        """Module k's leg i's attachment points b_i and a_i in the world (Eq. 4)."""
+        m, beta = self.robot.modules[k], geo.LEG_ANGLES_RAD[i]
+        u = ca.DM([math.cos(beta), math.sin(beta), 0.0])
+        base, moving = self.world_leg_frames(k)
+        centres = self.centres
+        return centres[k] + m.r_base_m * (base @ u), centres[k + 1] + m.r_moving_m * (moving @ u)
 
     @property
     def centres(self) -> list:

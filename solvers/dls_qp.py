@@ -49,6 +49,9 @@ from hretr_bench.validation import as_choice, as_in_range
 
 QP_SOLVERS = ("daqp", "casadi-daqp")  # DlsQpSettings.qp_solver
 _INF = 1e30  # DAQP's infinity
+# A row violated by more than this [m or rad] is one the iterate has not yet left (a start
+# in collision), not round-off at a limit: the QP undoes a share of it each step.
+_RECOVER = 1e-9
 
 
 def check_available() -> None:
@@ -129,15 +132,19 @@ class _Rows:
 def _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper):
     """The QP's bounds, DAQP's way (the nq simple bounds on dq, then the rows'), into
     ``lower`` and ``upper``: each joint within its bounds and ``step``, each row's change
-    closing at most ``gain`` of its margin (and all of a violation)."""
+    closing at most ``gain`` of its margin (the velocity damper of mink and placo), and
+    undoing ``gain`` of a violation larger than ``_RECOVER`` (a start in collision: the
+    step moves out by that share), all of a smaller one (round-off at a limit)."""
     nq = q.shape[0]
     for j in range(nq):
         lower[j] = max(-step, lower_q[j] - q[j])
         upper[j] = min(step, upper_q[j] - q[j])
     for i in range(g.shape[0]):
         low, high = lower_g[i] - g[i], upper_g[i] - g[i]
-        lower[nq + i] = max(gain * low, low) if lower_g[i] > -_INF else -_INF
-        upper[nq + i] = min(gain * high, high) if upper_g[i] < _INF else _INF
+        low = gain * low if low > _RECOVER else max(gain * low, low)
+        high = gain * high if high < -_RECOVER else min(gain * high, high)
+        lower[nq + i] = low if lower_g[i] > -_INF else -_INF
+        upper[nq + i] = high if upper_g[i] < _INF else _INF
 
 
 def _qp_daqp(H, f, A, lower, upper):
@@ -200,6 +207,10 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
         lower_q, upper_q = rows.lower_q, rows.upper_q
     else:
         lower_q, upper_q = np.full(nq, -_INF), np.full(nq, _INF)
+    # < 0: a start past a limit added to the robot (in collision), whose margin the steps
+    # raise first, each accepted as it raises it (its rows undo a share of the violation)
+    outside = min(worst(q), 0.0) if constrained and robot.added_limits else 0.0
+    recovery_steps = 0
     work, trial = task_work(aim.has_normal, nq), task_work(aim.has_normal, nq)
     pos_err, n_err = task(q, aim, arrays, work)
     cost = dot(work.e, work.e)
@@ -210,7 +221,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     g, G = rows(q) if constrained else (np.zeros(0), np.zeros((0, nq)))
     lower_g, upper_g = (rows.lower, rows.upper) if constrained else (np.zeros(0), np.zeros(0))
     H, f, lower, upper = np.empty((nq, nq)), np.empty(nq), np.empty(nq + m), np.empty(nq + m)
-    if pos_err <= tol and n_err <= normal_tol:
+    if pos_err <= tol and n_err <= normal_tol and outside == 0.0:
         status = Status.CONVERGED
     else:
         for _ in range(problem.max_iter):
@@ -223,19 +234,28 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 qp_failures += 1
             else:
                 q_try = q + dq  # pin.integrate of revolute joints
-                if constrained and worst(q_try) < 0.0:
+                w_try = worst(q_try) if constrained else 0.0
+                if w_try < 0.0:
                     # the rows' curvature carried the step past a limit: each module that
                     # breaks one moves back along its step to the limit
                     raw, q_try = q_try, np.empty(nq)
                     project_modules(raw, q, arrays, rounds, q_try)
                     projected += 1
-                    if robot.added_limits and worst(q_try) < 0.0:
-                        q_try = None  # past a limit the projection does not know: rejected
+                    if robot.added_limits:
+                        w_try = worst(q_try)
+                        if w_try < 0.0 and w_try <= outside:
+                            q_try = None  # past a limit the projection does not know,
+                            # and no nearer to leaving it: rejected
                 if q_try is not None:
                     pos_try, n_try = task(q_try, aim, arrays, trial)
                     cost_try = dot(trial.e, trial.e)
+                    if outside < 0.0:  # leaving an added limit: progress is accepted
+                        cost_try = -math.inf if w_try > outside else math.inf
             if cost_try < cost:
-                q, cost, pos_err, n_err = q_try, cost_try, pos_try, n_try
+                q, cost, pos_err, n_err = q_try, dot(trial.e, trial.e), pos_try, n_try
+                if outside < 0.0:
+                    outside = min(w_try, 0.0)
+                    recovery_steps += 1
                 work, trial = trial, work
                 if constrained:
                     g, G = rows(q)
@@ -245,7 +265,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 scale *= 10.0
                 rejected += 1
             history.append(pos_err)
-            if pos_err <= tol and n_err <= normal_tol:
+            if pos_err <= tol and n_err <= normal_tol and outside == 0.0:
                 status = Status.CONVERGED
                 break
             if rejected >= settings.stall_iterations:
@@ -256,5 +276,9 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
         iterations=len(history),
         history=np.array(history) + shift,
         status=status,
-        info={"qp_failures": qp_failures, "projected_steps": projected},
+        info={
+            "qp_failures": qp_failures,
+            "projected_steps": projected,
+            "recovery_steps": recovery_steps,
+        },
     )

@@ -1,0 +1,433 @@
+"""The robot's collision model and the clearance limit: how far the trunk's bodies are from
+the obstacles of a scene, by coal through Pinocchio.
+
+**The bodies** (:func:`bodies`), base to tip:
+
+* ``platform k`` (k = 0..n): a cylinder of the platform's printed radius (the larger of the
+  module's ``r_moving_m`` and the next module's ``r_base_m``; ``r_base_m`` of module 1 for
+  the base platform) and of thickness ``platform_thickness_m``, centred on the platform
+  centre P_k with its axis along the platform normal;
+* ``link k`` (k = 1..n): module k's central link, a capsule of radius ``link_radius_m``
+  from P_(k-1) to P_k;
+* ``module k leg i``: a capsule of radius ``leg_radius_m`` between the leg's attachment
+  points b_i and a_i (Eq. 4), in the robot's leg-frame model.
+
+The radii, the thickness and the safety distance are ours (:class:`CollisionModel`, the
+defaults of ``docs/obstacles.md``); the paper prints the platform radii only. Self-collision
+is not checked: the bodies of one module touch by construction, and the bend cone keeps
+distant modules apart (``docs/obstacles.md`` has what was measured).
+
+The links and platforms are rigid bodies of the Pinocchio chain (a ``pinocchio.
+GeometryModel`` on the robot's joints); a leg is not (it slides and turns between two
+bodies), so its capsule hangs on the world frame and is placed and sized for each
+configuration. The obstacles are fixed geometry of the same model, and
+``pinocchio.computeDistances`` gives every (body, obstacle) pair's signed distance:
+negative where they overlap (penetration).
+
+**The clearance** (:class:`Clearance`) is a :class:`~hretr_bench.limits.Limit` of kind
+``collision``: its margin is each pair's distance less the safety distance. A robot that
+holds it (``robot.with_limits(Clearance(scene))``; ``solve(..., scene=)`` does this) has
+every answer judged by it: one that reaches the target but collides is ``infeasible``, the
+violation naming the pair.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hretr_bench import geometry as geo
+from hretr_bench.limits import Limit, Row, State
+from hretr_bench.scene import Obstacle, Scene, as_scene
+from hretr_bench.validation import InputError, as_non_negative, as_positive
+
+# coal's GJK and EPA tolerance [m] for the pairs that are not closed-form (a box, a
+# cylinder): its default, 1e-6, leaves distances a micrometre out.
+GJK_TOLERANCE = 1e-10
+# Smoothing of the NLP rows' square roots [m^2]: sqrt(x + _EPS2), so that their gradients
+# stay finite where a distance is zero.
+_EPS2 = 1e-12
+
+
+@dataclass(frozen=True)
+class CollisionModel:
+    """The robot's shapes and the clearance it keeps (ours: the paper prints none of them
+    but the platform radii).
+
+    Attributes:
+        link_radius_m: Radius of each central link's capsule [m].
+        leg_radius_m: Radius of each leg's capsule [m].
+        platform_thickness_m: Thickness of each platform's cylinder [m].
+        safety_m: The clearance every body keeps from every obstacle [m]: the limit's
+            margin is the distance less this.
+    """
+
+    link_radius_m: float = 0.02
+    leg_radius_m: float = 0.008
+    platform_thickness_m: float = 0.01
+    safety_m: float = 0.005
+
+    def __post_init__(self) -> None:
+        for name in ("link_radius_m", "leg_radius_m", "platform_thickness_m"):
+            object.__setattr__(self, name, as_positive(name, getattr(self, name)))
+        object.__setattr__(self, "safety_m", as_non_negative("safety_m", self.safety_m))
+
+
+@dataclass(frozen=True)
+class Body:
+    """One of the robot's collision bodies.
+
+    Attributes:
+        name: ``platform k``, ``link k`` or ``module k leg i`` (1-based, as the paper).
+        kind: ``platform``, ``link`` or ``leg``.
+        module: The module it belongs to (1-based; None for the base platform).
+        leg: The leg (1-based) for a leg, else None.
+        radius: Its radius [m] (a platform's printed radius).
+    """
+
+    name: str
+    kind: str
+    module: int | None
+    leg: int | None
+    radius: float
+
+
+def body_of_index(b: int) -> tuple[str, int | None, int | None]:
+    """The name, module and leg (1-based) of body ``b`` of :func:`bodies`: platform 0, then
+    five a module (its link, three legs, its platform)."""
+    if b == 0:
+        return "platform 0", None, None
+    k, j = divmod(b - 1, 5)
+    k += 1
+    if j == 0:
+        return f"link {k}", k, None
+    if j == 4:
+        return f"platform {k}", k, None
+    return f"module {k} leg {j}", k, j
+
+
+def platform_radii(robot) -> np.ndarray:
+    """Each platform's radius [m], (n+1,): the base's ``r_base_m``, then the larger of a
+    module's ``r_moving_m`` and the next one's ``r_base_m``, the end's ``r_moving_m``."""
+    modules = robot.modules
+    radii = [modules[0].r_base_m]
+    for k, m in enumerate(modules):
+        above = modules[k + 1].r_base_m if k + 1 < len(modules) else 0.0
+        radii.append(max(m.r_moving_m, above))
+    return np.array(radii)
+
+
+def bodies(robot, model: CollisionModel = CollisionModel()) -> tuple[Body, ...]:
+    """The robot's collision bodies, base to tip: ``platform 0``, then for each module its
+    link, its three legs and its moving platform."""
+    radii = platform_radii(robot)
+    out = [Body("platform 0", "platform", None, None, float(radii[0]))]
+    for k in range(1, robot.n_modules + 1):
+        out.append(Body(f"link {k}", "link", k, None, model.link_radius_m))
+        out += [Body(f"module {k} leg {i}", "leg", k, i, model.leg_radius_m) for i in (1, 2, 3)]
+        out.append(Body(f"platform {k}", "platform", k, None, float(radii[k])))
+    return tuple(out)
+
+
+def obstacle_shape(obstacle: Obstacle):
+    """The obstacle as a coal shape and its placement (a ``pinocchio.SE3``)."""
+    kind, size = obstacle.kind, obstacle.size
+    if kind == "halfspace":
+        return coal.Halfspace(np.array(obstacle.normal), obstacle.offset), pin.SE3.Identity()
+    placement = pin.SE3(np.array(obstacle.rotation), np.array(obstacle.position))
+    if kind == "sphere":
+        return coal.Sphere(size[0]), placement
+    if kind == "capsule":
+        return coal.Capsule(size[0], size[1]), placement
+    if kind == "cylinder":
+        return coal.Cylinder(size[0], size[1]), placement
+    return coal.Box(*size), placement
+
+
+class CollisionWorld:
+    """A robot's bodies and a scene's obstacles in one ``pinocchio.GeometryModel``, with every
+    (body, obstacle) pair: what :class:`Clearance` measures with.
+
+    Attributes:
+        robot, scene, model: What it is built of.
+        bodies: The robot's :class:`Body` list (:func:`bodies`).
+        geometry: The ``pinocchio.GeometryModel``: the bodies first, then the obstacles.
+        data: Its ``pinocchio.GeometryData``.
+    """
+
+    def __init__(self, robot, scene: Scene, model: CollisionModel) -> None:
+        self.robot, self.scene, self.model = robot, scene, model
+        self.bodies = bodies(robot, model)
+        self.geometry = pin.GeometryModel()
+        self._legs: list[tuple[int, int, int]] = []  # (geometry id, module 0-based, leg 0-based)
+        for body in self.bodies:
+            self._add_body(body)
+        self._obstacles = []
+        for obstacle in scene:
+            shape, placement = obstacle_shape(obstacle)
+            thing = pin.GeometryObject(obstacle.name, 0, placement, shape)
+            self._obstacles.append(self.geometry.addGeometryObject(thing))
+        for b in range(len(self.bodies)):
+            for o in self._obstacles:
+                self.geometry.addCollisionPair(pin.CollisionPair(b, o))
+        self.data = pin.GeometryData(self.geometry)
+        for request in self.data.distanceRequests:  # GJK and EPA to 1e-10 m (1e-6 default)
+            request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
+            request.gjk_max_iterations = request.epa_max_iterations = 1000
+        self._pin_data = robot.model.createData()
+
+    def _add_body(self, body: Body) -> None:
+        robot, model = self.robot, self.model
+        if body.kind == "leg":
+            shape, joint, placement = coal.Capsule(model.leg_radius_m, 1.0), 0, pin.SE3.Identity()
+        elif body.kind == "link":
+            d = float(robot.link_lengths_m[body.module - 1])
+            shape = coal.Capsule(model.link_radius_m, d)
+            joint = 2 * (body.module - 1)  # fixed to the frame below it (the world for link 1)
+            placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.5 * d]))
+        else:
+            shape = coal.Cylinder(body.radius, model.platform_thickness_m)
+            joint = 0 if body.module is None else 2 * body.module  # module k's moving frame
+            placement = pin.SE3.Identity()
+        gid = self.geometry.addGeometryObject(
+            pin.GeometryObject(body.name, joint, placement, shape)
+        )
+        if body.kind == "leg":
+            self._legs.append((gid, body.module - 1, body.leg - 1))
+
+    def distances(self, state: State) -> np.ndarray:
+        """Every (body, obstacle) pair's signed distance [m] in each of ``state``'s
+        configurations, (N, bodies, obstacles)."""
+        n_b, n_o = len(self.bodies), len(self._obstacles)
+        out = np.empty((len(state), n_b, n_o))
+        if not n_o:
+            return out
+        b, a = state.leg_points
+        geometry, data, robot = self.geometry, self.data, self.robot
+        shapes = [geometry.geometryObjects[gid].geometry for gid, _, _ in self._legs]
+        for j, q in enumerate(state.Q):
+            pin.updateGeometryPlacements(robot.model, self._pin_data, geometry, data, q)
+            for shape, (gid, k, i) in zip(shapes, self._legs, strict=True):
+                axis = a[j, k, i] - b[j, k, i]
+                length = math.sqrt(geo.dot3(axis, axis))
+                shape.halfLength = 0.5 * length
+                frame = geo.normal_frames(axis / length)
+                data.oMg[gid] = pin.SE3(frame, 0.5 * (a[j, k, i] + b[j, k, i]))
+            pin.computeDistances(geometry, data)
+            results = data.distanceResults
+            out[j] = np.array([r.min_distance for r in results]).reshape(n_b, n_o)
+        return out
+
+    def closest_points(self, q, body: int, obstacle: int) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest points [m] of one pair in configuration q: on the body, on the
+        obstacle (after :meth:`distances` of q)."""
+        self.distances(State(self.robot, q))
+        result = self.data.distanceResults[body * len(self._obstacles) + obstacle]
+        return np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+
+class Clearance(Limit):
+    """Every body of the robot at least ``model.safety_m`` from every obstacle of ``scene``:
+    the limit ``collision``, its margins (bodies, obstacles) the pairs' signed distances by
+    coal less the safety distance [m].
+
+    Args:
+        scene: The obstacles (a :class:`~hretr_bench.scene.Scene`, a list of obstacles or a
+            path to a scene file), not empty.
+        model: The robot's shapes and the safety distance.
+    """
+
+    kind = "collision"
+    unit = "m"
+
+    def __init__(self, scene, model: CollisionModel | None = None) -> None:
+        scene = as_scene(scene)
+        if scene is None:
+            raise InputError("a clearance needs a scene with at least one obstacle")
+        if model is not None and not isinstance(model, CollisionModel):
+            raise InputError(f"model must be a CollisionModel, got {type(model).__name__}")
+        self.scene, self.model = scene, model or CollisionModel()
+        self._worlds: dict = {}
+
+    def __repr__(self) -> str:
+        return f"Clearance({len(self.scene)} obstacles, safety {self.model.safety_m} m)"
+
+    def world(self, robot) -> CollisionWorld:
+        """The robot's :class:`CollisionWorld` with this scene (built once per robot)."""
+        key = (robot.modules, robot.leg_frames)
+        if key not in self._worlds:
+            self._worlds[key] = CollisionWorld(robot, self.scene, self.model)
+        return self._worlds[key]
+
+    @cached_property
+    def _names(self) -> tuple[str, ...]:
+        return self.scene.names
+
+    def shape(self, robot) -> tuple[int, ...]:
+        return (len(bodies(robot, self.model)), len(self.scene))
+
+    def values(self, state: State) -> np.ndarray:
+        """Each pair's signed distance [m] (negative: penetration)."""
+        return self.world(state.robot).distances(state)
+
+    def margins(self, state: State) -> np.ndarray:
+        return self.values(state) - self.model.safety_m
+
+    def bounds(self, state: State) -> np.ndarray:
+        return np.full((len(state), *self.shape(state.robot)), self.model.safety_m)
+
+    def scales(self, robot) -> np.ndarray:
+        """A clearance is normalised by the link radius: a margin of one link radius is 1."""
+        return np.full(self.shape(robot), self.model.link_radius_m)
+
+    def place(self, index: tuple[int, ...]) -> tuple[int | None, int | None]:
+        body = body_of_index(index[0])
+        return body[1], body[2]
+
+    def detail(self, index: tuple[int, ...]) -> str | None:
+        return f"{body_of_index(index[0])[0]} and obstacle {self._names[index[1]]!r}"
+
+    def rows(self, chain, slack=None) -> list[Row]:
+        """The clearance for the NLPs: see :func:`clearance_rows`."""
+        if slack is not None:
+            raise InputError("the margin objective does not take a scene's clearance")
+        return clearance_rows(chain, self.scene, self.model)
+
+
+# ---------------------------------------------------------------- the NLPs' clearance rows
+# The NLPs' own distance model (``sqp``, ``ipopt``, and ``dls-qp`` linearising it): exact
+# distances where they are short to write (a segment or a platform against a sphere or a
+# half-space), else the obstacle's signed distance function at points spaced at most
+# ``SAMPLE_SPACING_M`` along a segment and around a platform's rim. The judge is coal's.
+SAMPLE_SPACING_M = 0.02
+RIM_POINTS = 12
+
+
+def _ca():
+    import casadi  # noqa: PLC0415  (the model imports no CasADi)
+
+    return casadi
+
+
+def _norm(ca, v):
+    return ca.sqrt(ca.dot(v, v) + _EPS2)
+
+
+def _point_segment(ca, p, a, b):
+    """Distance of point p from segment ab."""
+    ab = b - a
+    t = ca.fmin(ca.fmax(ca.dot(p - a, ab) / (ca.dot(ab, ab) + _EPS2), 0.0), 1.0)
+    return _norm(ca, p - (a + t * ab))
+
+
+def _point_sdf(ca, p, obstacle: Obstacle):
+    """The obstacle's signed distance function at point p (a capsule, box or cylinder)."""
+    c, R = ca.DM(obstacle.position), ca.DM(obstacle.rotation)
+    if obstacle.kind == "capsule":
+        axis = 0.5 * obstacle.size[1] * ca.DM(obstacle.rotation[:, 2])
+        return _point_segment(ca, p, c - axis, c + axis) - obstacle.size[0]
+    local = R.T @ (p - c)
+    if obstacle.kind == "box":
+        d = ca.fabs(local) - ca.DM(obstacle.size) / 2
+        outside = ca.sqrt(ca.sumsqr(ca.fmax(d, 0.0)) + _EPS2)
+        return outside + ca.fmin(ca.fmax(d[0], ca.fmax(d[1], d[2])), 0.0)
+    radial = ca.sqrt(local[0] ** 2 + local[1] ** 2 + _EPS2) - obstacle.size[0]
+    axial = ca.fabs(local[2]) - obstacle.size[1] / 2
+    outside = ca.sqrt(ca.fmax(radial, 0.0) ** 2 + ca.fmax(axial, 0.0) ** 2 + _EPS2)
+    return outside + ca.fmin(ca.fmax(radial, axial), 0.0)
+
+
+def _segment_rows(ca, a, b, radius: float, length: float, obstacle: Obstacle) -> list:
+    """Distances from a capsule (segment ab, radius) to the obstacle, as expressions."""
+    if obstacle.kind == "sphere":
+        c = ca.DM(obstacle.position)
+        return [_point_segment(ca, c, a, b) - obstacle.size[0] - radius]
+    if obstacle.kind == "halfspace":
+        n = ca.DM(obstacle.normal)
+        return [ca.dot(n, p) - obstacle.offset - radius for p in (a, b)]
+    count = max(2, math.ceil(length / SAMPLE_SPACING_M) + 1)
+    return [
+        _point_sdf(ca, a + (j / (count - 1)) * (b - a), obstacle) - radius for j in range(count)
+    ]
+
+
+def _platform_rows(ca, centre, frame, radius: float, half: float, obstacle: Obstacle) -> list:
+    """Distances from a platform (a cylinder: centre, frame whose z is its normal, radius,
+    half-thickness) to the obstacle, as expressions."""
+    normal = frame[:, 2]
+    if obstacle.kind == "sphere":
+        v = ca.DM(obstacle.position) - centre
+        h = ca.dot(v, normal)
+        w = ca.sqrt(ca.fmax(ca.dot(v, v) - h * h, 0.0) + _EPS2)
+        e, g = ca.fmax(w - radius, 0.0), ca.fmax(ca.fabs(h) - half, 0.0)
+        return [ca.sqrt(e * e + g * g + _EPS2) - obstacle.size[0]]
+    if obstacle.kind == "halfspace":
+        n = ca.DM(obstacle.normal)
+        c = ca.dot(n, normal)
+        spread = radius * ca.sqrt(ca.fmax(1.0 - c * c, 0.0) + _EPS2) + half * ca.fabs(c)
+        return [ca.dot(n, centre) - obstacle.offset - spread]
+    rows = [_point_sdf(ca, centre, obstacle) - half]
+    for j in range(RIM_POINTS):
+        angle = 2.0 * math.pi * j / RIM_POINTS
+        rim = centre + radius * (math.cos(angle) * frame[:, 0] + math.sin(angle) * frame[:, 1])
+        rows.append(_point_sdf(ca, rim, obstacle) - half)
+    return rows
+
+
+def clearance_rows(chain, scene: Scene, model: CollisionModel) -> list[Row]:
+    """The clearance as NLP rows, ``distance >= safety_m`` for every (body, obstacle) pair
+    (several rows a pair where its distance is sampled), placed at the body's module and
+    leg; in the chain's symbols (``hretr_bench.solvers._nlp.NlpChain``)."""
+    ca = _ca()
+    robot, safety, rows = chain.robot, model.safety_m, []
+    radii, half = platform_radii(robot), 0.5 * model.platform_thickness_m
+    centres = chain.centres
+
+    def add(exprs, module, leg):
+        rows.extend(Row(e, safety, math.inf, module, leg) for e in exprs)
+
+    for obstacle in scene:
+        add(_platform_rows(ca, centres[0], ca.DM.eye(3), radii[0], half, obstacle), None, None)
+    for k in range(robot.n_modules):
+        m, d = robot.modules[k], float(robot.link_lengths_m[k])
+        frames = chain.world_leg_frames(k)
+        for obstacle in scene:
+            link = _segment_rows(ca, centres[k], centres[k + 1], model.link_radius_m, d, obstacle)
+            add(link, k, None)
+            for i in range(3):
+                b, a = chain.leg_points(k, i)
+                leg = _segment_rows(ca, b, a, model.leg_radius_m, m.leg_max_m, obstacle)
+                add(leg, k, i)
+            add(
+                _platform_rows(ca, centres[k + 1], frames[1], radii[k + 1], half, obstacle), k, None
+            )
+    return rows
+
+
+def with_scene(robot, scene):
+    """``robot`` holding the clearance from ``scene`` (a :class:`Scene`, a list of
+    obstacles, a path to a scene file, or a :class:`Clearance` with its own model), made
+    once per scene object and kept on the robot; ``robot`` itself for no scene or an empty
+    one, so that an empty scene changes nothing."""
+    if scene is None:
+        return robot
+    if not isinstance(scene, Clearance):
+        scene = as_scene(scene)
+        if scene is None:
+            return robot
+
+    def build():
+        clearance = scene if isinstance(scene, Clearance) else Clearance(scene)
+        return robot.with_limits(clearance), scene  # the scene kept alive with its key
+
+    return robot.memo(("scene", id(scene)), build)[0]
+
+
+def clearance_of(robot) -> Clearance | None:
+    """The clearance a robot holds (:func:`with_scene`), or None."""
+    return next((lim for lim in robot.added_limits if isinstance(lim, Clearance)), None)
