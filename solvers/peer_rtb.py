@@ -74,7 +74,8 @@ def rtb_solve_problem(problem: Problem, **options) -> SolverOutput:
         mask = np.array([1, 1, 1, 1, 1, 0], dtype=float)
     rotation = R_w @ _peer.full_pose_rotation(robot, problem.q0, target.normal)
     # the chain's ETS behind a fixed turn of the world (ik_LM ignores a robot's base)
-    turned = rtb.ET.SE3(SE3.Rt(R_w, np.zeros(3)).A) * model.ets(end=_peer.END_FRAME)
+    ets = robot.memo(("rtb", "ets"), lambda: model.ets(end=_peer.END_FRAME))
+    turned = rtb.ET.SE3(SE3.Rt(R_w, np.zeros(3)).A) * ets
     lower, upper = robot.joint_limits()
     solution = turned.ik_LM(
         SE3.Rt(rotation, R_w @ p, check=False),
