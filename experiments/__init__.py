@@ -122,6 +122,12 @@ EXPERIMENTS: dict[str, Experiment] = {
             quick={"n_targets": 2, "starts": 4, "solver_names": ("fabrik", "dls")},
         ),
         Experiment(
+            "obstacles",
+            "every solver among obstacles built around a collision-free witness",
+            full={"n_targets": 12, "n_paths": 1, "slow": 4},
+            quick={"n_targets": 1, "n_paths": 1, "path_points": 6, "slow": 1},
+        ),
+        Experiment(
             "ipopt_options",
             "IPOPT's options measured on the random, near and trajectory sets",
             full={},

@@ -133,6 +133,16 @@ COLUMNS = {
     "n_distinct_8": "targets with at least 8 distinct converged answers",
     "margin_percentile": "share of the distinct answers whose margin is at most this one's",
     "median_margin_percentile": "the median of margin_percentile",
+    "seed": "the seed a run's targets and scenes were drawn from",
+    "family": "a scene family of the obstacles experiment: clutter, window, duct, path",
+    "scene_given": "the solver was given the scene (False: solved without it, judged with it)",
+    "clearance_m": "the smallest distance between the robot's bodies and the obstacles, by "
+    "coal [m]; < 0 overlapping",
+    "n_obstacles": "obstacles in the scene",
+    "collision_free_rate": "fraction of answers every body of which keeps the safety distance",
+    "min_clearance_m": "smallest clearance_m [m]",
+    "min_converged_clearance_m": "smallest clearance_m of the converged answers [m]",
+    "n_false_success": "answers judged converged whose clearance is negative (must be 0)",
     "polish_iterations": 'the margin polish\'s tries (polish="margin"), apart from the '
     "solver's iterations",
 }

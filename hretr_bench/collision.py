@@ -180,6 +180,7 @@ class CollisionWorld:
             request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
             request.gjk_max_iterations = request.epa_max_iterations = 1000
         self._pin_data = robot.model.createData()
+        self._last = None  # (q, its distances): the configuration data now holds
 
     def _add_body(self, body: Body) -> None:
         robot, model = self.robot, self.model
@@ -204,6 +205,8 @@ class CollisionWorld:
         """Every (body, obstacle) pair's signed distance [m] in each of ``state``'s
         configurations, (N, bodies, obstacles)."""
         n_b, n_o = len(self.bodies), len(self._obstacles)
+        if len(state) == 1 and self._last is not None and np.array_equal(state.Q, self._last[0]):
+            return self._last[1].copy()  # the configuration just measured (data holds it)
         out = np.empty((len(state), n_b, n_o))
         if not n_o:
             return out
@@ -221,7 +224,60 @@ class CollisionWorld:
             pin.computeDistances(geometry, data)
             results = data.distanceResults
             out[j] = np.array([r.min_distance for r in results]).reshape(n_b, n_o)
+        self._last = (state.Q[-1:].copy(), out[-1:].copy())
         return out
+
+    def linearised(self, q, activation_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """The clearance of q linearised, pair by pair, for a QP step: the signed distance
+        d (m,) of every pair nearer than ``activation_m`` and its gradient G (m, nq), so
+        that d + G dq is the distance after a step dq to first order.
+
+        G = -n^T J_p, with n coal's normal of the pair (from the body to the obstacle) and
+        J_p the Jacobian of the body's nearest point: the rigid motion of the joint the
+        body hangs on (a link, a platform), or for a leg the blend (1 - t) J_b + t J_a of
+        its attachment points' (t where the point sits along the leg). Under the
+        ``"paper"`` leg frames the attachment points also turn with their frames' spin,
+        which this leaves out: the QP's row is a first-order model, and the step is kept
+        only if coal's distances (the judge's) allow it.
+        """
+        D = self.distances(State(self.robot, q))[0]
+        n_o = len(self._obstacles)
+        near = np.argwhere(D < activation_m)
+        if not len(near):
+            return np.zeros(0), np.zeros((0, self.robot.nq))
+        model, data = self.robot.model, self._pin_data
+        pin.computeJointJacobians(model, data, q)
+        results = self.data.distanceResults
+        b_pts, a_pts = State(self.robot, q).leg_points
+        G = np.empty((len(near), self.robot.nq))
+        for row, (b, o) in enumerate(near):
+            result = results[int(b) * n_o + int(o)]
+            point, normal = np.array(result.getNearestPoint1()), np.array(result.normal)
+            body = self.bodies[int(b)]
+            if body.kind == "leg":
+                k, i = body.module - 1, body.leg - 1
+                base, top = b_pts[0, k, i], a_pts[0, k, i]
+                axis = top - base
+                t = float(np.clip(np.dot(point - base, axis) / np.dot(axis, axis), 0.0, 1.0))
+                J = (1 - t) * self._point_jacobian(2 * k, base) + t * self._point_jacobian(
+                    2 * k + 2, top
+                )
+            else:
+                joint = 2 * (body.module - 1) if body.kind == "link" else 2 * (body.module or 0)
+                J = self._point_jacobian(joint, point)
+            G[row] = -normal @ J
+        return D[near[:, 0], near[:, 1]], G
+
+    def _point_jacobian(self, joint: int, point) -> np.ndarray:
+        """The world velocity Jacobian (3, nq) of a point fixed to ``joint`` (0: the world),
+        after ``pinocchio.computeJointJacobians``."""
+        if joint == 0:
+            return np.zeros((3, self.robot.nq))
+        model, data = self.robot.model, self._pin_data
+        J = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+        r = np.asarray(point) - data.oMi[joint].translation
+        skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+        return J[:3] - skew @ J[3:]
 
     def closest_points(self, q, body: int, obstacle: int) -> tuple[np.ndarray, np.ndarray]:
         """The nearest points [m] of one pair in configuration q: on the body, on the
@@ -306,6 +362,24 @@ class Clearance(Limit):
 # ``SAMPLE_SPACING_M`` along a segment and around a platform's rim. The judge is coal's.
 SAMPLE_SPACING_M = 0.02
 RIM_POINTS = 12
+MAX_NLP_ROWS = 2500  # more, and building the NLP takes minutes and gigabytes
+
+
+def nlp_row_count(robot, scene: Scene) -> int:
+    """How many rows :func:`clearance_rows` writes for ``scene``."""
+    n, total = robot.n_modules, 0
+    for obstacle in scene:
+        if obstacle.kind == "sphere":
+            total += 1 + 5 * n
+        elif obstacle.kind == "halfspace":
+            total += 1 + 9 * n
+        else:
+            for m in robot.modules:
+                link = max(2, math.ceil(m.link_length_m / SAMPLE_SPACING_M) + 1)
+                leg = max(2, math.ceil(m.leg_max_m / SAMPLE_SPACING_M) + 1)
+                total += link + 3 * leg + RIM_POINTS + 1
+            total += RIM_POINTS + 1
+    return total
 
 
 def _ca():
@@ -385,6 +459,13 @@ def clearance_rows(chain, scene: Scene, model: CollisionModel) -> list[Row]:
     leg; in the chain's symbols (``hretr_bench.solvers._nlp.NlpChain``)."""
     ca = _ca()
     robot, safety, rows = chain.robot, model.safety_m, []
+    count = nlp_row_count(robot, scene)
+    if count > MAX_NLP_ROWS:
+        raise InputError(
+            f"the scene's clearance would be {count} NLP rows (more than {MAX_NLP_ROWS}: "
+            "its boxes, cylinders and capsules are sampled); the NLP solvers (sqp, ipopt) "
+            "do not take it; dls-qp, whose clearance rows come from coal, does"
+        )
     radii, half = platform_radii(robot), 0.5 * model.platform_thickness_m
     centres = chain.centres
 
@@ -423,9 +504,26 @@ def with_scene(robot, scene):
 
     def build():
         clearance = scene if isinstance(scene, Clearance) else Clearance(scene)
-        return robot.with_limits(clearance), scene  # the scene kept alive with its key
+        judged = robot.with_limits(clearance)
+        judged.memo(("scene", "free"), lambda: robot)  # what split_clearance returns
+        return judged, scene  # the scene kept alive with its key
 
     return robot.memo(("scene", id(scene)), build)[0]
+
+
+def split_clearance(robot):
+    """(the robot without its scene's clearance, the clearance), or (robot, None) without
+    one: the robot whose NLP rows a solver builds once for every scene (``dls-qp``, whose
+    clearance rows come from coal)."""
+    clearance = clearance_of(robot)
+    if clearance is None:
+        return robot, None
+
+    def build():
+        others = tuple(lim for lim in robot.added_limits if lim is not clearance)
+        return type(robot)(robot.modules, leg_frames=robot.leg_frames, limits=others)
+
+    return robot.memo(("scene", "free"), build), clearance
 
 
 def clearance_of(robot) -> Clearance | None:

@@ -422,6 +422,16 @@ def task_work(has_normal, nq):
     return TaskWork(np.empty(m), np.empty((m, nq)), np.zeros((2, 3)))
 
 
+@njit(cache=True, inline="always")
+def joint_axis(Bs, Fs, j):
+    """Joint j's axis in the world: module k = j // 2's y axis of B_k (its Ry), then the x
+    axis of F_k (its Rx)."""
+    k = j // 2
+    if j % 2 == 0:
+        return Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
+    return Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+
+
 @njit(cache=True)
 def task(q, aim, arrays, work):
     """The task's error and Jacobian at q into ``work`` (:data:`TaskWork`): the tip's error
@@ -442,10 +452,7 @@ def task(q, aim, arrays, work):
         e[i] = p_t[i] - tip[i]
     for j in range(nq):
         k = j // 2
-        if j % 2 == 0:
-            a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
-        else:
-            a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+        a0, a1, a2 = joint_axis(Bs, Fs, j)
         r0 = tip[0] - P[k + 1, 0]
         r1 = tip[1] - P[k + 1, 1]
         r2 = tip[2] - P[k + 1, 2]
@@ -476,11 +483,7 @@ def task(q, aim, arrays, work):
     for i in range(2):
         e[3 + i] = w * (T[i, 0] * r0 + T[i, 1] * r1 + T[i, 2] * r2)
         for j in range(nq):
-            k = j // 2
-            if j % 2 == 0:
-                a0, a1, a2 = Bs[k, 0, 1], Bs[k, 1, 1], Bs[k, 2, 1]
-            else:
-                a0, a1, a2 = Fs[k, 0, 0], Fs[k, 1, 0], Fs[k, 2, 0]
+            a0, a1, a2 = joint_axis(Bs, Fs, j)
             J[3 + i, j] = w * (T[i, 0] * a0 + T[i, 1] * a1 + T[i, 2] * a2)
     return pos_err, angle
 

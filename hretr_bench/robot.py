@@ -182,7 +182,11 @@ class Robot:
         """The same robot holding these limits too, after its own
         (:class:`hretr_bench.limits.Limit` objects): a new robot, whose answers the judge,
         :meth:`check`, ``dls-qp``, ``sqp`` and ``ipopt`` hold to every one of them."""
-        return Robot(self.modules, leg_frames=self.leg_frames, limits=self.added_limits + limits)
+        robot = Robot(self.modules, leg_frames=self.leg_frames, limits=self.added_limits + limits)
+        for name in _GEOMETRY:  # what depends on the modules and leg frames alone, if made
+            if name in self.__dict__:
+                robot.__dict__[name] = self.__dict__[name]
+        return robot
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -650,6 +654,11 @@ class Robot:
         path = Path(path)
         path.write_text(urdf_string(self.modules))
         return path
+
+
+# The cached properties that depend on the modules and the leg-frame model alone: a robot
+# with more limits (with_limits, a scene's) shares them (the safe bends' scan takes 50 ms).
+_GEOMETRY = ("safe_bends_rad", "params", "arrays")
 
 
 def _refuse_unknown(where: str, unknown: dict, factory) -> None:

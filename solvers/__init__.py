@@ -184,7 +184,8 @@ _BUILTIN = {
         variants={"reference": {"backend": "reference"}},
     ),
     "fabrik-plus": _ours_spec(
-        ".fabrik_plus", "fabrik_plus_solve_problem", ("numba",), "numba", takes=("polish",)
+        ".fabrik_plus", "fabrik_plus_solve_problem", ("numba",), "numba",
+        takes=("polish", "scene"),
     ),
     "dls": _ours_spec(".dls", "dls_solve_problem", ("numba",), "numba"),
     "dls-qp": _ours_spec(

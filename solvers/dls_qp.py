@@ -45,13 +45,14 @@ from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._shared import PROJECTION_ROUNDS
 from hretr_bench.solvers.dls import check_damped_step
-from hretr_bench.validation import as_choice, as_in_range
+from hretr_bench.validation import InputError, as_choice, as_in_range, as_non_negative
 
 QP_SOLVERS = ("daqp", "casadi-daqp")  # DlsQpSettings.qp_solver
 _INF = 1e30  # DAQP's infinity
 # A row violated by more than this [m or rad] is one the iterate has not yet left (a start
 # in collision), not round-off at a limit: the QP undoes a share of it each step.
 _RECOVER = 1e-9
+_RECOVER_STEP = 1e-3  # ... and undoes at least this much of it [m], or all that is left
 
 
 def check_available() -> None:
@@ -82,7 +83,11 @@ class DlsQpSettings:
         projection_rounds: Refinements of the projection of a step the rows' curvature
             carried past a limit (as plain DLS's).
         qp_solver: ``"daqp"``: DAQP through its own package; ``"casadi-daqp"``: the same
-            solver through CasADi's ``conic`` interface (slower; for comparison).
+            solver through CasADi's ``conic`` interface (slower; for comparison; not with
+            a scene, whose rows change in number from step to step).
+        activation_m: With a scene, the (body, obstacle) pairs nearer than the safety
+            distance plus this [m] get a clearance row in a step's QP (coal's distance
+            and its gradient, :meth:`hretr_bench.collision.CollisionWorld.linearised`).
     """
 
     damping: float = 1.0
@@ -93,9 +98,11 @@ class DlsQpSettings:
     stall_iterations: int = 30
     projection_rounds: int = PROJECTION_ROUNDS
     qp_solver: str = "daqp"
+    activation_m: float = 0.05
 
     def __post_init__(self) -> None:
         check_damped_step(self)
+        object.__setattr__(self, "activation_m", as_non_negative("activation_m", self.activation_m))
         object.__setattr__(self, "limit_gain", as_in_range("limit_gain", self.limit_gain, 0, 1))
         as_choice("qp_solver", self.qp_solver, QP_SOLVERS)
 
@@ -128,21 +135,47 @@ class _Rows:
         return g, G
 
 
+class _SceneRows:
+    """The mechanism's rows (and any other limit's) of :class:`_Rows`, then a scene's
+    clearance rows from coal for the pairs within the activation distance
+    (``distance >= safety``), their number changing with q: ``lower`` and ``upper`` are
+    those of the last call."""
+
+    def __init__(self, rows: _Rows, world, safety_m: float, settings) -> None:
+        self.rows, self.world, self.safety = rows, world, safety_m
+        self.activation = safety_m + settings.activation_m
+        self.lower_q, self.upper_q = rows.lower_q, rows.upper_q
+        self.lower, self.upper = rows.lower, rows.upper
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, G = self.rows(q)
+        d, G_c = self.world.linearised(q, self.activation)
+        m = d.size
+        self.lower = np.concatenate([self.rows.lower, np.full(m, self.safety)])
+        self.upper = np.concatenate([self.rows.upper, np.full(m, _INF)])
+        return np.concatenate([g, d]), np.ascontiguousarray(np.vstack([G, G_c]))
+
+
 @njit(cache=True)
 def _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper):
     """The QP's bounds, DAQP's way (the nq simple bounds on dq, then the rows'), into
     ``lower`` and ``upper``: each joint within its bounds and ``step``, each row's change
     closing at most ``gain`` of its margin (the velocity damper of mink and placo), and
     undoing ``gain`` of a violation larger than ``_RECOVER`` (a start in collision: the
-    step moves out by that share), all of a smaller one (round-off at a limit)."""
+    step moves out by that share, and at least ``_RECOVER_STEP`` of it, so that it ends
+    outside rather than tending to the limit), all of a smaller one (round-off)."""
     nq = q.shape[0]
     for j in range(nq):
         lower[j] = max(-step, lower_q[j] - q[j])
         upper[j] = min(step, upper_q[j] - q[j])
     for i in range(g.shape[0]):
         low, high = lower_g[i] - g[i], upper_g[i] - g[i]
-        low = gain * low if low > _RECOVER else max(gain * low, low)
-        high = gain * high if high < -_RECOVER else min(gain * high, high)
+        low = max(gain * low, min(low, _RECOVER_STEP)) if low > _RECOVER else max(gain * low, low)
+        high = (
+            min(gain * high, max(high, -_RECOVER_STEP))
+            if high < -_RECOVER
+            else min(gain * high, high)
+        )
         lower[nq + i] = low if lower_g[i] > -_INF else -_INF
         upper[nq + i] = high if upper_g[i] < _INF else _INF
 
@@ -181,6 +214,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     the tip error after each, and in ``info`` the QPs that failed (``qp_failures``, each a
     rejected step).
     """
+    from hretr_bench.collision import split_clearance  # noqa: PLC0415
     from hretr_bench.core import aim_of, task, task_work  # noqa: PLC0415 - numba
     from hretr_bench.margins import evaluator  # noqa: PLC0415
     from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
@@ -189,7 +223,13 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     settings = DlsQpSettings.from_options(**options)
     robot, constrained = problem.robot, problem.constraints
     worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
-    rows = robot.memo(("dls-qp", "rows"), lambda: _Rows(robot)) if constrained else None
+    # the NLP's rows of every limit but a scene's clearance, whose rows come from coal
+    free, clearance = split_clearance(robot)
+    rows = free.memo(("dls-qp", "rows"), lambda: _Rows(free)) if constrained else None
+    if constrained and clearance is not None:
+        if settings.qp_solver != "daqp":
+            raise InputError("dls-qp: a scene needs qp_solver='daqp'")
+        rows = _SceneRows(rows, clearance.world(robot), clearance.model.safety_m, settings)
     if settings.qp_solver == "daqp":
         qp = _qp_daqp
     else:
@@ -217,10 +257,10 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     history: list[float] = []
     status = Status.MAX_ITERATIONS
     scale, rejected, qp_failures, projected = 1.0, 0, 0, 0
-    m = rows.m if constrained else 0
     g, G = rows(q) if constrained else (np.zeros(0), np.zeros((0, nq)))
     lower_g, upper_g = (rows.lower, rows.upper) if constrained else (np.zeros(0), np.zeros(0))
-    H, f, lower, upper = np.empty((nq, nq)), np.empty(nq), np.empty(nq + m), np.empty(nq + m)
+    H, f = np.empty((nq, nq)), np.empty(nq)
+    lower, upper = np.empty(nq + g.size), np.empty(nq + g.size)
     if pos_err <= tol and n_err <= normal_tol and outside == 0.0:
         status = Status.CONVERGED
     else:
@@ -259,6 +299,9 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 work, trial = trial, work
                 if constrained:
                     g, G = rows(q)
+                    if g.size + nq != lower.size:  # a scene's rows come and go
+                        lower, upper = np.empty(nq + g.size), np.empty(nq + g.size)
+                        lower_g, upper_g = rows.lower, rows.upper
                 scale = max(scale / 10.0, 1.0)
                 rejected = 0
             else:

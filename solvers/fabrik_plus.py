@@ -15,6 +15,11 @@ This solver composes the stages that fix the first (measured in ``results/``):
    (:mod:`~hretr_bench.solvers.dls`) from FABRIK's answer, which converges quadratically
    where FABRIK crawls and whose projection keeps every limit.
 
+With a scene (``solve(..., scene=)``), FABRIK's answer is kept only where it is clear of
+the obstacles too; otherwise the finish is the QP-step DLS (:mod:`~hretr_bench.solvers.
+dls_qp`) from it, whose rows keep the clearance and which leaves a colliding start: plain
+DLS's projection knows only the mechanism's limits.
+
 The second is the framework's restart policy, the same for every solver
 (``solve(..., restarts=N)``, :mod:`hretr_bench.restarts`): each restart runs both stages
 from its start. Every stage works in joint angles on the shared model and keeps every
@@ -29,10 +34,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from hretr_bench.collision import clearance_of
+from hretr_bench.limits import State, worst_margins
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 from hretr_bench.solvers._shared import POLISH_MAX_ITER, POLISH_STEP_RAD, check_polish_settings
 from hretr_bench.solvers.dls import dls_solve_problem
+from hretr_bench.solvers.dls_qp import dls_qp_solve_problem
 from hretr_bench.solvers.fabrik import fabrik_solve_problem, polished
 
 
@@ -92,14 +100,29 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
             problem, SolverOutput(out.q, len(hist), hist, status, {"stages": stages}), settings
         )
 
+    scene = clearance_of(problem.robot) is not None
+
+    def found(q) -> bool:  # at the target, and (with a scene) clear of it
+        return reaches(problem, q) and (not scene or _clear(problem.robot, q))
+
     first = run("fabrik", fabrik_solve_problem, problem.q0)
-    if first.status is Status.CONVERGED or reaches(problem, first.q):
+    if (first.status is Status.CONVERGED or reaches(problem, first.q)) and (
+        not scene or _clear(problem.robot, first.q)
+    ):
         return done(first, Status.CONVERGED)
-    finish = run("dls", dls_solve_problem, first.q)
-    if reaches(problem, finish.q):
+    if scene:  # the finish that keeps the clearance: the QP step's rows hold it
+        finish = run("dls-qp", dls_qp_solve_problem, first.q)
+    else:
+        finish = run("dls", dls_solve_problem, first.q)
+    if found(finish.q):
         return done(finish, Status.CONVERGED)
     best = finish if _score(problem, finish.q) < _score(problem, first.q) else first
     return done(best, Status.STALLED if best.status is Status.CONVERGED else best.status)
+
+
+def _clear(robot, q: np.ndarray) -> bool:
+    """Whether q keeps every limit added to the robot (a scene's clearance)."""
+    return worst_margins(State(robot, q), robot.added_limits)[0] >= 0.0
 
 
 def _read_only(q: np.ndarray) -> np.ndarray:

@@ -430,6 +430,22 @@ class _Qp:
         return None
 
 
+def _retreat(reached, radius, history, pos, status, settings, name, record_at_target):
+    """After a failed QP or line search: at the target, stop there (``<name>_at_target``;
+    its error recorded if ``record_at_target``); else a quarter of the box, and stop
+    (``<name>``, stalled) once it is below the step tolerance. Returns (the stop, or "" to
+    go on; the radius; the status)."""
+    if reached:
+        if record_at_target:
+            history.append(pos)
+        return f"{name}_at_target", radius, status
+    radius /= 4.0
+    history.append(pos)
+    if radius < settings.step_tol_rad:
+        return name, radius, Status.STALLED
+    return "", radius, status
+
+
 class _Run:
     """One run of the SQP of the module docstring: the problem's model and the pieces of
     its iteration (the QP step, the line search), called by :meth:`run`."""
@@ -573,15 +589,12 @@ class _Run:
                     qp.lower, qp.upper, nv)  # fmt: skip
             found = qp.solve(grad, J, g, radius, rho)
             reached = pos <= tol and ang <= normal_tol
-            if found is None:  # never a step: a smaller box, and again
-                qp_failures += 1
-                if reached:  # at the target, where the rows' gradients are dependent
-                    stop = "qp_failed_at_target"
-                    break
-                radius /= 4.0
-                history.append(pos)
-                if radius < settings.step_tol_rad:
-                    status, stop = Status.STALLED, "qp_failed"
+            if found is None:  # never a step: a smaller box, and again (at the target,
+                qp_failures += 1  # where the rows' gradients are dependent, stop there)
+                ended, radius, status = _retreat(reached, radius, history, pos, status,
+                                                 settings, "qp_failed", False)  # fmt: skip
+                stop = ended or stop
+                if ended:
                     break
                 continue
             d, qp_lam, slack, was_elastic = found
@@ -600,17 +613,13 @@ class _Run:
             predicted = max(_predicted(grad, d, qp.H, g, J, n_eq, rho), 0.0)
             phi = _merit(q, self.q0, g, n_eq, rho) if self.motion else _merit_of(f_q, g, n_eq, rho)
             accepted = self.line_search(q, d, g, J, phi, predicted, rho)
-            if accepted is None:
-                searches_failed += 1
+            if accepted is None:  # (at the target: no step lowers the merit, least motion
+                searches_failed += 1  # as found)
                 progress.since_best += 1
-                if reached:  # at the target: no step lowers the merit, least motion as found
-                    stop = "line_search_at_target"
-                    history.append(pos)
-                    break
-                radius /= 4.0
-                history.append(pos)
-                if radius < settings.step_tol_rad:
-                    status, stop = Status.STALLED, "line_search"
+                ended, radius, status = _retreat(reached, radius, history, pos, status,
+                                                 settings, "line_search", True)  # fmt: skip
+                stop = ended or stop
+                if ended:
                     break
                 continue
             q, g, alpha = accepted

@@ -79,60 +79,31 @@ def test_a_scene_reads_back_what_it_wrote(tmp_path):
     np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=1e-15)
 
 
+def _entry(kind, **fields):
+    return {"kind": kind, "name": "b", **fields}
+
+
+_BALL = {"radius": 0.1, "position": [0, 0, 0]}
+_CUBE = {"size": [1, 1, 1], "position": [0, 0, 0]}
+
+
 @pytest.mark.parametrize(
     ("entry", "message"),
     [
-        ({"kind": "sphere", "name": "b", "radius": 0.0, "position": [0, 0, 0]}, "'b'.*> 0"),
-        ({"kind": "sphere", "name": "b", "radius": -1, "position": [0, 0, 0]}, "'b'.*> 0"),
-        (
-            {"kind": "sphere", "name": "b", "radius": float("nan"), "position": [0, 0, 0]},
-            "'b'.*NaN",
-        ),
-        (
-            {"kind": "sphere", "name": "b", "radius": 0.1, "position": [0, float("nan"), 0]},
-            "'b'.*NaN",
-        ),
-        ({"kind": "sphere", "name": "b", "radius": 0.1, "position": [0, 0]}, "'b'.*shape"),
-        ({"kind": "sphere", "name": "b", "radius": 0.1}, "'b'.*position"),
-        ({"kind": "cone", "name": "b"}, "'b'.*unknown kind 'cone'"),
-        ({"kind": "box", "name": "b", "size": [1, 1], "position": [0, 0, 0]}, "'b'.*shape"),
-        (
-            {
-                "kind": "box",
-                "name": "b",
-                "size": [1, 1, 1],
-                "position": [0, 0, 0],
-                "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]],
-            },
-            "'b'.*proper rotation",
-        ),  # fmt: skip
-        (
-            {
-                "kind": "box",
-                "name": "b",
-                "size": [1, 1, 1],
-                "position": [0, 0, 0],
-                "rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]],
-            },
-            "'b'.*proper rotation",
-        ),  # fmt: skip
-        (
-            {
-                "kind": "box",
-                "name": "b",
-                "size": [1, 1, 1],
-                "position": [0, 0, 0],
-                "rpy": [0, 0, 0],
-                "rotation": np.eye(3).tolist(),
-            },
-            "'b'.*not both",
-        ),  # fmt: skip
-        (
-            {"kind": "sphere", "name": "b", "radius": 0.1, "position": [0, 0, 0], "colour": 1},
-            "'b'.*unknown field.*colour",
-        ),  # fmt: skip
-        ({"kind": "halfspace", "name": "b", "normal": [0, 0, 0], "offset": 0}, "'b'.*non-zero"),
-        ({"kind": "halfspace", "name": "b", "normal": [0, 0, 1]}, "'b'.*offset"),
+        (_entry("sphere", radius=0.0, position=[0, 0, 0]), "'b'.*> 0"),
+        (_entry("sphere", radius=-1, position=[0, 0, 0]), "'b'.*> 0"),
+        (_entry("sphere", radius=np.nan, position=[0, 0, 0]), "'b'.*NaN"),
+        (_entry("sphere", radius=0.1, position=[0, np.nan, 0]), "'b'.*NaN"),
+        (_entry("sphere", radius=0.1, position=[0, 0]), "'b'.*shape"),
+        (_entry("sphere", radius=0.1), "'b'.*position"),
+        (_entry("cone"), "'b'.*unknown kind 'cone'"),
+        (_entry("box", size=[1, 1], position=[0, 0, 0]), "'b'.*shape"),
+        (_entry("box", **_CUBE, rotation=np.diag([1, 1, -1]).tolist()), "'b'.*proper rotation"),
+        (_entry("box", **_CUBE, rotation=np.diag([2, 1, 1]).tolist()), "'b'.*proper rotation"),
+        (_entry("box", **_CUBE, rpy=[0, 0, 0], rotation=np.eye(3).tolist()), "'b'.*not both"),
+        (_entry("sphere", **_BALL, colour=1), "'b'.*unknown field.*colour"),
+        (_entry("halfspace", normal=[0, 0, 0], offset=0), "'b'.*non-zero"),
+        (_entry("halfspace", normal=[0, 0, 1]), "'b'.*offset"),
     ],
 )
 def test_a_bad_obstacle_is_refused_by_name(entry, message):
@@ -344,3 +315,54 @@ def test_the_command_line_takes_a_scene(tmp_path, capsys):
     assert "'shelf'" in capsys.readouterr().err
     assert main(["solve", "--target", *target, "--withhold-scene"]) == 2
     assert "--withhold-scene needs --scene" in capsys.readouterr().err
+
+
+def test_dls_qp_rows_are_the_gradient_of_coal_distances(robot):
+    q = random_configurations(robot, 1, 4)[0]
+    P = robot.points_geometric(q)
+    clearance = Clearance(
+        [
+            Obstacle.sphere(0.05, P[3] + [0.1, 0.05, 0.0]),
+            Obstacle.box([0.1] * 3, P[5] + [0.12, -0.1, 0.05]),
+        ]
+    )
+    d, G = clearance.world(robot).linearised(q, 0.5)
+    D0 = clearance.values(State(robot, q))[0]
+    near = np.argwhere(D0 < 0.5)
+    np.testing.assert_array_equal(d, D0[near[:, 0], near[:, 1]])
+    assert len(d) > 20
+    dq = np.random.default_rng(0).normal(size=robot.nq) * 1e-6
+    moved = clearance.values(State(robot, q + dq))[0][near[:, 0], near[:, 1]] - d
+    # first order, to the finite difference's own accuracy (coal's GJK to 1e-10 m)
+    np.testing.assert_allclose(G @ dq, moved, atol=2e-3 * np.abs(moved).max())
+
+
+def test_fabrik_plus_keeps_the_scene_and_its_free_space_bits(robot):
+    q_w, scene = _witness_scene(robot)
+    target = Target(robot.end_position(q_w))
+    fabrik = solve(robot, target, solver="fabrik", scene=scene, tol=1e-4)
+    plus = solve(robot, target, solver="fabrik-plus", scene=scene, tol=1e-4)
+    assert not fabrik.converged and plus.converged
+    assert [s["stage"] for s in plus.info["stages"]] == ["fabrik", "dls-qp"]
+    assert robot.check(plus.q, scene).closest[1] >= MODEL.safety_m - 1e-12
+
+
+def test_what_a_solver_cannot_take_is_refused(robot):
+    q_w, scene = _witness_scene(robot)
+    target = Target(robot.end_position(q_w))
+    with pytest.raises(InputError, match="qp_solver='daqp'"):
+        solve(robot, target, solver="dls-qp", scene=scene, qp_solver="casadi-daqp")
+    plates = Scene(tuple(Obstacle.box([0.3, 0.3, 0.02], [0, 0, 0.1 * (i + 1)]) for i in range(8)))
+    with pytest.raises(InputError, match="NLP rows"):
+        solve(robot, target, solver="ipopt", scene=plates)
+    taken = solve(robot, target, solver="dls-qp", scene=plates)  # its rows are coal's
+    assert taken.constraints.closest is not None and "obstacle 'box" in taken.constraints.closest[0]
+
+
+def test_a_robot_with_more_limits_shares_its_geometry(robot):
+    arrays = robot.arrays
+    scene = Scene((Obstacle.sphere(0.05, [0.3, 0, 0.5]),))
+    judged = with_scene(robot, scene)
+    assert judged.arrays is arrays and judged.limits[-1].kind == "collision"
+    assert with_scene(robot, scene) is judged  # made once per scene object
+    assert with_scene(robot, Scene(scene.obstacles)) is not judged

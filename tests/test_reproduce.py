@@ -42,6 +42,9 @@ def fresh(tmp_path_factory):
         "convergence_eps.csv",
         "compare.csv",
         "compare_summary.csv",
+        "obstacles.csv",
+        "obstacles_path.csv",
+        "obstacles_summary.csv",
     ],
 )
 def test_quick_results_match_the_committed_ones(fresh, name):
