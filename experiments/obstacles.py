@@ -9,9 +9,9 @@ free: the trunk's redundancy is what reaches around). Scene families:
   witness (a link or a platform of modules 2-6);
 * ``window``: a 2 cm plate across the witness's fourth central link, halfway up it, with a
   square window just wide enough for the witness at 3 cm clearance;
-* ``duct``: a bent channel: such a plate with its window across each of the witness's
-  links 2-6, each plate perpendicular to its link, so that the trunk threads five windows
-  along its own bend;
+* ``duct``: a bent channel: a 0.5 m plate with such a window across each of the
+  witness's links 2-6, each perpendicular to its link, so that the trunk threads five
+  windows along its own bend;
 * ``path``: tip following through a window (as Tao et al., the paper's [28]): 60 tips of a
   witness path (the joint angles interpolated between two admissible configurations) that
   carries the tip through a plate's window, solved as a path, each point warm-started from
@@ -103,18 +103,22 @@ def _plate_with_window(centre, frame, half_width: float, name: str, size: float 
     return out
 
 
-def _fitted_window(robot, witnesses, centre, frame, name: str, clearance: float):
-    """The plate of :func:`_plate_with_window` whose window is the narrowest (to 1 mm) that
-    keeps every witness ``clearance`` from it."""
+def _fitted_window(robot, witnesses, centre, frame, name: str, clearance: float, size=1.5):
+    """The plate of :func:`_plate_with_window` (side ``size``, or 0.2 m beyond its window)
+    whose window is the narrowest (to 1 mm) that keeps every witness ``clearance`` from
+    it."""
     low, high = 0.0, 0.6
+
+    def plate(w):
+        return _plate_with_window(centre, frame, w, name, max(size, 2 * w + 0.2))
+
     for _ in range(10):
         mid = 0.5 * (low + high)
-        scene = Scene(tuple(_plate_with_window(centre, frame, mid, name)))
-        if min(_clearance(robot, q, scene) for q in witnesses) >= clearance:
+        if min(_clearance(robot, q, Scene(tuple(plate(mid)))) for q in witnesses) >= clearance:
             high = mid
         else:
             low = mid
-    return _plate_with_window(centre, frame, high, name)
+    return plate(high)
 
 
 def _link_frame(P, k):
@@ -138,7 +142,7 @@ def duct_scene(robot, q) -> Scene:
     out = []
     for k in range(2, robot.n_modules + 1):
         centre, frame = _link_frame(P, k)
-        out += _fitted_window(robot, [q], centre, frame, f"ring{k}", WINDOW_CLEARANCE_M)
+        out += _fitted_window(robot, [q], centre, frame, f"ring{k}", WINDOW_CLEARANCE_M, 0.5)
     return Scene(tuple(out))
 
 
@@ -455,7 +459,7 @@ def pictures(tables: dict, out_dir: Path) -> Path:
     robot = Robot.paper()
     families = [f for f in FAMILIES if f in set(df["family"])]
     names = list(dict.fromkeys(df["solver"]))
-    fig = plt.figure(figsize=(3.0 * len(names), 3.2 * len(families)))
+    fig = plt.figure(figsize=(3.0 * len(names), 3.6 * len(families)))
     seed = int(df["seed"].iloc[0])
     points = (
         int(tables["obstacles_path"]["point"].max()) + 1

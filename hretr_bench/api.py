@@ -182,13 +182,25 @@ def _attempt(function, solver: str, options: dict, unaware=None):
     ``unaware`` (the robot without the scene's clearance) the solver is given that robot,
     and the answer judged by the problem's."""
 
+    reference = _asks_reference(solver, options)
+
     def attempt(problem: Problem) -> Result:
         start = time.perf_counter()
         given = problem if unaware is None else replace(problem, robot=unaware)
         out = function.solve(given, **options)
-        return judge(problem, out, solver=solver, time_s=time.perf_counter() - start)
+        elapsed = time.perf_counter() - start
+        return judge(problem, out, solver=solver, time_s=elapsed, reference=reference)
 
     return attempt
+
+
+def _asks_reference(solver: str, options: dict) -> bool:
+    """Whether the options ask for the solver's NumPy reference, as its registration
+    declares it (``variants["reference"]``, FABRIK's ``backend="reference"``): then the
+    judge is the NumPy evaluator too, so that such a solve loads nothing compiled. What is
+    asked, not what the solver says: the judge reads nothing of its ``info``."""
+    variant = solvers.declaration(solver).variants.get("reference")
+    return variant is not None and all(options.get(k) == v for k, v in variant.items())
 
 
 def _path_with_restarts(function, batch, solver, threads, restarts, seed, options, unaware):

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 
 import coal
 import numpy as np
@@ -49,6 +48,8 @@ from hretr_bench.validation import InputError, as_non_negative, as_positive
 # coal's GJK and EPA tolerance [m] for the pairs that are not closed-form (a box, a
 # cylinder): its default, 1e-6, leaves distances a micrometre out.
 GJK_TOLERANCE = 1e-10
+# A distance below this [m] is no distance of this robot's bodies: coal's EPA failed.
+_FAILED_M = 1e3
 # Smoothing of the NLP rows' square roots [m^2]: sqrt(x + _EPS2), so that their gradients
 # stay finite where a distance is zero.
 _EPS2 = 1e-12
@@ -224,8 +225,23 @@ class CollisionWorld:
             pin.computeDistances(geometry, data)
             results = data.distanceResults
             out[j] = np.array([r.min_distance for r in results]).reshape(n_b, n_o)
+            for b, o in np.argwhere(~(out[j] > -_FAILED_M)):
+                out[j, b, o] = self._again(int(b), int(o))
         self._last = (state.Q[-1:].copy(), out[-1:].copy())
         return out
+
+    def _again(self, b: int, o: int) -> float:
+        """A pair whose EPA failed (coal then reports -DBL_MAX: overlapping, depth unknown),
+        measured again with coal's own default tolerances; -inf if it fails again."""
+        geometry, data = self.geometry, self.data
+        i, k = b, len(self.bodies) + o
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        d = coal.distance(
+            geometry.geometryObjects[i].geometry, _transform(data.oMg[i]),
+            geometry.geometryObjects[k].geometry, _transform(data.oMg[k]),
+            request, result,
+        )  # fmt: skip
+        return float(d) if d > -_FAILED_M else -math.inf
 
     def linearised(self, q, activation_m: float) -> tuple[np.ndarray, np.ndarray]:
         """The clearance of q linearised, pair by pair, for a QP step: the signed distance
@@ -279,12 +295,9 @@ class CollisionWorld:
         skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
         return J[:3] - skew @ J[3:]
 
-    def closest_points(self, q, body: int, obstacle: int) -> tuple[np.ndarray, np.ndarray]:
-        """The nearest points [m] of one pair in configuration q: on the body, on the
-        obstacle (after :meth:`distances` of q)."""
-        self.distances(State(self.robot, q))
-        result = self.data.distanceResults[body * len(self._obstacles) + obstacle]
-        return np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+def _transform(placement):
+    return coal.Transform3s(np.array(placement.rotation), np.array(placement.translation))
 
 
 class Clearance(Limit):
@@ -320,10 +333,6 @@ class Clearance(Limit):
             self._worlds[key] = CollisionWorld(robot, self.scene, self.model)
         return self._worlds[key]
 
-    @cached_property
-    def _names(self) -> tuple[str, ...]:
-        return self.scene.names
-
     def shape(self, robot) -> tuple[int, ...]:
         return (len(bodies(robot, self.model)), len(self.scene))
 
@@ -346,7 +355,7 @@ class Clearance(Limit):
         return body[1], body[2]
 
     def detail(self, index: tuple[int, ...]) -> str | None:
-        return f"{body_of_index(index[0])[0]} and obstacle {self._names[index[1]]!r}"
+        return f"{body_of_index(index[0])[0]} and obstacle {self.scene.names[index[1]]!r}"
 
     def rows(self, chain, slack=None) -> list[Row]:
         """The clearance for the NLPs: see :func:`clearance_rows`."""

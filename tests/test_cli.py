@@ -159,6 +159,18 @@ def test_solve_json_has_the_documented_keys(capsys):
     np.testing.assert_allclose(data["points"][-1], [0.4, 0.4, 0.9], atol=1e-6)
 
 
+def test_a_reference_solve_from_python_loads_no_numba():
+    # solve(..., backend="reference"), FABRIK's declared reference variant, is judged by the
+    # NumPy evaluator: nothing compiled loads in a fresh process
+    code = (
+        "import sys; from hretr_bench import Robot, solve; "
+        "r = solve(Robot.paper(), (0.4, 0.4, 0.9), backend='reference'); "
+        "print(r.status.value, 'numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.split() == ["converged", "False"]
+
+
 def test_a_single_fabrik_solve_runs_the_reference_without_numba():
     # a fresh process: the default solve loads no compiled code, and answers as the
     # reference does (judged by the NumPy evaluator)

@@ -366,3 +366,22 @@ def test_a_robot_with_more_limits_shares_its_geometry(robot):
     assert judged.arrays is arrays and judged.limits[-1].kind == "collision"
     assert with_scene(robot, scene) is judged  # made once per scene object
     assert with_scene(robot, Scene(scene.obstacles)) is not judged
+
+
+def test_a_pair_measured_again_gives_coals_distance(robot):
+    # the fallback for a pair whose EPA failed: coal's own defaults, the same distance here
+    clearance = Clearance([Obstacle.box([0.2, 0.2, 0.2], [0, 0, 0.5])])
+    D = clearance.values(State(robot, robot.q_home()))[0]
+    assert D[11, 0] == pytest.approx(-0.1 - MODEL.link_radius_m, abs=1e-9)  # link 3 inside
+    assert clearance.world(robot)._again(11, 0) == pytest.approx(D[11, 0], abs=1e-6)
+
+
+def test_a_target_inside_an_obstacle_gets_an_honest_status(robot):
+    target = Target(paper.TABLE3_TARGET_M)
+    ball = Scene((Obstacle.sphere(0.08, paper.TABLE3_TARGET_M, name="ball"),))
+    for solver in ("fabrik", "dls-qp", "fabrik-plus"):
+        result = solve(robot, target, solver=solver, scene=ball, restarts=2)
+        assert not result.converged, solver  # the tip cannot be there and clear of the ball
+        assert result.status.value in ("infeasible", "stalled", "max_iterations"), solver
+        where, distance = result.constraints.closest
+        assert "'ball'" in where and (distance < MODEL.safety_m or not result.reached)
