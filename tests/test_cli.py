@@ -159,6 +159,12 @@ def test_solve_json_has_the_documented_keys(capsys):
     np.testing.assert_allclose(data["points"][-1], [0.4, 0.4, 0.9], atol=1e-6)
 
 
+def _in_a_fresh_process(code: str) -> list[str]:
+    """What ``python -c code`` prints, line by line."""
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return out.stdout.strip().splitlines()
+
+
 def test_a_reference_solve_from_python_loads_no_numba():
     # solve(..., backend="reference"), FABRIK's declared reference variant, is judged by the
     # NumPy evaluator: nothing compiled loads in a fresh process
@@ -167,8 +173,7 @@ def test_a_reference_solve_from_python_loads_no_numba():
         "r = solve(Robot.paper(), (0.4, 0.4, 0.9), backend='reference'); "
         "print(r.status.value, 'numba' in sys.modules)"
     )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    assert out.stdout.split() == ["converged", "False"]
+    assert _in_a_fresh_process(code) == ["converged False"]
 
 
 def test_a_single_fabrik_solve_runs_the_reference_without_numba():
@@ -179,8 +184,7 @@ def test_a_single_fabrik_solve_runs_the_reference_without_numba():
         "main(['solve', '--target', '0.4', '0.4', '0.9', '--normal', '0', '0', '1', '--json']); "
         "print(json.dumps('numba' in sys.modules))"
     )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    lines = out.stdout.strip().splitlines()
+    lines = _in_a_fresh_process(code)
     data, numba_loaded = json.loads(lines[0]), json.loads(lines[1])
     assert data["backend"] == "reference" and data["status"] == "converged"
     assert numba_loaded is False
