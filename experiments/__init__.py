@@ -125,15 +125,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "obstacles",
             "every solver among obstacles built around a collision-free witness",
             full={"n_targets": 30, "n_paths": 2, "slow": 8},
-            # the duct's long dls-qp runs (hundreds of steps, ending stalled) are not the
-            # same bits from one process history to the next: left out of the golden set
-            quick={
-                "n_targets": 1,
-                "n_paths": 1,
-                "path_points": 6,
-                "slow": 1,
-                "families": ("clutter", "window", "path"),
-            },
+            quick={"n_targets": 1, "n_paths": 1, "path_points": 6, "slow": 1},
         ),
         Experiment(
             "ipopt_options",

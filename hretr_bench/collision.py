@@ -55,6 +55,21 @@ _FAILED_M = 1e3
 _EPS2 = 1e-12
 
 
+def _settle_coal() -> None:
+    """One distance between every pair of the primitives used here, at import: coal's
+    first distance of a kind of pair sets up state that later ones read (a duct's dls-qp
+    run took 433 steps in a fresh process and 424 after one box-capsule distance), so that
+    the judge's distances depend on nothing a process did before."""
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
+    shapes = [coal.Sphere(0.1), coal.Capsule(0.1, 0.2), coal.Box(0.2, 0.2, 0.2),
+              coal.Cylinder(0.1, 0.2), coal.Halfspace(np.array([0.0, 0.0, 1.0]), -1.0)]  # fmt: skip
+    apart = coal.Transform3s(np.eye(3), np.array([0.5, 0.1, 0.2]))
+    for a in shapes[:4]:
+        for b in shapes:
+            coal.distance(a, coal.Transform3s(), b, apart, request, coal.DistanceResult())
+
+
 @dataclass(frozen=True)
 class CollisionModel:
     """The robot's shapes and the clearance it keeps (ours: the paper prints none of them
@@ -294,6 +309,9 @@ class CollisionWorld:
         r = np.asarray(point) - data.oMi[joint].translation
         skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
         return J[:3] - skew @ J[3:]
+
+
+_settle_coal()
 
 
 def _transform(placement):
