@@ -522,6 +522,12 @@ def worst_margins(state: State, limits) -> np.ndarray:
     return worst
 
 
+def added_limits_hold(robot, q) -> bool:
+    """Whether configuration q keeps every limit added to the robot (a scene's clearance,
+    a user's limit); True for a robot with none."""
+    return not robot.added_limits or worst_margins(State(robot, q), robot.added_limits)[0] >= 0
+
+
 def normalised_margins(state: State, limits) -> np.ndarray:
     """Every margin of ``limits`` over its scale, (N, M), limit by limit in order and each
     limit's margins flattened in its own order (the mechanism's: cone, strokes, U joints,

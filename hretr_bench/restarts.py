@@ -32,7 +32,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from hretr_bench.limits import State, worst_margins
+from hretr_bench.limits import State, added_limits_hold, worst_margins
 from hretr_bench.result import Result
 from hretr_bench.targets import random_configurations_by_module
 from hretr_bench.validation import as_natural
@@ -82,16 +82,11 @@ def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.n
     home = np.array(robot.q_home(), dtype=float)
     home.setflags(write=False)
     out = []
-    if restarts and not np.array_equal(problem.q0, home) and _clear(robot, home):
+    if restarts and not np.array_equal(problem.q0, home) and added_limits_hold(robot, home):
         out.append(("straight", home))
     draws = restart_starts(robot, restarts - len(out), seed)
     out += [(f"draw {i + 1}", q) for i, q in enumerate(draws)]
     return out
-
-
-def _clear(robot, q: np.ndarray) -> bool:
-    """Whether q keeps every limit added to the robot (a scene's clearance)."""
-    return not robot.added_limits or worst_margins(State(robot, q), robot.added_limits)[0] >= 0
 
 
 def better(a: Result, b: Result) -> bool:

@@ -35,7 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hretr_bench.collision import clearance_of
-from hretr_bench.limits import State, worst_margins
+from hretr_bench.limits import added_limits_hold
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
 from hretr_bench.solvers._shared import POLISH_MAX_ITER, POLISH_STEP_RAD, check_polish_settings
@@ -103,11 +103,11 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
     scene = clearance_of(problem.robot) is not None
 
     def found(q) -> bool:  # at the target, and (with a scene) clear of it
-        return reaches(problem, q) and (not scene or _clear(problem.robot, q))
+        return reaches(problem, q) and (not scene or added_limits_hold(problem.robot, q))
 
     first = run("fabrik", fabrik_solve_problem, problem.q0)
     if (first.status is Status.CONVERGED or reaches(problem, first.q)) and (
-        not scene or _clear(problem.robot, first.q)
+        not scene or added_limits_hold(problem.robot, first.q)
     ):
         return done(first, Status.CONVERGED)
     if scene:  # the finish that keeps the clearance: the QP step's rows hold it
@@ -118,11 +118,6 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
         return done(finish, Status.CONVERGED)
     best = finish if _score(problem, finish.q) < _score(problem, first.q) else first
     return done(best, Status.STALLED if best.status is Status.CONVERGED else best.status)
-
-
-def _clear(robot, q: np.ndarray) -> bool:
-    """Whether q keeps every limit added to the robot (a scene's clearance)."""
-    return worst_margins(State(robot, q), robot.added_limits)[0] >= 0.0
 
 
 def _read_only(q: np.ndarray) -> np.ndarray:
