@@ -5,7 +5,9 @@ Layers, bottom up; each imports only those below it:
 1. the model -- :class:`Robot` and :class:`Module` (``robot``), ``geometry``, the limits
    every answer is judged by, each one object (:class:`Limit`, ``limits``), their report
    (``constraints``, with ``margins``, the compiled worst margin), ``parameters``,
-   ``urdf``, ``paper``, ``validation``, and the problem generators of ``targets``;
+   ``urdf``, ``paper``, ``validation``, the problem generators of ``targets``, and the
+   obstacles: :class:`Scene` and :class:`Obstacle` (``scene``), the collision model and
+   the clearance limit (``collision``, coal through Pinocchio);
 2. the records -- :class:`Target`, :class:`Problem`, :class:`BatchProblem` (``target``,
    ``problem``) and :class:`Result`, :class:`BatchResult` with the judges (``result``);
 3. the solvers -- ``hretr_bench.solvers``, one module per solver behind one registry;
@@ -25,6 +27,7 @@ from hretr_bench.limits import Limit, Row
 from hretr_bench.problem import BatchProblem, Problem
 from hretr_bench.result import BatchResult, Result, SolverOutput, Status
 from hretr_bench.robot import Module, Robot
+from hretr_bench.scene import Obstacle, Scene
 from hretr_bench.target import Target
 
 __version__ = "0.1.0"
@@ -59,10 +62,12 @@ __all__ = [
     "ConstraintReport",
     "Limit",
     "Module",
+    "Obstacle",
     "Problem",
     "Result",
     "Robot",
     "Row",
+    "Scene",
     "SolverOutput",
     "Status",
     "Target",
