@@ -84,7 +84,8 @@ def solve(
     judged = with_scene(robot, scene)
     problem = Problem.make(judged, target, tol, max_iter, q0, constraints, normal_tol)
 
-    attempt = _attempt(function, solver, options, robot if withhold_scene else None)
+    unaware = robot if withhold_scene and judged is not robot else None
+    attempt = _attempt(function, solver, options, unaware)
     return with_restarts(problem, attempt(problem), attempt, restarts, seed)
 
 

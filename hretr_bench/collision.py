@@ -271,7 +271,8 @@ class CollisionWorld:
         which this leaves out: the QP's row is a first-order model, and the step is kept
         only if coal's distances (the judge's) allow it.
         """
-        D = self.distances(State(self.robot, q))[0]
+        state = State(self.robot, q)
+        D = self.distances(state)[0]
         n_o = len(self._obstacles)
         near = np.argwhere(D < activation_m)
         if not len(near):
@@ -279,7 +280,7 @@ class CollisionWorld:
         model, data = self.robot.model, self._pin_data
         pin.computeJointJacobians(model, data, q)
         results = self.data.distanceResults
-        b_pts, a_pts = State(self.robot, q).leg_points
+        b_pts, a_pts = state.leg_points
         G = np.empty((len(near), self.robot.nq))
         for row, (b, o) in enumerate(near):
             result = results[int(b) * n_o + int(o)]

@@ -299,9 +299,9 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 work, trial = trial, work
                 if constrained:
                     g, G = rows(q)
-                    if g.size + nq != lower.size:  # a scene's rows come and go
+                    lower_g, upper_g = rows.lower, rows.upper  # a scene's rows come and go
+                    if g.size + nq != lower.size:
                         lower, upper = np.empty(nq + g.size), np.empty(nq + g.size)
-                        lower_g, upper_g = rows.lower, rows.upper
                 scale = max(scale / 10.0, 1.0)
                 rejected = 0
             else:
