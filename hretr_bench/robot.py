@@ -183,9 +183,9 @@ class Robot:
         (:class:`hretr_bench.limits.Limit` objects): a new robot, whose answers the judge,
         :meth:`check`, ``dls-qp``, ``sqp`` and ``ipopt`` hold to every one of them."""
         robot = Robot(self.modules, leg_frames=self.leg_frames, limits=self.added_limits + limits)
-        for name in _GEOMETRY:  # what depends on the modules and leg frames alone, if made
-            if name in self.__dict__:
-                robot.__dict__[name] = self.__dict__[name]
+        # what depends on the modules and leg frames alone is this robot's, made once for
+        # both (a scene's robot would otherwise scan the safe bends again, 80 ms)
+        robot._geometry_of = getattr(self, "_geometry_of", None) or self
         return robot
 
     # ------------------------------------------------------------------ factories
@@ -303,6 +303,8 @@ class Robot:
         frames' spin, which even a small bend can make large (near n = +-e_y, where A(n) is
         singular), so no bend is safe without checking the legs.
         """
+        if getattr(self, "_geometry_of", None) is not None:
+            return self._geometry_of.safe_bends_rad
         if self.leg_frames == "paper":
             return _read_only(np.zeros(self.n_modules))
         # the compiled scan (tests/test_margins.py: equal to safe_bend_rad), loaded here:
@@ -317,6 +319,8 @@ class Robot:
 
         Columns as named in :mod:`hretr_bench.parameters`; read-only.
         """
+        if getattr(self, "_geometry_of", None) is not None:
+            return self._geometry_of.params
         bends = self.safe_bends_rad
         paper_frames = self.leg_frames == "paper"
         taus = geo.cumulative_twists(self.twists_rad)
@@ -331,6 +335,8 @@ class Robot:
         """The robot as every compiled kernel takes it, by name
         (:data:`hretr_bench.parameters.RobotArrays`): twists, parameter rows, link lengths
         and the leg-frame model."""
+        if getattr(self, "_geometry_of", None) is not None:
+            return self._geometry_of.arrays
         lengths = _read_only(np.array(self.link_lengths_m))
         return parameters.RobotArrays(
             self.twist_rotations, self.params, lengths, self.leg_frames == "paper"
