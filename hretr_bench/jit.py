@@ -36,6 +36,7 @@ COMPILED = {
         "_shared",
         "_linalg",
         "admissible",
+        "_avoid_kernel",
         "_fabrik_kernel",
         "_dls_kernel",
         "_polish",

@@ -180,7 +180,7 @@ def _peer_spec(module, solve, requires, install, environment=None) -> _Lazy:
 _BUILTIN = {
     "fabrik": _ours_spec(
         ".fabrik", "fabrik_solve_problem", ("numba",), "numba",
-        batch="fabrik_solve_batch", takes=("polish",),
+        batch="fabrik_solve_batch", takes=("polish", "scene"),
         variants={"reference": {"backend": "reference"}},
     ),
     "fabrik-plus": _ours_spec(

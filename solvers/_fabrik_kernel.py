@@ -57,6 +57,7 @@ from hretr_bench.parameters import (
     THETA_MAX,
     D,
 )
+from hretr_bench.solvers._avoid_kernel import push
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._shared import SYMMETRY_BREAK_RAD
 from hretr_bench.solvers.admissible import legs_fit, legs_fit_paper
@@ -236,17 +237,20 @@ def _limit(k, fixed, candidate, out, use_legs, align, params, config, scratch):
 @njit(cache=True)
 def _workspace(n):
     """Work arrays of one run: base and moving frames (n, 3, 3), bends (n, 3), points and
-    old points (n + 1, 3)."""
+    old points (n + 1, 3), the obstacle push's vectors (13, 3)."""
     frames, points = (np.empty((n, 3, 3)), np.empty((n, 3, 3))), np.empty((n + 1, 3))
-    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3))
+    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3)), np.empty((13, 3))
 
 
 @njit(cache=True)
-def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=None):
+def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history, workspace=None):
     """Run the iteration from q0 towards one target.
 
     ``arrays``: the robot's (``Robot.arrays``: the modules' twists, geometry and limits);
-    ``config``: the settings, by the names of :data:`CONFIG_FIELDS`.
+    ``config``: the settings, by the names of :data:`CONFIG_FIELDS`; ``obstacles``: a
+    scene's :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays` (none: the paper's
+    passes, to the bit), whose push acts on each link's direction before the cone and leg
+    rules (:mod:`~hretr_bench.solvers._avoid_kernel`).
     ``q_out`` (2n,) receives the joint angles. ``history`` (any length >= 1) receives the
     tip errors; when the iterations outrun it, a buffer twice as long replaces it, so that
     memory grows with the iterations made, not with the cap. ``workspace``
@@ -263,9 +267,10 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
     stall_iterations = config.stall_iterations
     n = twist_R.shape[0]
     if workspace is None:
-        Bs, Fs, L, P, old = _workspace(n)
+        Bs, Fs, L, P, old, pw = _workspace(n)
     else:
-        Bs, Fs, L, P, old = workspace  # L: each module's bend, its next link in its base frame
+        Bs, Fs, L, P, old, pw = workspace  # L: each module's bend, its next link in its base frame
+    avoid = obstacles.pushes > 0 and obstacles.kinds.shape[0] > 0
     R, tmpR = np.empty((3, 3)), np.empty((3, 3))
     scratch = Scratch(Bs, np.empty((4, 3)))
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -330,6 +335,8 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
                 u[0], u[1], u[2] = nxt[0], nxt[1], nxt[2]
             else:
                 u[0], u[1], u[2] = Bs[j - 1, 0, 2], Bs[j - 1, 1, 2], Bs[j - 1, 2, 2]
+            if avoid:  # link j and platform j-1 out of the obstacles, turned about P'_j
+                push(obstacles, j - 2, P[j], P[j], R, u, params[j - 1, D], False, True, pw)
             if have_nxt and constrained:
                 if not _within(j - 1, nxt, u, legs_forward, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
@@ -358,6 +365,8 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
                 u[0], u[1], u[2] = v0 / nv, v1 / nv, v2 / nv
             else:
                 u[0], u[1], u[2] = fixed[0], fixed[1], fixed[2]
+            if avoid:  # link j, platform j-1 and module j-1's legs out of the obstacles
+                push(obstacles, k, P[j - 2], P[j - 1], R, u, params[j - 1, D], True, False, pw)
             if constrained:
                 if not _within(k, fixed, u, legs_on, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
@@ -383,6 +392,14 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
                 end[0], end[1], end[2] = normal[0], normal[1], normal[2]
             else:
                 _limit(n - 1, fixed, normal, end, legs_on, False, params, config, scratch)
+        elif avoid:  # a position target: the end normal is free, pushed like a link
+            cand[0], cand[1], cand[2] = end[0], end[1], end[2]
+            if push(obstacles, n - 1, P[n - 1], P[n], R, cand, 0.0, True, False, pw):
+                fixed[0], fixed[1], fixed[2] = end[0], end[1], end[2]
+                if not constrained or _within(n - 1, fixed, cand, legs_on, params):
+                    end[0], end[1], end[2] = cand[0], cand[1], cand[2]
+                else:
+                    _limit(n - 1, fixed, cand, end, legs_on, False, params, config, scratch)
         _local_unit(R, end, loc)
         L[n - 1, 0], L[n - 1, 1], L[n - 1, 2] = loc[0], loc[1], loc[2]
         # ---- stop test (Fig. 8)
@@ -411,7 +428,9 @@ def fabrik_kernel(q0, target, normal, arrays, config, q_out, history, workspace=
 
 
 @njit(cache=True, nogil=True)
-def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iterations, codes):
+def fabrik_batch(
+    q0s, positions, normals, arrays, config, obstacles, chain, q_out, iterations, codes
+):
     """:func:`fabrik_kernel` over N targets in order; with ``chain`` each target after the
     first starts from the previous answer (a path), otherwise from its row of ``q0s``.
     ``normals`` is (N, 3) (ignored without normals); ``q_out`` (N, 2n), ``iterations`` and
@@ -421,7 +440,15 @@ def fabrik_batch(q0s, positions, normals, arrays, config, chain, q_out, iteratio
     for i in range(positions.shape[0]):
         start = q_out[i - 1] if chain and i > 0 else q0s[i]
         it, code, history = fabrik_kernel(
-            start, positions[i], normals[i], arrays, config, q_out[i], history, workspace
+            start,
+            positions[i],
+            normals[i],
+            arrays,
+            config,
+            obstacles,
+            q_out[i],
+            history,
+            workspace,
         )
         iterations[i] = it
         codes[i] = code

@@ -31,6 +31,7 @@ from functools import cache, lru_cache
 import numpy as np
 
 from hretr_bench import geometry as geo
+from hretr_bench.collision import SAMPLE_SPACING_M, clearance_of, platform_radii
 from hretr_bench.limits import LEG_KINDS, MECHANISM, module_worst_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
@@ -42,7 +43,14 @@ from hretr_bench.solvers._shared import (
     check_polish_settings,
 )
 from hretr_bench.threads import machine_cores, run_chunks
-from hretr_bench.validation import InputError, as_choice, as_count, as_flag, as_positive
+from hretr_bench.validation import (
+    InputError,
+    as_choice,
+    as_count,
+    as_flag,
+    as_natural,
+    as_positive,
+)
 
 # Readings of Section 3.2.2: where the leg rules (length, leg U joint, spherical) act.
 #   "both": the cone rule and the leg rules in both passes (default). The forward pass does
@@ -84,6 +92,12 @@ class FabrikSettings:
         polish_max_iter: The polish's tries at most.
         polish_step_rad: The polish's first and largest step, the largest joint change
             [rad] (at most pi).
+        avoid_pushes: With a scene (``solve(..., scene=)``), the obstacle-aware passes:
+            each link's direction, as a pass places it, is turned by at most this many
+            pushes until the bodies it places are at least the safety distance from every
+            obstacle, before the cone and leg rules act
+            (:mod:`~hretr_bench.solvers._avoid_kernel`; ``docs/obstacles.md``). 0: the
+            paper's passes, blind to the scene (which still judges the answer).
     """
 
     variant: str = "both"
@@ -95,6 +109,7 @@ class FabrikSettings:
     polish: str | None = None
     polish_max_iter: int = POLISH_MAX_ITER
     polish_step_rad: float = POLISH_STEP_RAD
+    avoid_pushes: int = 4
 
     def __post_init__(self) -> None:
         rules = self.leg_rules
@@ -113,6 +128,7 @@ class FabrikSettings:
         object.__setattr__(
             self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
         )
+        object.__setattr__(self, "avoid_pushes", as_natural("avoid_pushes", self.avoid_pushes))
         check_polish_settings(self)
 
     @classmethod
@@ -132,6 +148,70 @@ def _kernel():
     from hretr_bench.solvers import _fabrik_kernel  # noqa: PLC0415
 
     return _fabrik_kernel
+
+
+@cache
+def _avoider():
+    """The compiled obstacle push's module, imported where a scene asks for it (it loads
+    numba; the reference implementation calls it too, so that both passes push alike)."""
+    from hretr_bench.solvers import _avoid_kernel  # noqa: PLC0415
+
+    return _avoid_kernel
+
+
+def obstacle_arrays(robot, settings: FabrikSettings):
+    """The kernels' :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays` of the scene
+    ``robot`` holds (:func:`hretr_bench.collision.with_scene`), with the settings' pushes;
+    None without a scene or with no pushes. Made once per robot and push count."""
+    clearance = clearance_of(robot)
+    if clearance is None or settings.avoid_pushes == 0:
+        return None
+    return robot.memo(
+        ("fabrik", "obstacles", settings.avoid_pushes),
+        lambda: scene_arrays(robot, clearance.scene, clearance.model, settings.avoid_pushes),
+    )
+
+
+def scene_arrays(robot, scene, model, pushes: int):
+    """A scene's obstacles and the robot's bodies (``model``, a
+    :class:`~hretr_bench.collision.CollisionModel`) as the kernels'
+    :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays`."""
+    from hretr_bench.solvers._avoid_kernel import KIND_CODES, ObstacleArrays  # noqa: PLC0415
+
+    rotations = np.array([o.rotation for o in scene], dtype=float).reshape(-1, 3, 3)
+    sizes = np.zeros((len(scene), 3))
+    for i, o in enumerate(scene):
+        if o.kind == "halfspace":  # its normal as the rotation's z column, its offset
+            rotations[i] = geo.normal_frames(np.asarray(o.normal, dtype=float))
+            sizes[i, 0] = o.offset
+        else:
+            sizes[i, : len(o.size)] = o.size
+    centres = np.array([o.position for o in scene], dtype=float).reshape(-1, 3)
+    return ObstacleArrays(
+        kinds=np.array([KIND_CODES[o.kind] for o in scene], dtype=np.int64),
+        centres=np.ascontiguousarray(centres),
+        rotations=np.ascontiguousarray(rotations),
+        sizes=sizes,
+        link_r=float(model.link_radius_m),
+        leg_r=float(model.leg_radius_m),
+        half_t=0.5 * float(model.platform_thickness_m),
+        safety=float(model.safety_m),
+        platform_r=platform_radii(robot),
+        r_base=np.array([m.r_base_m for m in robot.modules]),
+        r_moving=np.array([m.r_moving_m for m in robot.modules]),
+        spacing=SAMPLE_SPACING_M,
+        pushes=int(pushes),
+    )
+
+
+def _kernel_obstacles(robot, settings: FabrikSettings):
+    """:func:`obstacle_arrays`, or the kernel's arrays of no scene."""
+    arrays = obstacle_arrays(robot, settings)
+    if arrays is None:
+        arrays = robot.memo(
+            ("fabrik", "no obstacles"), lambda: _avoider().no_obstacles(robot.n_modules)
+        )
+    return arrays
 
 
 @cache
@@ -195,6 +275,22 @@ class _Chain:
         self.P = geo.points_from_frames(B, self.d)  # P0..Pn (n+1, 3)
         self.q = np.empty(robot.nq)
         self.end_normal = F[-1][:, 2].copy()  # the start's, until a backward pass places it
+        # a scene's obstacle push: the compiled one (the kernel's), on this chain's vectors
+        self.obstacles = obstacle_arrays(robot, settings)
+        self.push_work = None if self.obstacles is None else np.empty((13, 3))
+
+    def _push(self, k, base, top, B, u, d_link, legs, forward) -> tuple[np.ndarray, bool]:
+        """u (a copy) turned out of the scene's obstacles by the compiled push
+        (:func:`~hretr_bench.solvers._avoid_kernel.push`), and whether it was; u itself
+        without a scene."""
+        if self.obstacles is None:
+            return u, False
+        u = np.array(u, dtype=float)
+        turned = _avoider().push(
+            self.obstacles, k, np.ascontiguousarray(base), np.ascontiguousarray(top),
+            np.ascontiguousarray(B), u, float(d_link), legs, forward, self.push_work,
+        )  # fmt: skip
+        return u, bool(turned)
 
     # -- the leg rules ---------------------------------------------------------------
     def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
@@ -258,6 +354,8 @@ class _Chain:
         nxt = self.normal  # direction of link j+1 (virtual link n+1 = target normal)
         for j in range(n, 1, -1):  # place P'_{j-1}; link j joins P'_{j-1} and P'_j
             u = _unit(P[j] - old[j - 1], fallback=nxt if nxt is not None else self.B[j - 1][:, 2])
+            # link j and platform j-1 out of a scene's obstacles, turned about P'_j
+            u, _ = self._push(j - 2, P[j], P[j], self.B[0], u, d[j - 1], False, True)
             if nxt is not None:
                 frame_of = None
                 if self.legs_forward:
@@ -283,6 +381,8 @@ class _Chain:
             self.B[k] = B
             fixed = B[:, 2]
             u = _unit(P[j] - P[j - 1], fallback=fixed)
+            # link j, platform j-1 and module j-1's legs out of a scene's obstacles
+            u, _ = self._push(k, P[j - 2], P[j - 1], B, u, d[j - 1], True, False)
             frame_of = None
             if self.legs_on:
 
@@ -306,6 +406,16 @@ class _Chain:
                     return B, direction
 
             end = self._limit(n - 1, B[:, 2], self.normal, frame_of)
+        else:  # a position target: the end normal is free, pushed out like a link
+            pushed, turned = self._push(n - 1, P[n - 1], P[n], B, end, 0.0, True, False)
+            if turned:
+                frame_of = None
+                if self.legs_on:
+
+                    def frame_of(direction, B=B):
+                        return B, direction
+
+                end = self._limit(n - 1, B[:, 2], pushed, frame_of)
         self.end_normal = end
         phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, end))
         q[2 * n - 2], q[2 * n - 1] = phi_y, phi_x
@@ -451,8 +561,9 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     q = np.empty(problem.robot.nq)
     history = np.empty(min(problem.max_iter, _kernel().HISTORY_START))
     iterations, code, history = _kernel().fabrik_kernel(
-        problem.q0, aim, _ZERO3 if normal is None else normal, arrays, config, q, history
-    )
+        problem.q0, aim, _ZERO3 if normal is None else normal, arrays, config,
+        _kernel_obstacles(problem.robot, settings), q, history,
+    )  # fmt: skip
     history = history[:iterations].copy()
     if aim is not position:  # errors from the stand-in back to errors from the target
         history += geo.far_target_shift(position, p1)
@@ -487,6 +598,7 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
     codes = np.empty(N, dtype=np.int64)
     positions = np.ascontiguousarray(geo.iteration_target(batch.positions, batch.robot.p1_m))
     q0 = batch.q0
+    obstacles = _kernel_obstacles(batch.robot, settings)
 
     polish = None
     if settings.polish is not None:
@@ -498,7 +610,7 @@ def fabrik_solve_batch(batch: BatchProblem, workers: int | None = None, **option
 
     def solve(lo: int, hi: int, starts=q0, chain: bool = batch.chain) -> None:  # no GIL
         _kernel().fabrik_batch(
-            starts[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, chain,
+            starts[lo:hi], positions[lo:hi], normals[lo:hi], arrays, config, obstacles, chain,
             Q[lo:hi], iterations[lo:hi], codes[lo:hi],
         )  # fmt: skip
         if polish is not None:  # the converged answers, to the targets themselves

@@ -40,6 +40,7 @@ KERNEL_MODULES = (
     "hretr_bench.core",
     "hretr_bench.margins",
     "hretr_bench.solvers._polish",
+    "hretr_bench.solvers._avoid_kernel",
     "hretr_bench.solvers._fabrik_kernel",
     "hretr_bench.solvers._dls_kernel",
     "hretr_bench.solvers._linalg",

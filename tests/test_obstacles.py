@@ -276,7 +276,9 @@ def test_an_answer_in_collision_is_infeasible_with_its_pair_named(robot):
     assert "closest pair" in judged.summary()
     data = judged.as_dict()
     assert data["closest_pair"] == where and data["closest_distance_m"] == distance
-    batch = solve_batch(robot, [target.position], [target.normal], scene=Scene((ball,)))
+    batch = solve_batch(
+        robot, [target.position], [target.normal], scene=Scene((ball,)), withhold_scene=True
+    )
     assert batch.status[0] == "infeasible" and batch.worst_margin[0] < 0
 
 
@@ -338,13 +340,18 @@ def test_dls_qp_rows_are_the_gradient_of_coal_distances(robot):
 
 
 def test_fabrik_plus_keeps_the_scene_and_its_free_space_bits(robot):
-    q_w, scene = _witness_scene(robot)
-    target = Target(robot.end_position(q_w))
-    fabrik = solve(robot, target, solver="fabrik", scene=scene, tol=1e-4)
-    plus = solve(robot, target, solver="fabrik-plus", scene=scene, tol=1e-4)
-    assert not fabrik.converged and plus.converged
-    assert [s["stage"] for s in plus.info["stages"]] == ["fabrik", "dls-qp"]
-    assert robot.check(plus.q, scene).closest[1] >= MODEL.safety_m - 1e-12
+    # seed 3: the obstacle-aware FABRIK gets round the ball alone, and fabrik-plus keeps
+    # its answer; seed 4: it stalls, and the finish (dls-qp, which keeps the clearance) ends
+    for seed, stages in ((3, ["fabrik"]), (4, ["fabrik", "dls-qp"])):
+        q_w, scene = _witness_scene(robot, seed)
+        target = Target(robot.end_position(q_w))
+        fabrik = solve(robot, target, solver="fabrik", scene=scene, tol=1e-4)
+        plus = solve(robot, target, solver="fabrik-plus", scene=scene, tol=1e-4)
+        assert fabrik.converged is (len(stages) == 1) and plus.converged, seed
+        assert [s["stage"] for s in plus.info["stages"]] == stages
+        assert robot.check(plus.q, scene).closest[1] >= MODEL.safety_m - 1e-12
+        if len(stages) == 1:
+            np.testing.assert_array_equal(plus.q, fabrik.q)
 
 
 def test_what_a_solver_cannot_take_is_refused(robot):
