@@ -1,6 +1,23 @@
 <?xml version="1.0"?>
 <robot name="hretr">
-  <link name="base"/>
+  <link name="base">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.2" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <link name="module1_cross"/>
   <joint name="module1_y" type="revolute">
     <parent link="base"/>
@@ -9,7 +26,24 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module1"/>
+  <link name="module1">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.175" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <joint name="module1_x" type="revolute">
     <parent link="module1_cross"/>
     <child link="module1"/>
@@ -25,7 +59,24 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module2"/>
+  <link name="module2">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.15" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <joint name="module2_x" type="revolute">
     <parent link="module2_cross"/>
     <child link="module2"/>
@@ -41,7 +92,24 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module3"/>
+  <link name="module3">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.125" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <joint name="module3_x" type="revolute">
     <parent link="module3_cross"/>
     <child link="module3"/>
@@ -57,7 +125,24 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module4"/>
+  <link name="module4">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.1" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <joint name="module4_x" type="revolute">
     <parent link="module4_cross"/>
     <child link="module4"/>
@@ -73,7 +158,24 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module5"/>
+  <link name="module5">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.075" length="0.01"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.1" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.2"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0 0 0.2" rpy="0 0 0"/>
+      <geometry><sphere radius="0.02"/></geometry>
+    </collision>
+  </link>
   <joint name="module5_x" type="revolute">
     <parent link="module5_cross"/>
     <child link="module5"/>
@@ -89,7 +191,12 @@
     <axis xyz="0 1 0"/>
     <limit lower="-0.6981317007977318" upper="0.6981317007977318" effort="0" velocity="0"/>
   </joint>
-  <link name="module6"/>
+  <link name="module6">
+    <collision>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="0.01"/></geometry>
+    </collision>
+  </link>
   <joint name="module6_x" type="revolute">
     <parent link="module6_cross"/>
     <child link="module6"/>

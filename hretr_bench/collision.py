@@ -41,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from hretr_bench import geometry as geo
+from hretr_bench import urdf
 from hretr_bench.limits import Limit, Row, State
 from hretr_bench.scene import Obstacle, Scene, as_scene
 from hretr_bench.validation import InputError, as_non_negative, as_positive
@@ -129,13 +130,9 @@ def body_of_index(b: int) -> tuple[str, int | None, int | None]:
 
 def platform_radii(robot) -> np.ndarray:
     """Each platform's radius [m], (n+1,): the base's ``r_base_m``, then the larger of a
-    module's ``r_moving_m`` and the next one's ``r_base_m``, the end's ``r_moving_m``."""
-    modules = robot.modules
-    radii = [modules[0].r_base_m]
-    for k, m in enumerate(modules):
-        above = modules[k + 1].r_base_m if k + 1 < len(modules) else 0.0
-        radii.append(max(m.r_moving_m, above))
-    return np.array(radii)
+    module's ``r_moving_m`` and the next one's ``r_base_m``, the end's ``r_moving_m``
+    (:func:`hretr_bench.urdf.platform_radii`, which the URDF's platforms are)."""
+    return np.array(urdf.platform_radii(robot.modules))
 
 
 def bodies(robot, model: CollisionModel = CollisionModel()) -> tuple[Body, ...]:

@@ -651,20 +651,24 @@ class Robot:
         return worst_margins(State(self, Q), self.limits)
 
     # ------------------------------------------------------------------ export
-    def to_urdf(self, path) -> Path:
+    def to_urdf(self, path, collision=None) -> Path:
         """Write the chain as a URDF file; returns its path.
 
         Joints ``module<k>_y`` and ``module<k>_x`` (revolute) appear in the order of ``q``;
-        the last link ``end`` sits at P_n with the end normal as its z axis.
+        the last link ``end`` sits at P_n with the end normal as its z axis. The links carry
+        the collision model's platforms and central links as ``<collision>`` elements
+        (``collision``: a :class:`~hretr_bench.collision.CollisionModel`, its defaults if
+        None; :func:`hretr_bench.urdf.urdf_string`).
         """
         path = Path(path)
-        path.write_text(urdf_string(self.modules))
+        path.write_text(urdf_string(self.modules, collision=collision or _default_collision()))
         return path
 
 
-# The cached properties that depend on the modules and the leg-frame model alone: a robot
-# with more limits (with_limits, a scene's) shares them (the safe bends' scan takes 50 ms).
-_GEOMETRY = ("safe_bends_rad", "params", "arrays")
+def _default_collision():
+    from hretr_bench.collision import CollisionModel  # noqa: PLC0415  (loads coal)
+
+    return CollisionModel()
 
 
 def _refuse_unknown(where: str, unknown: dict, factory) -> None:
