@@ -150,6 +150,14 @@ EXPERIMENTS: dict[str, Experiment] = {
             on_demand=True,
         ),
         Experiment(
+            "obstacle_peers",
+            "the installed peers among obstacles, told of the scene in their own way",
+            full={"n_targets": 30},
+            quick={"n_targets": 1},
+            timing=True,
+            on_demand=True,
+        ),
+        Experiment(
             "sweep",
             "workspace maps on Dask: every solver over the workspace, both leg-frame models",
             full={},

@@ -171,8 +171,9 @@ def _ours_spec(
     return _Lazy(module, solve, batch, requires, install, declaration)
 
 
-def _peer_spec(module, solve, requires, install, environment=None) -> _Lazy:
-    return _Lazy(module, solve, None, requires, install, Declaration(peer=True), environment)
+def _peer_spec(module, solve, requires, install, environment=None, takes=()) -> _Lazy:
+    declaration = Declaration(peer=True, takes=takes)
+    return _Lazy(module, solve, None, requires, install, declaration, environment)
 
 
 # This package's solvers, in the order of the comparison's tables: the paper's method and
@@ -203,11 +204,14 @@ _BUILTIN = {
     ),
     # Outside IK libraries, each an optional extra (``solvers/peer_*.py``): judged like every
     # solver, but they know only the URDF's joint box of the mechanism's limits.
+    # pink: told of a scene (its SelfCollisionBarrier on the URDF's geometry and the obstacles)
     "pink": _peer_spec(
-        ".peer_pink", "pink_solve_problem", ("pink", "qpsolvers"), '"hretr-bench[pink]"'
+        ".peer_pink", "pink_solve_problem", ("pink", "qpsolvers"), '"hretr-bench[pink]"',
+        takes=("scene",),
     ),
     "pink-limits": _peer_spec(
-        ".peer_pink", "pink_limits_solve_problem", ("pink", "qpsolvers"), '"hretr-bench[pink]"'
+        ".peer_pink", "pink_limits_solve_problem", ("pink", "qpsolvers"), '"hretr-bench[pink]"',
+        takes=("scene",),
     ),
     "ikpy": _peer_spec(".peer_ikpy", "ikpy_solve_problem", ("ikpy",), '"hretr-bench[ikpy]"'),
     "trac-ik": _peer_spec(
@@ -218,6 +222,11 @@ _BUILTIN = {
     ),
     "pybullet": _peer_spec(
         ".peer_pybullet", "pybullet_solve_problem", ("pybullet",), '"hretr-bench[pybullet]"'
+    ),
+    # MuJoCo's mink: told of a scene (its CollisionAvoidanceLimit on the obstacles' geoms)
+    "mink": _peer_spec(
+        ".peer_mink", "mink_solve_problem", ("mink", "mujoco", "qpsolvers"),
+        '"hretr-bench[mink]"', takes=("scene",),
     ),
     # placo pins pin==3.8.0: it runs in a Python of its own, named by HRETR_PLACO_PYTHON.
     "placo": _peer_spec(

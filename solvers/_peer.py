@@ -29,7 +29,7 @@ import pinocchio as pin
 from hretr_bench import geometry as geo
 from hretr_bench.limits import State, margins_of
 from hretr_bench.problem import Problem
-from hretr_bench.result import SolverOutput, Status, reaches, target_errors
+from hretr_bench.result import SolverOutput, Status, reaches, target_errors, within_tolerance
 from hretr_bench.validation import as_natural
 
 END_FRAME = "end"  # the URDF's last link, at P_n with the end normal as its z axis
@@ -126,6 +126,31 @@ def run_with_restarts(problem: Problem, attempt, restarts: int, seed: int, info:
             best, best_score = q, score
     info = info | {"attempts": tried}
     return SolverOutput(best, len(history), np.array(history), Status.MAX_ITERATIONS, info)
+
+
+def integrate(problem: Problem, configuration, step, dt: float, no_step: type[Exception]):
+    """A differential-IK library's loop (pink's, mink's): ``step(configuration)`` gives a
+    velocity, integrated in place over ``dt``, until the shared FK confirms the tip and the
+    normal, after ``problem.max_iter`` steps, when a step moves no joint by more than
+    1e-12 rad, or when ``step`` raises ``no_step`` (the library found no step). Returns
+    ``(q, tip errors after each step (at least one), library_ok)``, as
+    :func:`run_with_restarts`' attempts do."""
+    history, library_ok = [], True
+    for _ in range(problem.max_iter):
+        try:
+            velocity = step(configuration)
+        except no_step:  # the QP has no step (the linearised limits conflict)
+            library_ok = False
+            break
+        configuration.integrate_inplace(velocity, dt)
+        position, normal = errors(problem, configuration.q)
+        history.append(position)
+        if within_tolerance(problem, position, normal):
+            break
+        if np.max(np.abs(velocity * dt)) < 1e-12:
+            break
+    q = configuration.q.copy()
+    return q, history or [errors(problem, q)[0]], library_ok
 
 
 @contextlib.contextmanager

@@ -13,6 +13,13 @@ mechanism limit (the bend cone, leg strokes, leg U joints, spherical joints, in 
 leg-frame model) as a pink limit, linearised at each step by finite differences
 (``margin + gain * J dq >= 0`` with pink's own configuration-limit gain), so that each step
 stays within them to first order.
+
+**A scene** (``solve(..., scene=)``) is given to pink's own mechanism for it, a
+``SelfCollisionBarrier`` (a control barrier on coal's distances through Pinocchio) over a
+collision model of pink's own: the URDF's ``<collision>`` elements (the platforms and the
+central links; not the legs, which the URDF does not carry) and the obstacles as fixed
+geometry, one pair for every (robot geometry, obstacle), ``d_min`` the scene's safety
+distance.
 """
 
 from __future__ import annotations
@@ -23,12 +30,14 @@ import numpy as np
 import pink
 import pinocchio as pin
 import qpsolvers
+from pink.barriers import SelfCollisionBarrier
 from pink.exceptions import NoSolutionFound
 from pink.limits import Limit
 from pink.tasks import FrameTask
 
+from hretr_bench.collision import clearance_of, obstacle_shape
 from hretr_bench.problem import Problem, settings_from_options
-from hretr_bench.result import SolverOutput, within_tolerance
+from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
 from hretr_bench.validation import InputError, as_flag, as_positive
 
@@ -113,6 +122,28 @@ def _model(robot):
     return robot.memo(("pink", "model"), build)
 
 
+def _collision_model(robot, model):
+    """pink's collision model of the scene ``robot`` holds (the module docstring), or None
+    without one."""
+    clearance = clearance_of(robot)
+    if clearance is None:
+        return None
+
+    def build():
+        path = robot.to_urdf(_peer.urdf_path(robot).with_name("scene.urdf"), clearance.model)
+        geometry = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION)
+        bodies = len(geometry.geometryObjects)
+        for obstacle in clearance.scene:
+            shape, placement = obstacle_shape(obstacle)
+            geometry.addGeometryObject(pin.GeometryObject(obstacle.name, 0, placement, shape))
+        for b in range(bodies):
+            for o in range(bodies, len(geometry.geometryObjects)):
+                geometry.addCollisionPair(pin.CollisionPair(b, o))
+        return geometry, clearance.model.safety_m
+
+    return robot.memo(("pink", "collision"), build)
+
+
 def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
     """Solve with pink from the problem's start, then from seeded restarts (see the module
     docstring)."""
@@ -132,37 +163,41 @@ def pink_solve_problem(problem: Problem, **options) -> SolverOutput:
     if settings.mechanism_limits:
         mechanism = _MechanismLimit(robot, settings.limit_gain)
 
+    collision = _collision_model(robot, model)
+    barriers = None
+    if collision is not None:
+        geometry, safety = collision
+        barriers = [SelfCollisionBarrier(len(geometry.collisionPairs), d_min=safety)]
+
     def attempt(q_start):
-        configuration = pink.Configuration(model, data, q_start)
+        if collision is None:
+            configuration = pink.Configuration(model, data, q_start)
+        else:
+            configuration = pink.Configuration(
+                model, data, q_start, collision_model=geometry,
+                collision_data=pin.GeometryData(geometry),
+            )  # fmt: skip
         limits = None  # pink's default: the URDF's joint box (its velocities are 0: unset)
         if mechanism is not None:
             limits = [configuration.model.configuration_limit, mechanism]
-        errors = []
-        library_ok = True
-        for _ in range(problem.max_iter):
-            try:
-                velocity = pink.solve_ik(
-                    configuration,
-                    [task],
-                    settings.dt,
-                    solver=qp,
-                    limits=limits,
-                    safety_break=False,  # a warm start may lie outside the joint box
-                )
-            except NoSolutionFound:  # the QP has no step (the linearised limits conflict)
-                library_ok = False
-                break
-            configuration.integrate_inplace(velocity, settings.dt)
-            position, normal = _peer.errors(problem, configuration.q)
-            errors.append(position)
-            if within_tolerance(problem, position, normal):
-                break
-            if np.max(np.abs(velocity * settings.dt)) < 1e-12:
-                break
-        q = configuration.q.copy()
-        return q, errors or [_peer.errors(problem, q)[0]], library_ok  # at least one entry
 
-    info = {"peer": "pink", "qp_solver": qp, "mechanism_limits": settings.mechanism_limits}
+        def step(configuration):
+            return pink.solve_ik(
+                configuration,
+                [task],
+                settings.dt,
+                solver=qp,
+                limits=limits,
+                barriers=barriers,
+                safety_break=False,  # a warm start may lie outside the joint box
+            )
+
+        return _peer.integrate(problem, configuration, step, settings.dt, NoSolutionFound)
+
+    info = {
+        "peer": "pink", "qp_solver": qp, "mechanism_limits": settings.mechanism_limits,
+        "scene": collision is not None,
+    }  # fmt: skip
     return _peer.run_with_restarts(problem, attempt, settings.box_restarts, settings.box_seed, info)
 
 

@@ -15,8 +15,11 @@ import pytest
 
 from hretr_bench import Status, Target, paper, solve, solvers
 from hretr_bench.cli import main
+from hretr_bench.collision import CollisionModel, CollisionWorld
 from hretr_bench.experiments import peers, provenance
+from hretr_bench.limits import State
 from hretr_bench.problem import default_normal_tol, settings_from_options
+from hretr_bench.scene import Obstacle, Scene
 from hretr_bench.solvers import PeerRunnerError, _peer
 from hretr_bench.targets import random_targets
 
@@ -29,6 +32,7 @@ LIBRARIES = {
     "trac-ik": "trac_ik",
     "rtb": "roboticstoolbox",
     "pybullet": "pybullet",
+    "mink": "mink",
 }
 
 
@@ -148,6 +152,11 @@ DOCUMENTED = {
         {"max_num_iterations": 0, "residual_threshold": -1.0, "respins": -1, "null_space": 2},
     ),
     "placo": ("peer_placo.PlacoSettings", {"box_restarts": 0, "box_seed": 0}, {"box_seed": -1}),
+    "mink": (
+        "peer_mink.MinkSettings",
+        {"dt": 1.0, "lm_damping": 1e-6, "collision_gain": 0.85, "detection_m": 0.05},
+        {"dt": 0.0, "lm_damping": -1.0, "collision_gain": 1.5, "detection_m": 0.0},
+    ),
 }
 
 
@@ -295,3 +304,53 @@ def test_placo_from_its_own_python_is_judged_by_the_shared_model(robot):
     # a warm start is honoured: from the answer, nothing is left to do
     again = solve(robot, Target(positions[-1], normals[-1]), solver="placo", tol=1e-6, q0=res.q)
     assert again.iterations <= res.iterations
+
+
+# ---------------------------------------------------------------- peers among obstacles
+def _ball_in_the_way(robot):
+    """A target and a ball centred on link 4 of FABRIK's free-space answer to it."""
+    target = Target(np.array([0.35, 0.25, 0.95]))
+    P = solve(robot, target).points
+    return target, Scene((Obstacle.sphere(0.05, 0.5 * (P[3] + P[4]), name="ball"),))
+
+
+def test_mink_reads_the_same_chain_and_bodies(robot, rng):
+    pytest.importorskip("mink")
+    import mujoco  # noqa: PLC0415
+
+    from hretr_bench.solvers.peer_mink import mjcf_string  # noqa: PLC0415
+
+    _, scene = _ball_in_the_way(robot)
+    model = mujoco.MjModel.from_xml_string(mjcf_string(robot, scene=scene))
+    data = mujoco.MjData(model)
+    world = CollisionWorld(robot, scene, CollisionModel())
+    ball = model.geom("obstacle ball").id
+    for _ in range(5):
+        q = rng.uniform(-0.6, 0.6, robot.nq)
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        points, normal = robot.forward(q)
+        site = model.site("end").id
+        np.testing.assert_allclose(data.site_xpos[site], points[-1], atol=1e-12)
+        np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3)[:, 2], normal, atol=1e-12)
+        judged = world.distances(State(robot, q[None]))[0, :, 0]
+        for b, body in enumerate(world.bodies):  # every rigid body, as far from the ball
+            if body.kind == "leg" or judged[b] <= 0:
+                continue
+            geom = model.geom(body.name).id
+            d = mujoco.mj_geomDistance(model, data, geom, ball, 1.0, None)
+            assert d == pytest.approx(judged[b], abs=1e-6), body.name
+
+
+@pytest.mark.parametrize("name", ["mink", "pink"])
+def test_a_told_peer_gets_the_scene_and_is_judged_by_coal(robot, name):
+    pytest.importorskip(LIBRARIES[name])
+    assert name in solvers.select(peer=True, takes="scene")
+    target, scene = _ball_in_the_way(robot)
+    told = solve(robot, target, solver=name, scene=scene, tol=1e-4)
+    blind = solve(robot, target, solver=name, scene=scene, tol=1e-4, withhold_scene=True)
+    assert told.info["scene"] is True and blind.info["scene"] is False
+    for result in (told, blind):  # coal's distances, the legs included, whatever it knew
+        assert result.constraints.closest == robot.check(result.q, scene).closest
+        if result.converged:
+            assert result.constraints.closest[1] >= CollisionModel().safety_m
