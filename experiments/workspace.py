@@ -31,6 +31,7 @@ from hretr_bench.sweep import (
     read_dataset,
     run_sweep,
     sweep_robot,
+    sweep_scene,
 )
 
 TITLE = "Workspace maps: every solver over the workspace, on Dask"
@@ -51,6 +52,7 @@ def _spec(
     task_size=SweepSpec.task_size,
     azimuths_deg=SweepSpec.azimuths_deg,
     tilts_deg=SweepSpec.tilts_deg,
+    scene=None,
     **_,  # how and where it runs: not the spec's
 ) -> SweepSpec:
     return SweepSpec(
@@ -63,6 +65,7 @@ def _spec(
         azimuths_deg=tuple(azimuths_deg),
         tilts_deg=tuple(tilts_deg),
         task_size=task_size,
+        scene=scene,
     )
 
 
@@ -80,6 +83,7 @@ def run(
     task_size: int = SweepSpec.task_size,
     azimuths_deg=SweepSpec.azimuths_deg,
     tilts_deg=SweepSpec.tilts_deg,
+    scene=None,
     scheduler: str | None = None,
     workers: int | None = None,
     out_dir="results",
@@ -93,11 +97,12 @@ def run(
     ``"serial"`` for this process, or a scheduler's address. The dataset goes to
     ``out_dir/sweep/<spec key>/``; the dashboard's address, when there is one, to ``stream``
     (stderr by default). ``fresh`` reruns every task, even those already written.
+    ``scene``: obstacles to map the workspace among (:class:`SweepSpec`'s).
     """
     spec = _spec(
         targets=targets, modules=modules, solvers=solvers, leg_frames=leg_frames,
         eps_mm=eps_mm, starts=starts, task_size=task_size, azimuths_deg=azimuths_deg,
-        tilts_deg=tilts_deg,
+        tilts_deg=tilts_deg, scene=scene,
     )  # fmt: skip
     data_dir = Path(out_dir) / "sweep"
     stream = sys.stderr if stream is None else stream
@@ -120,6 +125,8 @@ def run(
     costs = run_costs(df, done)
     on_disk = sum(p.stat().st_size for p in done.folder.glob("part-*.parquet"))
     costs["bytes_per_row"] = on_disk / len(df)
+    scene = sweep_scene(spec.scene)
+    costs["n_obstacles"] = 0 if scene is None else len(scene)
     return {"workspace": workspace(df, spec), "sweep_summary": summary(df), "sweep_run": costs}
 
 
@@ -331,6 +338,18 @@ def report(tables: dict, info: dict) -> str:
         "`hretr-bench sweep` (the dataset: `OUT/sweep/<spec key>/`, one Parquet partition "
         "per task; a rerun resumes).",
         "",
+    ]
+    n_obstacles = int(costs["n_obstacles"].max()) if "n_obstacles" in costs and len(costs) else 0
+    if n_obstacles:
+        lines += [
+            f"**Among a scene of {n_obstacles} obstacle{'s' if n_obstacles > 1 else ''}** "
+            "(`hretr-bench sweep --scene`): "
+            "every target solved with it, each solver in its own way, and `converged` only "
+            "where every body also keeps the safety distance from every obstacle (coal's "
+            "distances).",
+            "",
+        ]
+    lines += [
         "## Over the whole grid",
         "",
         "| modules | leg frames | eps | start | tilt | solver | converged | reached "

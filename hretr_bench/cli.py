@@ -352,6 +352,7 @@ def _cmd_sweep(args, robot: Robot) -> int:
         "eps_mm": args.eps_mm,
         "starts": args.starts,
         "task_size": args.task_size,
+        "scene": args.sweep_scene,
         "workers": args.workers,
         "scheduler": "serial" if args.serial else args.scheduler,
         "fresh": args.fresh or None,
@@ -524,6 +525,12 @@ def _add_sweep(sub) -> None:
     p.add_argument("--eps-mm", type=float, nargs="+", help="position tolerances [mm] (0.1)")
     p.add_argument("--starts", nargs="+", choices=("straight", "random"), help="starts (straight)")
     p.add_argument("--task-size", type=int, help="targets per task and partition (64)")
+    p.add_argument(
+        "--scene",
+        dest="sweep_scene",
+        metavar="FILE",
+        help="a scene file (JSON): map the workspace among its obstacles",
+    )
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler")
     p.add_argument("--workers", type=int, help="processes of the embedded cluster (all cores)")
     p.add_argument("--serial", action="store_true", help="run in this process, without Dask")

@@ -131,6 +131,11 @@ class SweepSpec:
         task_size: Targets per task (and per Parquet partition).
         max_iter: Iteration cap of every solve.
         seed: Seed of the random starts.
+        scene: Obstacles to map the workspace among (a :class:`~hretr_bench.scene.Scene`,
+            a scene file's path, or the JSON text of one); kept as its JSON text, so that
+            the spec travels to the workers and its key follows the obstacles. Every target
+            is solved with it (``solve(..., scene=)``: each solver in its own way) and
+            judged by its clearance. None: free space.
     """
 
     modules: tuple[int, ...] = (6,)
@@ -145,8 +150,10 @@ class SweepSpec:
     task_size: int = 64
     max_iter: int = 500
     seed: int = 16
+    scene: str | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "scene", _scene_text(self.scene))
         if self.solvers is None:
             object.__setattr__(self, "solvers", tuple(solvers.ours()))
         for name in ("modules", "leg_frames", "solvers", "eps_mm", "starts"):
@@ -251,6 +258,34 @@ class Task:
         )
 
 
+def _scene_text(scene) -> str | None:
+    """A scene (a Scene, a file's path or JSON text) as its canonical JSON text; None for
+    none or an empty one."""
+    from hretr_bench.scene import Scene, as_scene  # noqa: PLC0415
+
+    if scene is None:
+        return None
+    if isinstance(scene, str) and scene.lstrip().startswith("{"):
+        try:
+            data = json.loads(scene)
+        except json.JSONDecodeError as exc:
+            raise SweepError(f"scene: not a scene's JSON text ({exc})") from None
+        scene = Scene.from_dict(data)
+    scene = as_scene(scene)
+    return None if scene is None else json.dumps(scene.as_dict(), sort_keys=True)
+
+
+@functools.cache
+def sweep_scene(text: str | None):
+    """The :class:`~hretr_bench.scene.Scene` of a spec's ``scene`` text, made once per
+    process (the solvers keep what they build for a scene on its object)."""
+    if text is None:
+        return None
+    from hretr_bench.scene import Scene  # noqa: PLC0415
+
+    return Scene.from_dict(json.loads(text))
+
+
 @functools.cache
 def sweep_robot(n_modules: int, leg_frames: str) -> Robot:
     """The robot of a sweep: the paper's for 6 modules, a uniform trunk otherwise."""
@@ -324,7 +359,7 @@ def run_task(task: Task) -> pd.DataFrame:
     else:
         Q0 = np.zeros((n, robot.nq))
     tol = task.eps_mm * 1e-3
-    options = SOLVER_OPTIONS.get(task.solver, {})
+    options = SOLVER_OPTIONS.get(task.solver, {}) | {"scene": sweep_scene(spec.scene)}
     # Each target through the one-target entry point: its own time, and the rows of a
     # solver without a batch function.
     status = np.empty(n, dtype=object)

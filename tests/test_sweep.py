@@ -19,6 +19,7 @@ from hretr_bench.cli import main
 from hretr_bench.experiments import run as run_experiment
 from hretr_bench.experiments import workspace as experiment
 from hretr_bench.experiments.plotting import plt
+from hretr_bench.scene import Obstacle, Scene
 
 SMALL = {"solvers": ("fabrik", "dls"), "targets": 32, "task_size": 8, "leg_frames": ("chain",)}
 
@@ -155,6 +156,33 @@ def test_a_task_equals_the_entry_points_it_stands_for():
             assert r.reached == res.reached  # the judge's rule, not a copy of it
 
 
+def test_a_sweep_maps_a_scene(tmp_path):
+    # a ball across part of the grid: the targets in it are not converged, the others are
+    # what solve(..., scene=) says; the spec's key follows the obstacles
+    ball = Scene((Obstacle.sphere(0.1, [0.38, 0.0, 1.01], name="ball"),))
+    path = ball.save(tmp_path / "ball.json")
+    spec = small(scene=str(path))
+    assert spec.scene == small(scene=ball).scene and spec.key() != small().key()
+    assert small(scene=Scene()).scene is None and small(scene=spec.scene).key() == spec.key()
+    robot = sw.sweep_robot(6, "chain")
+    g = sw.grid_targets(spec, robot)
+    P, N = g[["px", "py", "pz"]].to_numpy(), g[["nx", "ny", "nz"]].to_numpy()
+    inside = np.linalg.norm(P - [0.38, 0.0, 1.01], axis=1) < 0.1
+    assert inside.any() and not inside.all()
+    sw.run_sweep(spec, tmp_path / "data", scheduler="serial")
+    df = sw.read_dataset(spec, tmp_path / "data")
+    for solver in ("fabrik", "dls"):
+        rows = df[df.solver == solver].sort_values("target_id")
+        assert not rows.converged.to_numpy()[inside].any(), solver
+        for i in (0, 5, 17):  # each row is the entry point's, the scene given
+            res = solve(
+                robot, (P[i], N[i]), solver=solver, tol=1e-4, scene=sw.sweep_scene(spec.scene)
+            )
+            assert rows.status.iloc[i] == res.status.value, solver
+    with pytest.raises(ValueError, match="scene"):
+        small(scene="{not json")
+
+
 # ---------------------------------------------------------------------- where it runs
 def test_serial_and_a_two_worker_cluster_give_identical_rows(tmp_path):
     spec = small()
@@ -289,6 +317,10 @@ def test_cli_bad_input(capsys, tmp_path):
     assert code == 2 and "--workers" in err
     code, _, err = cli(capsys, "--targets", "0", "--out", str(tmp_path))
     assert code == 2 and "targets" in err
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"obstacles": [{"kind": "sphere", "radius": -1, "position": [0, 0, 0]}]}')
+    code, _, err = cli(capsys, "--scene", str(bad), "--out", str(tmp_path))
+    assert code == 2 and "sphere0" in err and err.count("\n") == 1
     with pytest.raises(SystemExit) as exc:  # argparse: --solvers needs a name
         main(["sweep", "--solvers"])
     assert exc.value.code == 2
