@@ -23,6 +23,7 @@ from hretr_bench.experiments import obstacles
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
+from hretr_bench.validation import InputError
 
 TITLE = "Peers among obstacles: told of the scene in their own way, judged by coal"
 FAMILIES = ("clutter", "window")
@@ -40,12 +41,17 @@ def runs() -> list[tuple[str, bool]]:
 
 
 def steps(n_targets: int = 30, **_) -> int:
-    return len(FAMILIES) * len(runs())
+    return max(1, len(FAMILIES) * len(runs()))
 
 
 def run(n_targets: int = 30, seed: int = 11, robot: Robot | None = None, progress=None) -> dict:
     """Every peer on the first ``n_targets`` cases of each family (the obstacles
     experiment's, same seed), alone."""
+    if not runs():
+        raise InputError(
+            'obstacle_peers: no peer is installed; pip install -e ".[peers]" '
+            "(solvers.unavailable() says what each needs)"
+        )
     robot = Robot.paper() if robot is None else robot
     rows = []
     for family in FAMILIES:

@@ -129,10 +129,11 @@ class State:
         (N, n, 3, 3): leg i at angle beta_i on both platforms, in the module's leg frames
         of the robot's leg-frame model (:meth:`hretr_bench.robot.Robot.leg_frames_of`)."""
         robot = self.robot
-        if robot.leg_frames == "chain":
-            B, F = geo.chain_frames(self.Q, robot.twists_rad)
-        else:
-            normals = geo.chain_normals(self.Q, robot.twists_rad)
+        B, F = self.chain_frames
+        if robot.leg_frames == "paper":  # the normals of geometry.chain_normals
+            normals = np.empty((len(self), robot.n_modules + 1, 3))
+            normals[:, 0] = (0.0, 0.0, 1.0)
+            normals[:, 1:] = F[:, :, :, 2]
             B, F = geo.paper_leg_frames(normals, robot.twists_rad)
         angles = geo.LEG_ANGLES_RAD
         u = np.stack([np.cos(angles), np.sin(angles), np.zeros(3)], axis=1)
@@ -144,11 +145,17 @@ class State:
         return b, a
 
     @cached_property
+    def chain_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every module's base and moving frame (:func:`hretr_bench.geometry.chain_frames`),
+        each (N, n, 3, 3): computed once for the centres and the legs."""
+        return geo.chain_frames(self.Q, self.robot.twists_rad)
+
+    @cached_property
     def centres(self) -> np.ndarray:
         """The platform centres P0..Pn [m], (N, n+1, 3), by the point chain
         P_k = P_(k-1) + d_k B_k e_z (:func:`hretr_bench.geometry.chain_frames`)."""
         robot = self.robot
-        B, _ = geo.chain_frames(self.Q, robot.twists_rad)
+        B, _ = self.chain_frames
         out = np.zeros((len(self), robot.n_modules + 1, 3))
         out[:, 1:] = np.cumsum(B[:, :, :, 2] * robot.link_lengths_m[None, :, None], axis=1)
         return out
