@@ -58,11 +58,13 @@ MAX_TURN_RAD = 0.25  # the largest turn of one push
 NEAR_M = 0.1  # the obstacles nearer than this [m] to the bodies are the push's
 FAR = 1e30  # the clearance of a body out of an obstacle's reach
 
-# The scene as the kernels take it (``solvers.fabrik.obstacle_arrays`` builds it): m
+# The scene as the kernels take it (``solvers.fabrik.scene_arrays`` builds it): m
 # obstacles by kind code, centre, rotation (columns: its axes; a half-space's normal is its
 # z column, its offset size[0]) and size (sphere: r; capsule, cylinder: r, length; box: the
-# three edges), and the robot's bodies (radii [m]; platform radii (n+1,), the modules' leg
-# radii on the platforms (n,)). ``pushes`` 0 or no obstacles: the paper's passes.
+# three edges), and the robot's bodies (the link and leg radii, the platforms' half
+# thickness, the safety distance [m]; the platform radii (n+1,); each module's legs'
+# attachment radii on its base and moving platforms (n,)), the sampling spacing [m] and the
+# pushes a link gets. ``pushes`` 0 or no obstacles: the paper's passes.
 OBSTACLE_FIELDS = (
     "kinds", "centres", "rotations", "sizes", "link_r", "leg_r", "half_t", "safety",
     "platform_r", "r_base", "r_moving", "spacing", "pushes",
@@ -112,7 +114,9 @@ def point_sdf(obs, o, x0, x1, x2):
 @njit(cache=True)
 def segment_distance(obs, o, a, b, radius):
     """The distance [m] of a capsule (segment a-b, ``radius``) from obstacle o, FAR where
-    it is out of reach: exact for a sphere or a half-space, else the signed distance
+    it is out of reach (the signed distance at its middle, less its half-length and radius,
+    more than the safety distance and a half-length beyond: clear, and no push brings it
+    near): exact for a sphere or a half-space, else the signed distance
     function's smallest at points at most ``obs.spacing`` apart, less the radius."""
     w0, w1, w2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     half = 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
