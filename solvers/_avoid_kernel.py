@@ -23,8 +23,11 @@ pushed direction exactly as on the paper's: the mechanism's limits keep priority
   last platform and the last module's legs; for a position target it is free and pushed
   too. Under the ``"paper"`` leg frames the legs here are placed in the chain's frames (a
   spin about each platform's normal apart): the push's model, which the judge then checks;
-* the forward pass (Eq. 8-10), placing P'_(j-1) = P'_j - d_j u: link j and platform j-1
-  (normal u). Its legs are left to the backward pass, which knows their frames.
+* the forward pass (Eq. 8-10), placing P'_(j-1) = P'_j - d_j u: link j, platform j-1
+  (normal u) and, once the next link is placed, the legs of the module between platforms
+  j-1 and j, in the frame the last iteration left at platform j-1 turned onto u by the
+  smallest rotation (as the leg rules read it in this pass, ``solvers.fabrik``'s
+  ``"both"``) and that frame turned onto the next link at platform j.
 
 **The distances**, the NLPs' model (:func:`hretr_bench.collision.clearance_rows`): closed
 form for a capsule or a platform against a sphere or a half-space (coal's, to round-off,
@@ -183,25 +186,73 @@ def disc_distance(obs, o, c, n0, n1, n2, radius):
 def _place(obs, k, base, top, B, u, d_link, legs, forward, work):
     """Place the bodies that the direction u places (:func:`push`) into ``work``: the link's
     start and end (rows 0, 1), its platform's centre (row 2; normal u) and, with ``legs``,
-    module k's legs' base and moving points (rows 3-5 and 6-8; the moving frame, B turned
-    onto u by the U joint, in rows 9-11)."""
+    the module's legs' base and moving points (rows 3-5 and 6-8; the moving frame in rows
+    9-11). Backward: module k's legs, from the rim of the platform at ``base`` (frame B) to
+    the rim of that at ``top`` (B turned onto u by the U joint). Forward: module k+1's, from
+    the link's start (frame B, the last iteration's, turned onto u by the smallest rotation:
+    rows 13-15) to ``top``, whose frame turns onto ``base``, there the next link's
+    direction."""
     for i in range(3):
         start = top[i] - d_link * u[i] if forward else top[i]
         work[0, i] = start
         work[1, i] = start + d_link * u[i]
         work[2, i] = start
-    if legs:
-        F = work[9:12]
-        lx = B[0, 0] * u[0] + B[1, 0] * u[1] + B[2, 0] * u[2]
-        ly = B[0, 1] * u[0] + B[1, 1] * u[1] + B[2, 1] * u[2]
-        lz = B[0, 2] * u[0] + B[1, 2] * u[1] + B[2, 2] * u[2]
-        mul3(B, direction_frame(lx, ly, lz), F)
-        rb, rm = obs.r_base[k], obs.r_moving[k]
+    if not legs:
+        return
+    F = work[9:12]
+    if forward:
+        Bu = work[13:16]
+        _aligned(B, u, Bu)
+        nxt = base
+        lx = Bu[0, 0] * nxt[0] + Bu[1, 0] * nxt[1] + Bu[2, 0] * nxt[2]
+        ly = Bu[0, 1] * nxt[0] + Bu[1, 1] * nxt[1] + Bu[2, 1] * nxt[2]
+        lz = Bu[0, 2] * nxt[0] + Bu[1, 2] * nxt[1] + Bu[2, 2] * nxt[2]
+        mul3(Bu, direction_frame(lx, ly, lz), F)
+        rb, rm = obs.r_base[k + 1], obs.r_moving[k + 1]
         for leg in range(3):
             cb, sb = _COS_BETA[leg], _SIN_BETA[leg]
             for r in range(3):
-                work[3 + leg, r] = base[r] + rb * (B[r, 0] * cb + B[r, 1] * sb)
+                work[3 + leg, r] = work[0, r] + rb * (Bu[r, 0] * cb + Bu[r, 1] * sb)
                 work[6 + leg, r] = top[r] + rm * (F[r, 0] * cb + F[r, 1] * sb)
+        return
+    lx = B[0, 0] * u[0] + B[1, 0] * u[1] + B[2, 0] * u[2]
+    ly = B[0, 1] * u[0] + B[1, 1] * u[1] + B[2, 1] * u[2]
+    lz = B[0, 2] * u[0] + B[1, 2] * u[1] + B[2, 2] * u[2]
+    mul3(B, direction_frame(lx, ly, lz), F)
+    rb, rm = obs.r_base[k], obs.r_moving[k]
+    for leg in range(3):
+        cb, sb = _COS_BETA[leg], _SIN_BETA[leg]
+        for r in range(3):
+            work[3 + leg, r] = base[r] + rb * (B[r, 0] * cb + B[r, 1] * sb)
+            work[6 + leg, r] = top[r] + rm * (F[r, 0] * cb + F[r, 1] * sb)
+
+
+@njit(cache=True)
+def _aligned(R, z_new, out):
+    """out = R turned by the smallest rotation that takes its z axis onto the unit z_new
+    (geometry.align_z): (I + s K + (1 - c) K^2) R, K the unit axis' cross matrix."""
+    z0, z1, z2 = R[0, 2], R[1, 2], R[2, 2]
+    a0 = z1 * z_new[2] - z2 * z_new[1]
+    a1 = z2 * z_new[0] - z0 * z_new[2]
+    a2 = z0 * z_new[1] - z1 * z_new[0]
+    s = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    c = z0 * z_new[0] + z1 * z_new[1] + z2 * z_new[2]
+    if s < 1e-15:  # parallel: R, or R turned by pi about its x axis when opposite
+        for i in range(3):
+            out[i, 0] = R[i, 0]
+            out[i, 1] = R[i, 1] if c > 0 else -R[i, 1]
+            out[i, 2] = R[i, 2] if c > 0 else -R[i, 2]
+        return
+    k0, k1, k2 = a0 / s, a1 / s, a2 / s
+    t = 1.0 - c
+    M = (
+        (1.0 - t * (k1 * k1 + k2 * k2), -s * k2 + t * k0 * k1, s * k1 + t * k0 * k2),
+        (s * k2 + t * k0 * k1, 1.0 - t * (k0 * k0 + k2 * k2), -s * k0 + t * k1 * k2),
+        (-s * k1 + t * k0 * k2, s * k0 + t * k1 * k2, 1.0 - t * (k0 * k0 + k1 * k1)),
+    )
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = M[i][0] * R[0, j] + M[i][1] * R[1, j] + M[i][2] * R[2, j]
 
 
 @njit(cache=True)
@@ -238,7 +289,9 @@ def push(obs, k, base, top, B, u, d_link, legs, forward, work):
     platform at ``top`` with normal u (link k+2 and platform k+1) and, with ``legs``,
     module k's legs from the rim of the platform at ``base`` (frame B) to the rim of that
     at ``top`` (B turned onto u); ``forward``: the forward pass's link, which ends at
-    ``top`` and starts d_link before it, its platform at the start, no legs. The steps
+    ``top`` and starts d_link before it, its platform at the start, and with ``legs`` the
+    next module's legs (``base`` then the next link's direction, B the last iteration's
+    frame at the start; :func:`_place`). The steps
     difference the clearance over the obstacles within ``NEAR_M`` of the bodies as u
     came. Returns whether u was turned; ``work``: :func:`push_work`.
     """
@@ -293,5 +346,5 @@ def _turn(u, t0, t1, t2, h, out):
 
 @njit(cache=True)
 def push_work():
-    """The push's scratch vectors (13, 3)."""
-    return np.empty((13, 3))
+    """The push's scratch vectors (16, 3)."""
+    return np.empty((16, 3))

@@ -237,9 +237,9 @@ def _limit(k, fixed, candidate, out, use_legs, align, params, config, scratch):
 @njit(cache=True)
 def _workspace(n):
     """Work arrays of one run: base and moving frames (n, 3, 3), bends (n, 3), points and
-    old points (n + 1, 3), the obstacle push's vectors (13, 3)."""
+    old points (n + 1, 3), the obstacle push's vectors (16, 3)."""
     frames, points = (np.empty((n, 3, 3)), np.empty((n, 3, 3))), np.empty((n + 1, 3))
-    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3)), np.empty((13, 3))
+    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3)), np.empty((16, 3))
 
 
 @njit(cache=True)
@@ -335,8 +335,10 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
                 u[0], u[1], u[2] = nxt[0], nxt[1], nxt[2]
             else:
                 u[0], u[1], u[2] = Bs[j - 1, 0, 2], Bs[j - 1, 1, 2], Bs[j - 1, 2, 2]
-            if avoid:  # link j and platform j-1 out of the obstacles, turned about P'_j
-                push(obstacles, j - 2, P[j], P[j], R, u, params[j - 1, D], False, True, pw)
+            if avoid:  # link j, platform j-1 and their module's legs out of the obstacles
+                push(
+                    obstacles, j - 2, nxt, P[j], Bs[j - 1], u, params[j - 1, D], have_nxt, True, pw
+                )
             if have_nxt and constrained:
                 if not _within(j - 1, nxt, u, legs_forward, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]

@@ -277,7 +277,7 @@ class _Chain:
         self.end_normal = F[-1][:, 2].copy()  # the start's, until a backward pass places it
         # a scene's obstacle push: the compiled one (the kernel's), on this chain's vectors
         self.obstacles = obstacle_arrays(robot, settings)
-        self.push_work = None if self.obstacles is None else np.empty((13, 3))
+        self.push_work = None if self.obstacles is None else _avoider().push_work()
 
     def _push(self, k, base, top, B, u, d_link, legs, forward) -> tuple[np.ndarray, bool]:
         """u (a copy) turned out of the scene's obstacles by the compiled push
@@ -354,8 +354,9 @@ class _Chain:
         nxt = self.normal  # direction of link j+1 (virtual link n+1 = target normal)
         for j in range(n, 1, -1):  # place P'_{j-1}; link j joins P'_{j-1} and P'_j
             u = _unit(P[j] - old[j - 1], fallback=nxt if nxt is not None else self.B[j - 1][:, 2])
-            # link j and platform j-1 out of a scene's obstacles, turned about P'_j
-            u, _ = self._push(j - 2, P[j], P[j], self.B[0], u, d[j - 1], False, True)
+            # link j, platform j-1 and their module's legs out of a scene's obstacles
+            ahead = _ZERO3 if nxt is None else nxt  # the next link: the legs' moving frame
+            u, _ = self._push(j - 2, ahead, P[j], self.B[j - 1], u, d[j - 1], nxt is not None, True)
             if nxt is not None:
                 frame_of = None
                 if self.legs_forward:

@@ -123,16 +123,16 @@ def test_a_platforms_distance_is_coals_or_its_sampled_bound(robot, kind):
 
 
 # ------------------------------------------------------------------ the passes
-def _ball_on_link_4(robot):
-    """A ball centred on link 4 of the unaware answer to TARGET."""
+def _ball_on_link(robot, link=3):
+    """A 5 cm ball centred on a link of the unaware answer to TARGET."""
     free = solve(robot, TARGET, solver="fabrik")
     assert free.converged
     P = free.points
-    return Scene((Obstacle.sphere(0.05, 0.5 * (P[3] + P[4]), name="ball"),))
+    return Scene((Obstacle.sphere(0.05, 0.5 * (P[link - 1] + P[link]), name="ball"),))
 
 
 def test_the_passes_turn_the_trunk_out_of_a_ball_in_its_way(robot):
-    scene = _ball_on_link_4(robot)
+    scene = _ball_on_link(robot)
     blind = solve(robot, TARGET, solver="fabrik", scene=scene, avoid_pushes=0)
     assert blind.reached and blind.status.value == "infeasible"  # through the ball
     aware = solve(robot, TARGET, solver="fabrik", scene=scene)
@@ -145,7 +145,7 @@ def test_the_passes_turn_the_trunk_out_of_a_ball_in_its_way(robot):
 
 @pytest.mark.parametrize("normal", [False, True])
 def test_the_kernel_pushes_as_the_reference(robot, normal):
-    scene = _ball_on_link_4(robot)
+    scene = _ball_on_link(robot)
     target = Target(TARGET, paper.TABLE3_NORMAL if normal else None)
     compiled = solve(robot, target, solver="fabrik", scene=scene)
     reference = solve(robot, target, solver="fabrik", scene=scene, backend="reference")
@@ -156,7 +156,7 @@ def test_the_kernel_pushes_as_the_reference(robot, normal):
 
 
 def test_a_batch_pushes_as_one_solve(robot):
-    scene = _ball_on_link_4(robot)
+    scene = _ball_on_link(robot)
     targets = np.array([TARGET, TARGET + [0.02, -0.03, 0.0], TARGET + [-0.05, 0.0, -0.05]])
     batch = solve_batch(robot, targets, scene=scene, solver="fabrik")
     for i, t in enumerate(targets):
