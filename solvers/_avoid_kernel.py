@@ -200,30 +200,21 @@ def _place(obs, k, base, top, B, u, d_link, legs, forward, work):
     if not legs:
         return
     F = work[9:12]
-    if forward:
-        Bu = work[13:16]
-        _aligned(B, u, Bu)
-        nxt = base
-        lx = Bu[0, 0] * nxt[0] + Bu[1, 0] * nxt[1] + Bu[2, 0] * nxt[2]
-        ly = Bu[0, 1] * nxt[0] + Bu[1, 1] * nxt[1] + Bu[2, 1] * nxt[2]
-        lz = Bu[0, 2] * nxt[0] + Bu[1, 2] * nxt[1] + Bu[2, 2] * nxt[2]
-        mul3(Bu, direction_frame(lx, ly, lz), F)
-        rb, rm = obs.r_base[k + 1], obs.r_moving[k + 1]
-        for leg in range(3):
-            cb, sb = _COS_BETA[leg], _SIN_BETA[leg]
-            for r in range(3):
-                work[3 + leg, r] = work[0, r] + rb * (Bu[r, 0] * cb + Bu[r, 1] * sb)
-                work[6 + leg, r] = top[r] + rm * (F[r, 0] * cb + F[r, 1] * sb)
-        return
-    lx = B[0, 0] * u[0] + B[1, 0] * u[1] + B[2, 0] * u[2]
-    ly = B[0, 1] * u[0] + B[1, 1] * u[1] + B[2, 1] * u[2]
-    lz = B[0, 2] * u[0] + B[1, 2] * u[1] + B[2, 2] * u[2]
-    mul3(B, direction_frame(lx, ly, lz), F)
-    rb, rm = obs.r_base[k], obs.r_moving[k]
+    if forward:  # module k+1, its base frame the last iteration's turned onto u
+        Bl, nxt = work[13:16], base
+        _aligned(B, u, Bl)
+        base_point, rb, rm = work[0], obs.r_base[k + 1], obs.r_moving[k + 1]
+    else:  # module k, its base frame B
+        Bl, nxt = B, u
+        base_point, rb, rm = base, obs.r_base[k], obs.r_moving[k]
+    lx = Bl[0, 0] * nxt[0] + Bl[1, 0] * nxt[1] + Bl[2, 0] * nxt[2]
+    ly = Bl[0, 1] * nxt[0] + Bl[1, 1] * nxt[1] + Bl[2, 1] * nxt[2]
+    lz = Bl[0, 2] * nxt[0] + Bl[1, 2] * nxt[1] + Bl[2, 2] * nxt[2]
+    mul3(Bl, direction_frame(lx, ly, lz), F)
     for leg in range(3):
         cb, sb = _COS_BETA[leg], _SIN_BETA[leg]
         for r in range(3):
-            work[3 + leg, r] = base[r] + rb * (B[r, 0] * cb + B[r, 1] * sb)
+            work[3 + leg, r] = base_point[r] + rb * (Bl[r, 0] * cb + Bl[r, 1] * sb)
             work[6 + leg, r] = top[r] + rm * (F[r, 0] * cb + F[r, 1] * sb)
 
 

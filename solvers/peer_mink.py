@@ -35,7 +35,7 @@ from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput
 from hretr_bench.solvers import _peer
 from hretr_bench.urdf import platform_radii
-from hretr_bench.validation import InputError, as_positive
+from hretr_bench.validation import InputError, as_non_negative, as_positive
 
 INSTALL = 'pip install "hretr-bench[mink]"'
 _MASS = 1e-3  # [kg]: MuJoCo asks every moving body for an inertial; IK reads none of it
@@ -73,9 +73,7 @@ class MinkSettings:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dt", as_positive("dt", self.dt))
-        damping = self.lm_damping
-        if isinstance(damping, bool) or not isinstance(damping, (int, float)) or damping < 0:
-            raise InputError(f"lm_damping must be a number >= 0, got {damping!r}")
+        object.__setattr__(self, "lm_damping", as_non_negative("lm_damping", self.lm_damping))
         gain = as_positive("collision_gain", self.collision_gain)
         if gain > 1.0:
             raise InputError(f"collision_gain must be in (0, 1], got {gain!r}")
