@@ -17,7 +17,6 @@ from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import default_normal_tol
-from hretr_bench.result import FEASIBLE_TOL
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import (
@@ -139,7 +138,7 @@ def _solve_set(
                         "position_error_m": first["position_error_m"],
                         "normal_error_rad": first["normal_error_rad"],
                         "worst_margin": first["worst_margin"],
-                        "constraints_ok": first["worst_margin"] >= -FEASIBLE_TOL,
+                        "constraints_ok": first["constraints_ok"],
                         "stages": first["stages"],
                     }
                 )

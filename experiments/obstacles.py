@@ -33,9 +33,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hretr_bench import geometry as geo
 from hretr_bench import solvers as registry
 from hretr_bench.api import solve, solve_batch
-from hretr_bench.collision import MAX_NLP_ROWS, CollisionModel, bodies, nlp_row_count, with_scene
+from hretr_bench.collision import (
+    CLEARANCE_TOL_M,
+    MAX_NLP_ROWS,
+    CollisionModel,
+    bodies,
+    nlp_row_count,
+    with_scene,
+)
 from hretr_bench.experiments.plotting import draw_robot, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
@@ -74,13 +82,13 @@ def clutter_scene(robot, q, rng, n_spheres: int = 8) -> Scene:
         u = rng.normal(size=3)
         if rng.random() < 0.5:  # beside link k
             axis = P[k] - P[k - 1]
-            u -= u.dot(axis) / axis.dot(axis) * axis
+            u -= geo.dot3(u, axis) / geo.dot3(axis, axis) * axis
             base = P[k - 1] + rng.uniform(0.2, 0.8) * axis
             reach = MODEL.link_radius_m
         else:  # beyond platform k's rim, in its plane
-            u -= u.dot(normals[k]) * normals[k]
+            u -= geo.dot3(u, normals[k]) * normals[k]
             base, reach = P[k], radii[f"platform {k}"]
-        u /= np.linalg.norm(u)
+        u /= geo.norm3(u)
         centre = base + (reach + gap + radius) * u
         ball = Obstacle.sphere(radius, centre, name=f"ball{len(spheres)}")
         if _clearance(robot, q, Scene((ball,))) >= MODEL.safety_m + 0.005:
@@ -123,10 +131,10 @@ def _fitted_window(robot, witnesses, centre, frame, name: str, clearance: float,
 
 def _link_frame(P, k):
     """A frame whose z axis is link k's direction, centred halfway up it."""
-    axis = (P[k] - P[k - 1]) / np.linalg.norm(P[k] - P[k - 1])
-    x = np.cross(axis, [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    return 0.5 * (P[k] + P[k - 1]), np.stack([x, np.cross(axis, x), axis], axis=1)
+    axis = (P[k] - P[k - 1]) / geo.norm3(P[k] - P[k - 1])
+    x = geo.cross3(axis, [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0])
+    x /= geo.norm3(x)
+    return 0.5 * (P[k] + P[k - 1]), np.stack([x, geo.cross3(axis, x), axis], axis=1)
 
 
 def window_scene(robot, q) -> Scene:
@@ -332,9 +340,11 @@ def run(
 # ------------------------------------------------------------------ tables, report, figures
 def summary(df: pd.DataFrame) -> pd.DataFrame:
     """One row per (family, solver, scene given, restarts): success, the collision-free
-    share, times, the smallest clearance (of every answer, and of the converged ones)."""
+    share, times, the smallest clearance (of every answer, and of the converged ones), and
+    the false successes: answers called converged whose clearance is below the safety
+    distance (by more than coal's round-off, the clearance's tolerance)."""
     rows = []
-    safety = MODEL.safety_m
+    clear_at = MODEL.safety_m - CLEARANCE_TOL_M
     for (family, solver, given, restarts), g in df.groupby(
         ["family", "solver", "scene_given", "restarts"], sort=False
     ):
@@ -347,12 +357,12 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
                 "restarts": int(restarts),
                 "n_targets": len(g),
                 "success_rate": float(g["converged"].mean()),
-                "collision_free_rate": float((g["clearance_m"] >= safety - 1e-12).mean()),
+                "collision_free_rate": float((g["clearance_m"] >= clear_at).mean()),
                 "median_time_s": float(g["time_s"].median()),
                 "p95_time_s": float(g["time_s"].quantile(0.95)),
                 "min_clearance_m": float(g["clearance_m"].min()),
                 "min_converged_clearance_m": float(ok["clearance_m"].min()) if len(ok) else np.nan,
-                "n_false_success": int((ok["clearance_m"] < 0).sum()),
+                "n_false_success": int((ok["clearance_m"] < clear_at).sum()),
                 "max_joint_step_rad": float(g["joint_step_rad"].max())
                 if "joint_step_rad" in g
                 else np.nan,
@@ -391,7 +401,10 @@ def report(tables: dict, info: dict) -> str:
         )
     if len(table):
         false = int(table["n_false_success"].sum())
-        lines += ["", f"Answers judged converged whose clearance is negative: {false}."]
+        lines += [
+            "",
+            f"Answers judged converged whose clearance is below the safety distance: {false}.",
+        ]
     lines.append("")
     return "\n".join(lines)
 
@@ -445,7 +458,7 @@ def _draw_obstacle(ax, obstacle: Obstacle) -> None:
     elif obstacle.kind == "box":
         half = np.array(obstacle.size) / 2
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        world = obstacle.position + (corners * half) @ obstacle.rotation.T
+        world = obstacle.position + geo.matmul(corners * half, obstacle.rotation.T)
         for i in range(8):
             for j in range(i + 1, 8):
                 if np.sum(corners[i] != corners[j]) == 1:

@@ -65,7 +65,7 @@ COLUMNS = {
     "position_error_m": "tip position error ||P_n - P_t|| from Pinocchio FK [m]",
     "normal_error_rad": "angle between end normal and target normal [rad]",
     "worst_margin": "smallest margin of every limit (rad for angles, m for lengths); < 0 broken",
-    "constraints_ok": "every limit holds (margin >= -1e-12)",
+    "constraints_ok": "every limit holds (margin >= -1e-12; a clearance >= -1e-9 m)",
     "joint_step_rad": "largest change of one joint from the previous point's answer [rad]",
     # a configuration, module by module
     "phi_x_deg": "module's angle about x, in the paper's convention [deg]",

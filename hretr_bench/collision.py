@@ -49,6 +49,12 @@ from hretr_bench.validation import InputError, as_non_negative, as_positive
 # coal's GJK and EPA tolerance [m] for the pairs that are not closed-form (a box, a
 # cylinder): its default, 1e-6, leaves distances a micrometre out.
 GJK_TOLERANCE = 1e-10
+# How far below the safety distance [m] coal's distance may be and the clearance still hold:
+# its round-off at GJK_TOLERANCE, so that no verdict at the safety distance is the
+# round-off's. The solvers aim CLEARANCE_AIM_M beyond the safety distance, so that their
+# answers are clear by coal's measure to spare.
+CLEARANCE_TOL_M = 1e-9
+CLEARANCE_AIM_M = 1e-6
 # A distance below this [m] is no distance of this robot's bodies: coal's EPA failed.
 _FAILED_M = 1e3
 # Smoothing of the NLP rows' square roots [m^2]: sqrt(x + _EPS2), so that their gradients
@@ -237,8 +243,8 @@ class CollisionWorld:
             pin.computeDistances(geometry, data)
             results = data.distanceResults
             out[j] = np.array([r.min_distance for r in results]).reshape(n_b, n_o)
-            for b, o in np.argwhere(~(out[j] > -_FAILED_M)):
-                out[j, b, o] = self._again(int(b), int(o))
+            for body, o in np.argwhere(~(out[j] > -_FAILED_M)):
+                out[j, body, o] = self._again(int(body), int(o))
         self._last = (state.Q[-1:].copy(), out[-1:].copy())
         return out
 
@@ -287,14 +293,14 @@ class CollisionWorld:
                 k, i = body.module - 1, body.leg - 1
                 base, top = b_pts[0, k, i], a_pts[0, k, i]
                 axis = top - base
-                t = float(np.clip(np.dot(point - base, axis) / np.dot(axis, axis), 0.0, 1.0))
+                t = float(np.clip(geo.dot3(point - base, axis) / geo.dot3(axis, axis), 0.0, 1.0))
                 J = (1 - t) * self._point_jacobian(2 * k, base) + t * self._point_jacobian(
                     2 * k + 2, top
                 )
             else:
                 joint = 2 * (body.module - 1) if body.kind == "link" else 2 * (body.module or 0)
                 J = self._point_jacobian(joint, point)
-            G[row] = -normal @ J
+            G[row] = -geo.matmul(J.T, normal)
         return D[near[:, 0], near[:, 1]], G
 
     def _point_jacobian(self, joint: int, point) -> np.ndarray:
@@ -306,7 +312,7 @@ class CollisionWorld:
         J = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
         r = np.asarray(point) - data.oMi[joint].translation
         skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-        return J[:3] - skew @ J[3:]
+        return J[:3] - geo.matmul(skew, J[3:])
 
 
 _settle_coal()
@@ -319,7 +325,9 @@ def _transform(placement):
 class Clearance(Limit):
     """Every body of the robot at least ``model.safety_m`` from every obstacle of ``scene``:
     the limit ``collision``, its margins (bodies, obstacles) the pairs' signed distances by
-    coal less the safety distance [m].
+    coal less the safety distance [m]. It holds to :data:`CLEARANCE_TOL_M` (coal's
+    round-off), and it is a limit of the world: every answer is judged by it, with
+    ``constraints=False`` too.
 
     Args:
         scene: The obstacles (a :class:`~hretr_bench.scene.Scene`, a list of obstacles or a
@@ -329,6 +337,8 @@ class Clearance(Limit):
 
     kind = "collision"
     unit = "m"
+    tolerance = CLEARANCE_TOL_M  # coal's round-off
+    world_limit = True  # judged with constraints=False too: a scene is not a mechanical limit
 
     def __init__(self, scene, model: CollisionModel | None = None) -> None:
         scene = as_scene(scene)

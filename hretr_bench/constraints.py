@@ -17,12 +17,16 @@ from functools import lru_cache
 import numpy as np
 
 from hretr_bench.geometry import ry_rx
-from hretr_bench.limits import MECHANISM, State, margins_of, module_worst_margins
+from hretr_bench.limits import (
+    FEASIBLE_TOL,
+    MECHANISM,
+    State,
+    margins_of,
+    module_worst_margins,
+    tolerance_of,
+)
 
 LEG_LIMITS = MECHANISM[1:]  # the leg stroke, U joint and spherical joint: the leg rules
-
-# Round-off allowance on every limit [rad or m]: Robot.check's default, and the batch judge's.
-FEASIBLE_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -151,15 +155,16 @@ def evaluate(
 ) -> ConstraintReport:
     """The report of ``state``'s one configuration under ``limits`` (:meth:`Robot.check`):
     each limit's values, bounds and margins, and a :class:`Violation` for each place
-    (module, leg) where one breaks by more than its unit's tolerance, the worst of the
-    place's margins, ordered base to tip, then leg, then by the limits' order."""
+    (module, leg) where one breaks by more than its tolerance (the limit's own, else its
+    unit's), the worst of the place's margins, ordered base to tip, then leg, then by the
+    limits' order."""
     values, bounds, margins, units, broken = {}, {}, {}, {}, []
     for order, limit in enumerate(limits):
         m = margins_of(limit, state)[0]
         v = np.asarray(limit.values(state), dtype=float)[0]
         values[limit.kind], margins[limit.kind], units[limit.kind] = v, m, limit.unit
         bounds[limit.kind] = np.asarray(limit.bounds(state), dtype=float)[0]
-        tol = angle_tol_rad if limit.unit == "rad" else length_tol_m
+        tol = tolerance_of(limit, angle_tol_rad if limit.unit == "rad" else length_tol_m)
         if not m.size or m.min() >= -tol:
             continue
         shown = np.asarray(limit.report_values(state), dtype=float)[0]

@@ -44,6 +44,10 @@ import numpy as np
 from hretr_bench import geometry as geo
 from hretr_bench.validation import InputError
 
+# Round-off allowance on every limit [rad or m]: Robot.check's default, and the judges'; a
+# limit may set its own (:attr:`Limit.tolerance`: a scene's clearance, measured by coal).
+FEASIBLE_TOL = 1e-12
+
 
 @dataclass(frozen=True)
 class Row:
@@ -170,11 +174,19 @@ class Limit:
         unit: ``"m"`` or ``"rad"``: the unit of its margins, as a violation is printed.
         compiled: Whether the compiled core (:mod:`hretr_bench.core`) evaluates it too
             (the mechanism's four); a user's limit is evaluated by :meth:`margins`.
+        tolerance: How far past it a margin may be and the limit still hold [unit]
+            (the round-off of what measures it); None: the evaluator's default,
+            :data:`FEASIBLE_TOL`.
+        world_limit: A limit of the world around the robot (a scene's clearance), not of its
+            mechanism: every answer is judged by it, ``constraints=False`` too, which
+            drops only the mechanism's limits and the others a user adds.
     """
 
     kind: str = ""
     unit: str = "m"
     compiled: bool = False
+    tolerance: float | None = None
+    world_limit: bool = False
 
     def shape(self, robot) -> tuple[int, ...]:
         """The shape of one configuration's margins, e.g. ``(n,)`` one a module."""
@@ -529,10 +541,30 @@ def worst_margins(state: State, limits) -> np.ndarray:
     return worst
 
 
+def tolerance_of(limit: Limit, default: float = FEASIBLE_TOL) -> float:
+    """The limit's own :attr:`~Limit.tolerance`, or ``default`` where it sets none."""
+    return default if limit.tolerance is None else float(limit.tolerance)
+
+
+def held_margins(state: State, limits) -> tuple[np.ndarray, np.ndarray]:
+    """(the smallest margin of ``limits``, the smallest margin plus its limit's tolerance)
+    in each configuration of ``state``, each (N,), +inf without limits: every limit holds
+    where the second is >= 0 (the judge's verdict on limits it does not compile)."""
+    worst = np.full(len(state), np.inf)
+    held = np.full(len(state), np.inf)
+    for limit in limits:
+        m = margins_of(limit, state)
+        if m.size:
+            low = m.reshape(len(state), -1).min(axis=1)
+            worst = np.minimum(worst, low)
+            held = np.minimum(held, low + tolerance_of(limit))
+    return worst, held
+
+
 def added_limits_hold(robot, q) -> bool:
     """Whether configuration q keeps every limit added to the robot (a scene's clearance,
-    a user's limit); True for a robot with none."""
-    return not robot.added_limits or worst_margins(State(robot, q), robot.added_limits)[0] >= 0
+    a user's limit), each within its tolerance; True for a robot with none."""
+    return not robot.added_limits or held_margins(State(robot, q), robot.added_limits)[1][0] >= 0
 
 
 def normalised_margins(state: State, limits) -> np.ndarray:
@@ -547,6 +579,7 @@ def normalised_margins(state: State, limits) -> np.ndarray:
 
 
 __all__ = [
+    "FEASIBLE_TOL",
     "LEG_KINDS",
     "MECHANISM",
     "U_JOINT_ROWS",
@@ -558,8 +591,10 @@ __all__ = [
     "SphericalJoint",
     "State",
     "check_limits",
+    "held_margins",
     "margins_of",
     "module_worst_margins",
     "normalised_margins",
+    "tolerance_of",
     "worst_margins",
 ]

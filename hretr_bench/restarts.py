@@ -113,6 +113,7 @@ def _attempt(label: str, result: Result) -> dict:
         "position_error_m": result.position_error_m,
         "normal_error_rad": result.normal_error_rad,
         "worst_margin": result.worst_margin,
+        "constraints_ok": result.constraints_ok,
         "stages": ">".join(s["stage"] for s in stages) if stages else "",
     }
 

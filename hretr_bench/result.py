@@ -16,9 +16,9 @@ from functools import cache, cached_property
 
 import numpy as np
 
-from hretr_bench.constraints import FEASIBLE_TOL, ConstraintReport
+from hretr_bench.constraints import ConstraintReport
 from hretr_bench.geometry import angle_between
-from hretr_bench.limits import State, worst_margins
+from hretr_bench.limits import FEASIBLE_TOL, MECHANISM, State, held_margins, worst_margins
 from hretr_bench.threads import run_chunks
 from hretr_bench.validation import InputError
 
@@ -26,8 +26,8 @@ from hretr_bench.validation import InputError
 class Status(enum.StrEnum):
     """Outcome of a solve, as judged by the shared model."""
 
-    CONVERGED = "converged"  # target within tolerance and (if on) every constraint holds
-    INFEASIBLE = "infeasible"  # target within tolerance but a mechanical limit breaks
+    CONVERGED = "converged"  # target within tolerance, (if on) every limit holding, clear
+    INFEASIBLE = "infeasible"  # target within tolerance but a limit breaks or it collides
     MAX_ITERATIONS = "max_iterations"  # the iteration cap came first
     STALLED = "stalled"  # the iteration stopped making progress before reaching the target
     UNREACHABLE = "unreachable"  # the target lies beyond the reach (Eq. 6-7)
@@ -72,18 +72,20 @@ _VALUES = np.array([status.value for status in Status])  # converged first
 _CODE = {value: code for code, value in enumerate(_VALUES.tolist())}
 
 
-def decide_status(reached, feasible, constraints: bool, unreachable, own):
+def decide_status(reached, feasible, constraints: bool, unreachable, own, clear=True):
     """The judged status of one answer (a :class:`Status`) or of many (arrays of its values).
 
-    ``converged`` needs the target reached and, when ``constraints`` is on, every limit
-    holding; a target reached with a broken limit is ``infeasible``. A missed target is
+    ``converged`` needs the target reached, every limit of the world (a scene's clearance,
+    ``clear``) holding and, when ``constraints`` is on, every limit (``feasible``); a
+    target reached with a broken limit is ``infeasible``. A missed target is
     ``unreachable`` when it lies beyond the reach, otherwise the solver's own reason
     (``max_iterations``, ``stalled``, ``failed``; a solver's claim of ``converged`` that the
     model does not confirm counts as ``max_iterations``).
     """
     if not isinstance(reached, np.ndarray) and not isinstance(own, np.ndarray):  # one answer
         if reached:
-            return Status.INFEASIBLE if constraints and not feasible else Status.CONVERGED
+            held = feasible if constraints else clear
+            return Status.CONVERGED if held else Status.INFEASIBLE
         if unreachable:
             return Status.UNREACHABLE
         own = Status(own)
@@ -91,11 +93,33 @@ def decide_status(reached, feasible, constraints: bool, unreachable, own):
     codes = np.fromiter(map(_CODE.__getitem__, own), np.int64, len(own))
     codes[codes == _CODE["converged"]] = _CODE["max_iterations"]
     codes[unreachable] = _CODE["unreachable"]
-    if constraints:
-        codes[reached] = np.where(np.asarray(feasible)[reached], 0, _CODE["infeasible"])
-    else:
-        codes[reached] = _CODE["converged"]
+    held = np.broadcast_to(np.asarray(feasible if constraints else clear), reached.shape)
+    codes[reached] = np.where(held[reached], 0, _CODE["infeasible"])
     return _VALUES[codes]
+
+
+def verdict(robot, Q, mechanism: np.ndarray, state: State | None = None):
+    """The judge's verdict on the limits of configurations Q (N, 2n), given the
+    mechanism's worst margins (N,) (compiled or not; ``state``: Q's, where it is made
+    already): (the smallest margin of every limit
+    the robot holds, every limit holding within its tolerance, every limit of the world
+    holding), each (N,). Any limit added to the robot is measured by its NumPy margins, to
+    its own tolerance (:attr:`hretr_bench.limits.Limit.tolerance`: a scene's clearance,
+    1e-9 m); the mechanism's to :data:`~hretr_bench.limits.FEASIBLE_TOL`."""
+    worst = np.asarray(mechanism, dtype=float)
+    feasible = worst >= -FEASIBLE_TOL
+    clear = np.ones(worst.shape, dtype=bool)
+    added = robot.added_limits
+    if added:
+        world = tuple(limit for limit in added if limit.world_limit)
+        others = tuple(limit for limit in added if not limit.world_limit)
+        state = State(robot, Q) if state is None else state
+        low_world, held_world = held_margins(state, world)
+        low_others, held_others = held_margins(state, others)
+        worst = np.minimum(worst, np.minimum(low_world, low_others))
+        clear = held_world >= 0.0
+        feasible = feasible & clear & (held_others >= 0.0)
+    return worst, feasible, clear
 
 
 def _time_text(seconds: float) -> str:
@@ -124,6 +148,9 @@ class Result:
         reached: The tip within the tolerance and the normal (if the target has one)
             within the normal tolerance, limits aside (:func:`within_tolerance`): a
             ``converged`` answer is reached, and so is an ``infeasible`` one.
+        constraints_ok: Every limit holds, each within its tolerance (round-off: 1e-12;
+            a scene's clearance, measured by coal, 1e-9 m), whether or not the solve
+            enforced them (:func:`verdict`).
         info: Solver-specific details.
         robot: The robot judged on (for :attr:`constraints`).
 
@@ -143,17 +170,13 @@ class Result:
     normal_error_rad: float | None
     worst_margin: float
     reached: bool
+    constraints_ok: bool
     info: dict = field(default_factory=dict)
     robot: object = field(default=None, repr=False, compare=False)
 
     @property
     def converged(self) -> bool:
         return self.status is Status.CONVERGED
-
-    @property
-    def constraints_ok(self) -> bool:
-        """Every limit holds (within the evaluator's round-off allowance)."""
-        return self.worst_margin >= -FEASIBLE_TOL
 
     @cached_property
     def points(self) -> np.ndarray:
@@ -248,6 +271,8 @@ class BatchResult:
         worst_margin: Smallest constraint margin of each answer, (N,).
         reached: Each tip (and normal) within tolerance, limits aside, (N,) bools: the
             rule of :attr:`Result.reached`.
+        constraints_ok: Every limit of each answer holding, (N,) bools
+            (:attr:`Result.constraints_ok`).
         time_s: Wall time of the solver over all targets [s].
         solver: Registry name of the solver.
         restart: Under the restart policy (``solve_batch(..., restarts=N)``), which attempt
@@ -263,6 +288,7 @@ class BatchResult:
     normal_error_rad: np.ndarray
     worst_margin: np.ndarray
     reached: np.ndarray
+    constraints_ok: np.ndarray
     time_s: float
     solver: str = "fabrik"
     restart: np.ndarray | None = None
@@ -288,6 +314,7 @@ class BatchResult:
             normal_error_rad=None if math.isnan(n_err) else n_err,
             worst_margin=float(self.worst_margin[i]),
             reached=bool(self.reached[i]),
+            constraints_ok=bool(self.constraints_ok[i]),
             info={} if info is None else dict(info),
             robot=robot,
         )
@@ -343,10 +370,17 @@ def judge(
     e = tip - target.position
     pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
-    worst = float(robot.worst_margins(q[None])[0]) if reference else worst_margin(robot, q)
+    state = None
+    if reference:  # the mechanism's limits by the NumPy evaluator
+        state = State(robot, q)
+        mechanism = worst_margins(state, MECHANISM)
+    else:
+        mechanism = np.array([_margins().worst_margin(q, robot.arrays)])
+    worst, feasible, clear = (v[0] for v in verdict(robot, q[None], mechanism, state))
     reached = within_tolerance(problem, pos_err, 0.0 if n_err is None else n_err)
-    feasible = worst >= -FEASIBLE_TOL
-    status = decide_status(reached, feasible, problem.constraints, problem.unreachable, out.status)
+    status = decide_status(
+        reached, bool(feasible), problem.constraints, problem.unreachable, out.status, bool(clear)
+    )
     return Result(
         solver=solver,
         status=status,
@@ -357,8 +391,9 @@ def judge(
         time_s=float(time_s),
         position_error_m=pos_err,
         normal_error_rad=n_err,
-        worst_margin=worst,
+        worst_margin=float(worst),
         reached=bool(reached),
+        constraints_ok=bool(feasible),
         info=dict(out.info),
         robot=robot,
     )
@@ -373,9 +408,8 @@ def worst_margin(robot, q: np.ndarray) -> float:
 
 
 def _compiled_judge_many(batch, Q: np.ndarray, workers: int):
-    """Tips (N, 3), end normals (N, 3), worst margins (N,) and tip and normal errors (N,)
-    of the rows of Q for the batch's targets: the mechanism's margins compiled, then any
-    added limit's, by its NumPy margins."""
+    """Tips (N, 3), end normals (N, 3), the mechanism's worst margins (N,) and tip and
+    normal errors (N,) of the rows of Q for the batch's targets, compiled."""
     margins = _margins()
     robot, N = batch.robot, Q.shape[0]
     tips, ends, worst = np.empty((N, 3)), np.empty((N, 3)), np.empty(N)
@@ -390,8 +424,6 @@ def _compiled_judge_many(batch, Q: np.ndarray, workers: int):
         )  # fmt: skip
 
     run_chunks(judge, N, workers, min_per_thread=256)  # 2-5 us a row
-    if robot.added_limits:
-        worst = np.minimum(worst, worst_margins(State(robot, Q), robot.added_limits))
     return tips, ends, worst, errors, angles
 
 
@@ -412,17 +444,14 @@ def judge_batch(
     compiled call (:func:`hretr_bench.margins.judge_many`, on ``workers`` threads: the
     point chain of :meth:`Robot.forward_many`, tested equal to Pinocchio's FK, and
     ``Robot.check``'s worst margin, tested equal to it), with any limit added to the robot
-    by its NumPy margins.
+    by its NumPy margins (:func:`verdict`).
     """
     Q = np.ascontiguousarray(out.q, dtype=float)
-    _, ends, margins, pos_err, n_err = _compiled_judge_many(batch, Q, workers)
+    _, ends, mechanism, pos_err, n_err = _compiled_judge_many(batch, Q, workers)
+    margins, feasible, clear = verdict(batch.robot, Q, mechanism)
     reached = within_tolerance(batch, pos_err, 0.0 if batch.normals is None else n_err)
     status = decide_status(
-        reached,
-        margins >= -FEASIBLE_TOL,
-        batch.constraints,
-        batch.unreachable,
-        np.asarray(out.status),
+        reached, feasible, batch.constraints, batch.unreachable, np.asarray(out.status), clear
     )
     return BatchResult(
         q=Q,
@@ -432,6 +461,7 @@ def judge_batch(
         normal_error_rad=n_err,
         worst_margin=margins,
         reached=reached,
+        constraints_ok=feasible,
         time_s=float(time_s),
         solver=solver,
         end_normal=ends,

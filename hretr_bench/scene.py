@@ -129,7 +129,7 @@ class Obstacle:
             raise InputError(f"{where}: rotation must be a proper rotation (orthonormal, det +1)")
         offset = float(_numbers(where, "offset", self.offset, ()))
         if self.kind == "halfspace":
-            norm = float(np.linalg.norm(position))
+            norm = float(np.hypot(np.hypot(position[0], position[1]), position[2]))
             if norm < 1e-12:
                 raise InputError(f"{where}: normal must be non-zero")
             position = position / norm
