@@ -30,7 +30,7 @@ from numba.core import caching, event
 # (numba freezes a global at compile time), by package: their caches are kept or dropped
 # together.
 COMPILED = {
-    "hretr_bench": ("core", "margins", "parameters", "geometry", "jit"),
+    "hretr_bench": ("core", "margins", "distance", "parameters", "geometry", "jit"),
     "hretr_bench.solvers": (
         "_codes",
         "_shared",

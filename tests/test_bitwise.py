@@ -38,6 +38,7 @@ OFFENCES = re.compile(
 )
 KERNEL_MODULES = (
     "hretr_bench.core",
+    "hretr_bench.distance",
     "hretr_bench.margins",
     "hretr_bench.solvers._polish",
     "hretr_bench.solvers._avoid_kernel",
