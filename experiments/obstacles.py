@@ -36,14 +36,7 @@ import pandas as pd
 from hretr_bench import geometry as geo
 from hretr_bench import solvers as registry
 from hretr_bench.api import solve, solve_batch
-from hretr_bench.collision import (
-    CLEARANCE_TOL_M,
-    MAX_NLP_ROWS,
-    CollisionModel,
-    bodies,
-    nlp_row_count,
-    with_scene,
-)
+from hretr_bench.collision import CLEARANCE_TOL_M, CollisionModel, bodies, with_scene
 from hretr_bench.experiments.plotting import draw_robot, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.robot import Robot
@@ -316,11 +309,7 @@ def run(
         made = cases(robot, family, count, seed, path_points)
         for solver, given in runs():
             for case, (q, scene) in enumerate(made):
-                if (
-                    given
-                    and solver in SLOW
-                    and (case >= slow or nlp_row_count(robot, scene) > MAX_NLP_ROWS)
-                ):
+                if given and solver in SLOW and case >= slow:
                     if progress is not None:
                         progress()
                     continue

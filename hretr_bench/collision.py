@@ -57,9 +57,6 @@ CLEARANCE_TOL_M = 1e-9
 CLEARANCE_AIM_M = 1e-6
 # A distance below this [m] is no distance of this robot's bodies: coal's EPA failed.
 _FAILED_M = 1e3
-# Smoothing of the NLP rows' square roots [m^2]: sqrt(x + _EPS2), so that their gradients
-# stay finite where a distance is zero.
-_EPS2 = 1e-12
 
 
 def _settle_coal() -> None:
@@ -261,59 +258,6 @@ class CollisionWorld:
         )  # fmt: skip
         return float(d) if d > -_FAILED_M else -math.inf
 
-    def linearised(self, q, activation_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """The clearance of q linearised, pair by pair, for a QP step: the signed distance
-        d (m,) of every pair nearer than ``activation_m`` and its gradient G (m, nq), so
-        that d + G dq is the distance after a step dq to first order.
-
-        G = -n^T J_p, with n coal's normal of the pair (from the body to the obstacle) and
-        J_p the Jacobian of the body's nearest point: the rigid motion of the joint the
-        body hangs on (a link, a platform), or for a leg the blend (1 - t) J_b + t J_a of
-        its attachment points' (t where the point sits along the leg). Under the
-        ``"paper"`` leg frames the attachment points also turn with their frames' spin,
-        which this leaves out: the QP's row is a first-order model, and the step is kept
-        only if coal's distances (the judge's) allow it.
-        """
-        state = State(self.robot, q)
-        D = self.distances(state)[0]
-        n_o = len(self._obstacles)
-        near = np.argwhere(D < activation_m)
-        if not len(near):
-            return np.zeros(0), np.zeros((0, self.robot.nq))
-        model, data = self.robot.model, self._pin_data
-        pin.computeJointJacobians(model, data, q)
-        results = self.data.distanceResults
-        b_pts, a_pts = state.leg_points
-        G = np.empty((len(near), self.robot.nq))
-        for row, (b, o) in enumerate(near):
-            result = results[int(b) * n_o + int(o)]
-            point, normal = np.array(result.getNearestPoint1()), np.array(result.normal)
-            body = self.bodies[int(b)]
-            if body.kind == "leg":
-                k, i = body.module - 1, body.leg - 1
-                base, top = b_pts[0, k, i], a_pts[0, k, i]
-                axis = top - base
-                t = float(np.clip(geo.dot3(point - base, axis) / geo.dot3(axis, axis), 0.0, 1.0))
-                J = (1 - t) * self._point_jacobian(2 * k, base) + t * self._point_jacobian(
-                    2 * k + 2, top
-                )
-            else:
-                joint = 2 * (body.module - 1) if body.kind == "link" else 2 * (body.module or 0)
-                J = self._point_jacobian(joint, point)
-            G[row] = -geo.matmul(J.T, normal)
-        return D[near[:, 0], near[:, 1]], G
-
-    def _point_jacobian(self, joint: int, point) -> np.ndarray:
-        """The world velocity Jacobian (3, nq) of a point fixed to ``joint`` (0: the world),
-        after ``pinocchio.computeJointJacobians``."""
-        if joint == 0:
-            return np.zeros((3, self.robot.nq))
-        model, data = self.robot.model, self._pin_data
-        J = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-        r = np.asarray(point) - data.oMi[joint].translation
-        skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-        return J[:3] - geo.matmul(skew, J[3:])
-
 
 _settle_coal()
 
@@ -359,8 +303,18 @@ class Clearance(Limit):
             self._worlds[key] = CollisionWorld(robot, self.scene, self.model)
         return self._worlds[key]
 
+    def core(self, robot):
+        """The robot's :class:`hretr_bench.distance.SceneCore` with this scene: the
+        solvers' exact compiled distances (built once per robot; coal stays the judge)."""
+        from hretr_bench.distance import SceneCore  # noqa: PLC0415 - numba on first use
+
+        key = ("core", robot.modules, robot.leg_frames)
+        if key not in self._worlds:
+            self._worlds[key] = SceneCore(robot, self.scene, self.model)
+        return self._worlds[key]
+
     def shape(self, robot) -> tuple[int, ...]:
-        return (len(bodies(robot, self.model)), len(self.scene))
+        return (1 + 5 * robot.n_modules, len(self.scene))
 
     def values(self, state: State) -> np.ndarray:
         """Each pair's signed distance [m] (negative: penetration)."""
@@ -384,145 +338,13 @@ class Clearance(Limit):
         return f"{body_of_index(index[0])[0]} and obstacle {self.scene.names[index[1]]!r}"
 
     def rows(self, chain, slack=None) -> list[Row]:
-        """The clearance for the NLPs: see :func:`clearance_rows`."""
-        if slack is not None:
-            raise InputError("the margin objective does not take a scene's clearance")
-        return clearance_rows(chain, self.scene, self.model)
-
-
-# ---------------------------------------------------------------- the NLPs' clearance rows
-# The NLPs' own distance model (``sqp``, ``ipopt``, and ``dls-qp`` linearising it): exact
-# distances where they are short to write (a segment or a platform against a sphere or a
-# half-space), else the obstacle's signed distance function at points spaced at most
-# ``SAMPLE_SPACING_M`` along a segment and around a platform's rim. The judge is coal's.
-SAMPLE_SPACING_M = 0.02
-RIM_POINTS = 12
-MAX_NLP_ROWS = 2500  # more, and building the NLP takes minutes and gigabytes
-
-
-def nlp_row_count(robot, scene: Scene) -> int:
-    """How many rows :func:`clearance_rows` writes for ``scene``."""
-    n, total = robot.n_modules, 0
-    for obstacle in scene:
-        if obstacle.kind == "sphere":
-            total += 1 + 5 * n
-        elif obstacle.kind == "halfspace":
-            total += 1 + 9 * n
-        else:
-            for m in robot.modules:
-                link = max(2, math.ceil(m.link_length_m / SAMPLE_SPACING_M) + 1)
-                leg = max(2, math.ceil(m.leg_max_m / SAMPLE_SPACING_M) + 1)
-                total += link + 3 * leg + RIM_POINTS + 1
-            total += RIM_POINTS + 1
-    return total
-
-
-def _ca():
-    import casadi  # noqa: PLC0415  (the model imports no CasADi)
-
-    return casadi
-
-
-def _norm(ca, v):
-    return ca.sqrt(ca.dot(v, v) + _EPS2)
-
-
-def _point_segment(ca, p, a, b):
-    """Distance of point p from segment ab."""
-    ab = b - a
-    t = ca.fmin(ca.fmax(ca.dot(p - a, ab) / (ca.dot(ab, ab) + _EPS2), 0.0), 1.0)
-    return _norm(ca, p - (a + t * ab))
-
-
-def _point_sdf(ca, p, obstacle: Obstacle):
-    """The obstacle's signed distance function at point p (a capsule, box or cylinder)."""
-    c, R = ca.DM(obstacle.position), ca.DM(obstacle.rotation)
-    if obstacle.kind == "capsule":
-        axis = 0.5 * obstacle.size[1] * ca.DM(obstacle.rotation[:, 2])
-        return _point_segment(ca, p, c - axis, c + axis) - obstacle.size[0]
-    local = R.T @ (p - c)
-    if obstacle.kind == "box":
-        d = ca.fabs(local) - ca.DM(obstacle.size) / 2
-        outside = ca.sqrt(ca.sumsqr(ca.fmax(d, 0.0)) + _EPS2)
-        return outside + ca.fmin(ca.fmax(d[0], ca.fmax(d[1], d[2])), 0.0)
-    radial = ca.sqrt(local[0] ** 2 + local[1] ** 2 + _EPS2) - obstacle.size[0]
-    axial = ca.fabs(local[2]) - obstacle.size[1] / 2
-    outside = ca.sqrt(ca.fmax(radial, 0.0) ** 2 + ca.fmax(axial, 0.0) ** 2 + _EPS2)
-    return outside + ca.fmin(ca.fmax(radial, axial), 0.0)
-
-
-def _segment_rows(ca, a, b, radius: float, length: float, obstacle: Obstacle) -> list:
-    """Distances from a capsule (segment ab, radius) to the obstacle, as expressions."""
-    if obstacle.kind == "sphere":
-        c = ca.DM(obstacle.position)
-        return [_point_segment(ca, c, a, b) - obstacle.size[0] - radius]
-    if obstacle.kind == "halfspace":
-        n = ca.DM(obstacle.normal)
-        return [ca.dot(n, p) - obstacle.offset - radius for p in (a, b)]
-    count = max(2, math.ceil(length / SAMPLE_SPACING_M) + 1)
-    return [
-        _point_sdf(ca, a + (j / (count - 1)) * (b - a), obstacle) - radius for j in range(count)
-    ]
-
-
-def _platform_rows(ca, centre, frame, radius: float, half: float, obstacle: Obstacle) -> list:
-    """Distances from a platform (a cylinder: centre, frame whose z is its normal, radius,
-    half-thickness) to the obstacle, as expressions."""
-    normal = frame[:, 2]
-    if obstacle.kind == "sphere":
-        v = ca.DM(obstacle.position) - centre
-        h = ca.dot(v, normal)
-        w = ca.sqrt(ca.fmax(ca.dot(v, v) - h * h, 0.0) + _EPS2)
-        e, g = ca.fmax(w - radius, 0.0), ca.fmax(ca.fabs(h) - half, 0.0)
-        return [ca.sqrt(e * e + g * g + _EPS2) - obstacle.size[0]]
-    if obstacle.kind == "halfspace":
-        n = ca.DM(obstacle.normal)
-        c = ca.dot(n, normal)
-        spread = radius * ca.sqrt(ca.fmax(1.0 - c * c, 0.0) + _EPS2) + half * ca.fabs(c)
-        return [ca.dot(n, centre) - obstacle.offset - spread]
-    rows = [_point_sdf(ca, centre, obstacle) - half]
-    for j in range(RIM_POINTS):
-        angle = 2.0 * math.pi * j / RIM_POINTS
-        rim = centre + radius * (math.cos(angle) * frame[:, 0] + math.sin(angle) * frame[:, 1])
-        rows.append(_point_sdf(ca, rim, obstacle) - half)
-    return rows
-
-
-def clearance_rows(chain, scene: Scene, model: CollisionModel) -> list[Row]:
-    """The clearance as NLP rows, ``distance >= safety_m`` for every (body, obstacle) pair
-    (several rows a pair where its distance is sampled), placed at the body's module and
-    leg; in the chain's symbols (``hretr_bench.solvers._nlp.NlpChain``)."""
-    ca = _ca()
-    robot, safety, rows = chain.robot, model.safety_m, []
-    count = nlp_row_count(robot, scene)
-    if count > MAX_NLP_ROWS:
+        """Not expressions: the NLP solvers take a scene's clearance as the distance core's
+        rows (``hretr_bench.solvers._nlp.ClearanceRows``, exact, one a pair, the scene as
+        parameters), built beside the NLP of the robot without it (:func:`split_clearance`)."""
         raise InputError(
-            f"the scene's clearance would be {count} NLP rows (more than {MAX_NLP_ROWS}: "
-            "its boxes, cylinders and capsules are sampled); the NLP solvers (sqp, ipopt) "
-            "do not take it; dls-qp, whose clearance rows come from coal, does"
+            "a scene's clearance enters an NLP as the distance core's rows (ClearanceRows), "
+            "not as CasADi expressions: build the NLP of split_clearance(robot)[0]"
         )
-    radii, half = platform_radii(robot), 0.5 * model.platform_thickness_m
-    centres = chain.centres
-
-    def add(exprs, module, leg):
-        rows.extend(Row(e, safety, math.inf, module, leg) for e in exprs)
-
-    for obstacle in scene:
-        add(_platform_rows(ca, centres[0], ca.DM.eye(3), radii[0], half, obstacle), None, None)
-    for k in range(robot.n_modules):
-        m, d = robot.modules[k], float(robot.link_lengths_m[k])
-        frames = chain.world_leg_frames(k)
-        for obstacle in scene:
-            link = _segment_rows(ca, centres[k], centres[k + 1], model.link_radius_m, d, obstacle)
-            add(link, k, None)
-            for i in range(3):
-                b, a = chain.leg_points(k, i)
-                leg = _segment_rows(ca, b, a, model.leg_radius_m, m.leg_max_m, obstacle)
-                add(leg, k, i)
-            add(
-                _platform_rows(ca, centres[k + 1], frames[1], radii[k + 1], half, obstacle), k, None
-            )
-    return rows
 
 
 def with_scene(robot, scene):
@@ -548,8 +370,8 @@ def with_scene(robot, scene):
 
 def split_clearance(robot):
     """(the robot without its scene's clearance, the clearance), or (robot, None) without
-    one: the robot whose NLP rows a solver builds once for every scene (``dls-qp``, whose
-    clearance rows come from coal)."""
+    one: the robot whose NLP rows a solver builds once for every scene (``dls-qp``, ``sqp``
+    and ``ipopt``, whose clearance rows come from the distance core)."""
     clearance = clearance_of(robot)
     if clearance is None:
         return robot, None

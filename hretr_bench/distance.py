@@ -80,7 +80,7 @@ PAIR_KINDS = {
 }  # fmt: skip
 GJK_TOL_M = 1e-10  # GJK's and EPA's bounds meet to this [m] (coal's tolerance in the judge)
 GJK_ITERATIONS = 128
-EPA_FACES = 2048
+EPA_FACES = 256
 FAR = 1e30  # the distance of a pair the broad phase leaves out
 
 _COS_BETA = np.cos(LEG_ANGLES_RAD)
@@ -139,6 +139,37 @@ def scene_arrays(scene) -> SceneArrays:
     for a in out:
         a.setflags(write=False)
     return out
+
+
+SCENE_FIELDS = 17  # one obstacle packed (pack_scene): kind, centre, rotation, sizes, bound
+
+
+def pack_scene(scene: SceneArrays) -> np.ndarray:
+    """A scene's arrays as one vector (m :data:`SCENE_FIELDS`,), each obstacle its kind
+    code, centre (3), rotation (9, row-major), sizes (3) and bounding radius: how the NLPs
+    take a scene as parameters, so that one solver serves every scene of as many
+    obstacles (:func:`unpack_scene`)."""
+    m = scene.kinds.shape[0]
+    out = np.empty((m, SCENE_FIELDS))
+    out[:, 0] = scene.kinds
+    out[:, 1:4] = scene.centres
+    out[:, 4:13] = scene.rotations.reshape(m, 9)
+    out[:, 13:16] = scene.sizes
+    out[:, 16] = scene.bound_r
+    return out.ravel()
+
+
+def unpack_scene(flat) -> SceneArrays:
+    """The :data:`SceneArrays` of a vector of :func:`pack_scene`."""
+    rows = np.asarray(flat, dtype=float).reshape(-1, SCENE_FIELDS)
+    m = rows.shape[0]
+    return SceneArrays(
+        np.ascontiguousarray(rows[:, 0], dtype=np.int64),
+        np.ascontiguousarray(rows[:, 1:4]),
+        np.ascontiguousarray(rows[:, 4:13]).reshape(m, 3, 3),
+        np.ascontiguousarray(rows[:, 13:16]),
+        np.ascontiguousarray(rows[:, 16]),
+    )
 
 
 def _frame_of_normal(n: np.ndarray) -> np.ndarray:
@@ -1284,3 +1315,57 @@ def sweep_many(Q, arrays, bodies, scene, activation, exact, out):
     reach = math.inf if exact else activation
     for i in range(Q.shape[0]):
         out[i] = sweep(Q[i], arrays, bodies, scene, reach, pl, work, pairs, D, G)[1]
+
+
+class SceneCore:
+    """The core for one robot and one scene, as the solvers call it from Python: the
+    compiled arrays and the work arrays made once (``Clearance.core(robot)`` keeps one per
+    robot), so that a call allocates nothing but what it returns.
+
+    Attributes:
+        robot: The robot.
+        safety_m: The clearance every body keeps [m] (the scene's collision model).
+        bodies, scene: The core's :data:`BodyModel` and :data:`SceneArrays`.
+        n_pairs: Bodies times obstacles.
+    """
+
+    def __init__(self, robot, scene, model) -> None:
+        self.robot, self.safety_m = robot, float(model.safety_m)
+        self.bodies, self.scene = body_model(robot, model), scene_arrays(scene)
+        n, nq = robot.n_modules, robot.nq
+        self.n_pairs = body_count(n) * len(scene)
+        self._pl, self._work = placement_work(n), pair_work()
+        self._pairs = np.empty((self.n_pairs, 2), dtype=np.int64)
+        self._D, self._G = np.empty(self.n_pairs), np.empty((self.n_pairs, nq))
+        self._none = np.empty((0, nq))
+
+    def near(self, q, activation: float, gradients: bool = True):
+        """The pairs of q within ``activation`` [m] (the broad phase leaves out the
+        others): (pairs (m, 2) body and obstacle indices, their signed distances (m,),
+        their gradients in q (m, 2n) or None, the smallest distance measured: FAR where
+        none was). The arrays are copies."""
+        G = self._G if gradients else self._none
+        count, least = sweep(
+            np.asarray(q, dtype=float), self.robot.arrays, self.bodies, self.scene,
+            float(activation), self._pl, self._work, self._pairs, self._D, G,
+        )  # fmt: skip
+        grads = self._G[:count].copy() if gradients else None
+        return self._pairs[:count].copy(), self._D[:count].copy(), grads, float(least)
+
+    def least(self, q, within: float) -> float:
+        """The smallest signed distance of q's pairs [m] where one is within ``within``;
+        otherwise a value above ``within`` (FAR where the broad phase keeps none)."""
+        return sweep(
+            np.asarray(q, dtype=float), self.robot.arrays, self.bodies, self.scene,
+            float(within), self._pl, self._work, self._pairs, self._D, self._none,
+        )[1]  # fmt: skip
+
+    def every(self, q, gradients: bool = True):
+        """Every pair's signed distance of q, (bodies, obstacles), and with ``gradients``
+        their gradients (bodies, obstacles, 2n): no broad phase (copies)."""
+        G = self._G if gradients else self._none
+        all_pairs(np.asarray(q, dtype=float), self.robot.arrays, self.bodies, self.scene,
+                  self._pl, self._work, self._D, G)  # fmt: skip
+        nb, m = body_count(self.robot.n_modules), self.scene.kinds.shape[0]
+        D = self._D.reshape(nb, m).copy()
+        return (D, self._G.reshape(nb, m, -1).copy()) if gradients else (D, None)

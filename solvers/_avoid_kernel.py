@@ -1,43 +1,50 @@
 """The obstacle-aware passes of FABRIK (``solvers.fabrik``, ``avoid_pushes``), compiled with
-numba: the trunk's bodies against a scene's obstacles, and the push that turns a link out
-of them.
+numba on the distance core (:mod:`hretr_bench.distance`): the push that turns a link out of
+a scene's obstacles.
 
 **What it follows.** FABRIK's obstacle extensions place each joint as the paper's passes do
-and then move it out of what it lands in, along the obstacle's surface, before the next
-joint is placed: the two-step avoidance of Journal of Robotics 2021 (article 5568702)
-moves a joint that falls inside an obstacle onto its boundary and re-imposes the link
-length; VO-FABRIK (arXiv 2403.05399) turns the link away by the obstacle's distance
-gradient. Here a pass places a link's direction u (Eq. 8-13), the push turns u until the
-bodies it places are at least the safety distance from every obstacle (a Gauss-Newton step
-on their smallest clearance, its gradient by differences over two directions normal to u,
-at most ``pushes`` times), and the cone rule and the leg rules (Eq. 16-25) then act on the
-pushed direction exactly as on the paper's: the mechanism's limits keep priority.
+and then move it out of what it lands in before the next joint is placed: the two-step
+avoidance of Journal of Robotics 2021 (article 5568702) moves a joint that falls inside an
+obstacle onto its boundary; VO-FABRIK (arXiv 2403.05399) turns the link away by the
+obstacle's distance gradient. Here a pass places a link's direction u (Eq. 8-13) and the
+push turns u until the bodies it places are at least ``aim`` (the safety distance and a
+margin, ``FabrikSettings.avoid_margin_m``) from every obstacle: at most ``pushes``
+Gauss-Newton steps on every pair nearer than that, the pairs chosen again at each step by
+the core's broad phase, each pair's exact distance, witness and normal the core's, its
+gradient in u analytic (below), each step kept within the module's cone (a projected step,
+sliding along the cone's edge). The cone rule and the leg rules (Eq. 16-25) then act on the
+pushed direction as on the paper's, and where they undo the push (a body nearer than the
+safety distance again), the push and the rules alternate, at most ``rounds`` times, each
+push kept within the bend the rules left (the leg rules shorten a bend along its own
+plane, so a push within it slides round the obstacle rather than into the limit): the
+mechanism's limits always have the last word, and the clearance the most they allow.
 
-**The bodies a link places**, the collision model of :mod:`hretr_bench.collision`:
+**The bodies a link places** (the collision model of :mod:`hretr_bench.collision`):
 
 * the backward pass (Eq. 11-13), turning module k's link k+1 into the link k+2 of
-  direction u at P_(k+1): the link (a capsule from P_(k+1) along u), platform k+1 (a
-  cylinder at P_(k+1), normal u: link k+2 is fixed to it) and module k's three legs,
-  from platform k's rim (its base frame B, known in this pass) to platform k+1's (the
-  frame B turned onto u by the U joint). After the last link, the end normal places the
-  last platform and the last module's legs; for a position target it is free and pushed
-  too. Under the ``"paper"`` leg frames the legs here are placed in the chain's frames (a
-  spin about each platform's normal apart): the push's model, which the judge then checks;
+  direction u at P_(k+1): the link (a capsule from P_(k+1) along u), both platforms of
+  the module above, platform k+1 at P_(k+1) (normal u: link k+2 is fixed to it) and
+  platform k+2 at the link's end (its normal taken as u: the next link is not yet
+  placed), and module k's three legs, from platform k's rim (its base frame B, known in
+  this pass) to platform k+1's (the frame B turned onto u by the U joint). After the last
+  link, the end normal places the last platform and the last module's legs; for a
+  position target it is free and pushed too. Under the ``"paper"`` leg frames the legs
+  here are placed in the chain's frames (a spin about each platform's normal apart): the
+  push's model, which the judge then checks;
 * the forward pass (Eq. 8-10), placing P'_(j-1) = P'_j - d_j u: link j, platform j-1
   (normal u) and, once the next link is placed, the legs of the module between platforms
   j-1 and j, in the frame the last iteration left at platform j-1 turned onto u by the
   smallest rotation (as the leg rules read it in this pass, ``solvers.fabrik``'s
   ``"both"``) and that frame turned onto the next link at platform j.
 
-**The distances**, the NLPs' model (:func:`hretr_bench.collision.clearance_rows`): closed
-form for a capsule or a platform against a sphere or a half-space (coal's, to round-off,
-but for a sphere whose centre is inside a platform; ``tests/test_avoid.py``), otherwise the
-obstacle's signed distance function at points at most ``spacing`` apart along a capsule
-(never nearer than coal's distance; outside, at most the spacing above it) and at a
-platform's centre and 12 rim points less its half thickness (never nearer than coal's by
-more than the half thickness). A body is measured only where the obstacle's signed
-distance at its middle, less its half-length and radius, leaves it within reach (a signed
-distance changes by no more than the distance moved). coal judges every answer.
+**The gradient.** Turning u by (a, b) in its tangent basis (x, y) turns the bodies about
+the pivot P (the link's fixed end) by omega = a y - b x, so that a pair's distance changes by
+-n . (omega x (p - P)) for its witness p and normal n: exact for the link, the platforms
+(a disc is symmetric about its normal) and the far platform's centre. A leg's upper end
+turns with its platform's frame: in the backward pass through the U joint's two axes (the
+y axis of B and the x axis of B Ry), exactly; in the forward pass with the smallest
+rotation, up to the spin of the frame aligned onto u (its lower end; its upper end is
+taken as fixed). coal judges every answer.
 """
 
 from __future__ import annotations
@@ -49,164 +56,76 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.core import _COS_BETA, _SIN_BETA, direction_frame, mul3, perpendicular
+from hretr_bench.core import direction_frame, mul3, perpendicular
+from hretr_bench.distance import (
+    BodyModel,
+    SceneArrays,
+    disc_obstacle,
+    pair_work,
+    point_sdf,
+    segment_obstacle,
+)
+from hretr_bench.geometry import LEG_ANGLES_RAD
 
-SPHERE, CAPSULE, BOX, CYLINDER, HALFSPACE = 0, 1, 2, 3, 4
-KIND_CODES = {"sphere": SPHERE, "capsule": CAPSULE, "box": BOX, "cylinder": CYLINDER,
-              "halfspace": HALFSPACE}  # fmt: skip
-RIM_POINTS = 12  # a platform's rim, as the NLPs' rows
-DIFFERENCE_RAD = 1e-3  # the turn of u by which the push differences its clearance
-AIM_M = 0.002  # the push aims this far beyond the safety distance
-MAX_TURN_RAD = 0.25  # the largest turn of one push
-NEAR_M = 0.1  # the obstacles nearer than this [m] to the bodies are the push's
-FAR = 1e30  # the clearance of a body out of an obstacle's reach
+MAX_TURN_RAD = 0.25  # the largest turn of one push step
+ROUNDS = 3  # pushes and rules in turn, at most (ObstacleArrays.rounds)
+_COS_BETA = np.cos(LEG_ANGLES_RAD)
+_SIN_BETA = np.sin(LEG_ANGLES_RAD)
 
-# The scene as the kernels take it (``solvers.fabrik.scene_arrays`` builds it): m
-# obstacles by kind code, centre, rotation (columns: its axes; a half-space's normal is its
-# z column, its offset size[0]) and size (sphere: r; capsule, cylinder: r, length; box: the
-# three edges), and the robot's bodies (the link and leg radii, the platforms' half
-# thickness, the safety distance [m]; the platform radii (n+1,); each module's legs'
-# attachment radii on its base and moving platforms (n,)), the sampling spacing [m] and the
-# pushes a link gets. ``pushes`` 0 or no obstacles: the paper's passes.
-OBSTACLE_FIELDS = (
-    "kinds", "centres", "rotations", "sizes", "link_r", "leg_r", "half_t", "safety",
-    "platform_r", "r_base", "r_moving", "spacing", "pushes",
-)  # fmt: skip
+# The scene as the kernels take it (``solvers.fabrik.scene_arrays`` builds it): the core's
+# scene and bodies, the distance the push aims for and the one the rules must keep
+# (``clear_at``: the safety distance and the solvers' aim) [m], the push steps a link gets
+# and the rounds of push and rules. ``pushes`` 0 or no obstacles: the paper's passes.
+OBSTACLE_FIELDS = ("scene", "bodies", "aim", "clear_at", "pushes", "rounds")
 ObstacleArrays = namedtuple("ObstacleArrays", OBSTACLE_FIELDS)
 
 
 def no_obstacles(n: int) -> ObstacleArrays:
     """The arrays of no scene, for an n-module robot: the kernel then runs the paper's
-    passes to the bit."""
-    return ObstacleArrays(
+    passes to the bit (the same types as a scene's: read-only arrays)."""
+    scene = SceneArrays(
         np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)),
-        0.0, 0.0, 0.0, 0.0, np.zeros(n + 1), np.zeros(n), np.zeros(n), 1.0, 0,
+        np.zeros(0),
     )  # fmt: skip
+    for a in scene:
+        a.setflags(write=False)
+    bodies = BodyModel(0.0, 0.0, 0.0, np.zeros(n + 1), np.zeros(n), np.zeros(n), False)
+    return ObstacleArrays(scene, bodies, 0.0, 0.0, 0, 1)
 
 
 @njit(cache=True)
-def point_sdf(obs, o, x0, x1, x2):
-    """Obstacle o's signed distance function at the point x [m]: negative inside."""
-    kind = obs.kinds[o]
-    c, R, s = obs.centres[o], obs.rotations[o], obs.sizes[o]
-    if kind == HALFSPACE:
-        return R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2 - s[0]
-    v0, v1, v2 = x0 - c[0], x1 - c[1], x2 - c[2]
-    if kind == SPHERE:
-        return math.sqrt(v0 * v0 + v1 * v1 + v2 * v2) - s[0]
-    # the point in the obstacle's frame
-    l0 = R[0, 0] * v0 + R[1, 0] * v1 + R[2, 0] * v2
-    l1 = R[0, 1] * v0 + R[1, 1] * v1 + R[2, 1] * v2
-    l2 = R[0, 2] * v0 + R[1, 2] * v1 + R[2, 2] * v2
-    if kind == CAPSULE:
-        h = 0.5 * s[1]
-        z = l2 - min(h, max(-h, l2))
-        return math.sqrt(l0 * l0 + l1 * l1 + z * z) - s[0]
-    if kind == BOX:
-        d0 = abs(l0) - 0.5 * s[0]
-        d1 = abs(l1) - 0.5 * s[1]
-        d2 = abs(l2) - 0.5 * s[2]
-        e0, e1, e2 = max(d0, 0.0), max(d1, 0.0), max(d2, 0.0)
-        return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) + min(max(d0, d1, d2), 0.0)
-    radial = math.sqrt(l0 * l0 + l1 * l1) - s[0]  # a cylinder
-    axial = abs(l2) - 0.5 * s[1]
-    e0, e1 = max(radial, 0.0), max(axial, 0.0)
-    return math.sqrt(e0 * e0 + e1 * e1) + min(max(radial, axial), 0.0)
-
-
-@njit(cache=True)
-def segment_distance(obs, o, a, b, radius):
-    """The distance [m] of a capsule (segment a-b, ``radius``) from obstacle o, FAR where
-    it is out of reach (the signed distance at its middle, less its half-length and radius,
-    more than the safety distance and a half-length beyond: clear, and no push brings it
-    near): exact for a sphere or a half-space, else the signed distance
-    function's smallest at points at most ``obs.spacing`` apart, less the radius."""
-    w0, w1, w2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    half = 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    kind = obs.kinds[o]
-    if kind == HALFSPACE:
-        return (
-            min(point_sdf(obs, o, a[0], a[1], a[2]), point_sdf(obs, o, b[0], b[1], b[2])) - radius
-        )
-    mid = point_sdf(obs, o, a[0] + 0.5 * w0, a[1] + 0.5 * w1, a[2] + 0.5 * w2)
-    if mid - half - radius > obs.safety + AIM_M + half:  # out of reach of any push
-        return FAR
-    if kind == SPHERE:
-        c = obs.centres[o]
-        ww = w0 * w0 + w1 * w1 + w2 * w2
-        t = 0.0
-        if ww > 0.0:
-            t = ((c[0] - a[0]) * w0 + (c[1] - a[1]) * w1 + (c[2] - a[2]) * w2) / ww
-            t = min(1.0, max(0.0, t))
-        return point_sdf(obs, o, a[0] + t * w0, a[1] + t * w1, a[2] + t * w2) - radius
-    count = max(2, int(math.ceil(2.0 * half / obs.spacing)) + 1)
-    best = FAR
-    for j in range(count):
-        t = j / (count - 1)
-        best = min(best, point_sdf(obs, o, a[0] + t * w0, a[1] + t * w1, a[2] + t * w2))
-    return best - radius
-
-
-@njit(cache=True)
-def disc_distance(obs, o, c, n0, n1, n2, radius):
-    """The distance [m] of a platform (a cylinder at c, unit normal n, ``radius``, half
-    thickness ``obs.half_t``) from obstacle o, FAR where out of reach: exact for a sphere or
-    a half-space, else the signed distance function's smallest at its centre and 12 rim
-    points, less the half thickness."""
-    half = obs.half_t
-    kind = obs.kinds[o]
-    if kind == HALFSPACE:
-        R = obs.rotations[o]
-        cos = R[0, 2] * n0 + R[1, 2] * n1 + R[2, 2] * n2
-        spread = radius * math.sqrt(max(1.0 - cos * cos, 0.0)) + half * abs(cos)
-        return point_sdf(obs, o, c[0], c[1], c[2]) - spread
-    mid = point_sdf(obs, o, c[0], c[1], c[2])
-    if mid - radius - half > obs.safety + AIM_M + radius:
-        return FAR
-    if kind == SPHERE:
-        p = obs.centres[o]
-        v0, v1, v2 = p[0] - c[0], p[1] - c[1], p[2] - c[2]
-        h = v0 * n0 + v1 * n1 + v2 * n2
-        w = math.sqrt(max(v0 * v0 + v1 * v1 + v2 * v2 - h * h, 0.0))
-        e, g = max(w - radius, 0.0), max(abs(h) - half, 0.0)
-        return math.sqrt(e * e + g * g) - obs.sizes[o, 0]
-    x0, x1, x2 = perpendicular(n0, n1, n2)
-    y0, y1, y2 = n1 * x2 - n2 * x1, n2 * x0 - n0 * x2, n0 * x1 - n1 * x0
-    best = mid
-    for j in range(RIM_POINTS):
-        angle = 2.0 * math.pi * j / RIM_POINTS
-        ca, sa = radius * math.cos(angle), radius * math.sin(angle)
-        best = min(best, point_sdf(
-            obs, o, c[0] + ca * x0 + sa * y0, c[1] + ca * x1 + sa * y1, c[2] + ca * x2 + sa * y2
-        ))  # fmt: skip
-    return best - half
+def push_work():
+    """The push's scratch: its vectors (20, 3) and the core's pair scratch."""
+    return np.empty((20, 3)), pair_work()
 
 
 @njit(cache=True)
 def _place(obs, k, base, top, B, u, d_link, legs, forward, work):
-    """Place the bodies that the direction u places (:func:`push`) into ``work``: the link's
-    start and end (rows 0, 1), its platform's centre (row 2; normal u) and, with ``legs``,
-    the module's legs' base and moving points (rows 3-5 and 6-8; the moving frame in rows
-    9-11). Backward: module k's legs, from the rim of the platform at ``base`` (frame B) to
-    the rim of that at ``top`` (B turned onto u by the U joint). Forward: module k+1's, from
-    the link's start (frame B, the last iteration's, turned onto u by the smallest rotation:
-    rows 13-15) to ``top``, whose frame turns onto ``base``, there the next link's
-    direction."""
+    """Place the bodies that the direction u places into ``work``: the link's start and end
+    (rows 0, 1), its near platform's centre (row 2; normal u), the far platform's centre
+    (row 16, the backward pass's link end) and, with ``legs``, the module's legs' lower
+    and upper points (rows 3-5 and 6-8; the moving frame in rows 9-11). Backward: module
+    k's legs, from the rim of the platform at ``base`` (frame B) to the rim of that at
+    ``top`` (B turned onto u by the U joint). Forward: module k+1's, from the link's start
+    (frame B, the last iteration's, turned onto u by the smallest rotation: rows 13-15) to
+    ``top``, whose frame turns onto ``base``, there the next link's direction."""
     for i in range(3):
         start = top[i] - d_link * u[i] if forward else top[i]
         work[0, i] = start
         work[1, i] = start + d_link * u[i]
         work[2, i] = start
+        work[16, i] = start + d_link * u[i]
     if not legs:
         return
+    bodies = obs.bodies
     F = work[9:12]
     if forward:  # module k+1, its base frame the last iteration's turned onto u
         Bl, nxt = work[13:16], base
         _aligned(B, u, Bl)
-        base_point, rb, rm = work[0], obs.r_base[k + 1], obs.r_moving[k + 1]
+        base_point, rb, rm = work[0], bodies.r_base[k + 1], bodies.r_moving[k + 1]
     else:  # module k, its base frame B
         Bl, nxt = B, u
-        base_point, rb, rm = base, obs.r_base[k], obs.r_moving[k]
+        base_point, rb, rm = base, bodies.r_base[k], bodies.r_moving[k]
     lx = Bl[0, 0] * nxt[0] + Bl[1, 0] * nxt[1] + Bl[2, 0] * nxt[2]
     ly = Bl[0, 1] * nxt[0] + Bl[1, 1] * nxt[1] + Bl[2, 1] * nxt[2]
     lz = Bl[0, 2] * nxt[0] + Bl[1, 2] * nxt[1] + Bl[2, 2] * nxt[2]
@@ -246,96 +165,193 @@ def _aligned(R, z_new, out):
             out[i, j] = M[i][0] * R[0, j] + M[i][1] * R[1, j] + M[i][2] * R[2, j]
 
 
-@njit(cache=True)
-def _obstacle_clearance(obs, o, k, u, d_link, legs, work):
-    """The smallest distance less the safety distance [m] of the bodies :func:`_place` put
-    in ``work`` from obstacle o."""
-    best = disc_distance(obs, o, work[2], u[0], u[1], u[2], obs.platform_r[k + 1])
-    if d_link > 0.0:
-        best = min(best, segment_distance(obs, o, work[0], work[1], obs.link_r))
-    if legs:
-        for leg in range(3):
-            best = min(best, segment_distance(obs, o, work[3 + leg], work[6 + leg], obs.leg_r))
-    return best - obs.safety
+@njit(cache=True, inline="always")
+def _row(A, i):
+    return A[i, 0], A[i, 1], A[i, 2]
+
+
+@njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(cache=True)
-def _clearance(obs, k, base, top, B, u, d_link, legs, forward, work, active):
-    """The smallest clearance (:func:`_obstacle_clearance`) of the bodies u places, over
-    the obstacles marked in ``active``."""
-    _place(obs, k, base, top, B, u, d_link, legs, forward, work)
-    best = FAR
-    for o in range(obs.kinds.shape[0]):
-        if active[o]:
-            best = min(best, _obstacle_clearance(obs, o, k, u, d_link, legs, work))
-    return best
+def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
+    """The pairs of the bodies :func:`_place` put in ``work`` nearer than ``limit`` [m]:
+    returns (the smallest distance less ``limit``, FAR-ish where none is; and, with
+    ``grads``, into ``grads`` (3,: the normal equations' A_aa, A_ab, A_bb; 2: b_a, b_b) the
+    Gauss-Newton sums of the pairs' residuals limit - d and their gradients in u's turn
+    (module docstring))."""
+    scene, bodies = obs.scene, obs.bodies
+    m = scene.kinds.shape[0]
+    n = bodies.r_base.shape[0]
+    x0, x1, x2 = perpendicular(u[0], u[1], u[2])
+    y0, y1, y2 = _cross(u[0], u[1], u[2], x0, x1, x2)
+    # the U joint's axes at the pivot (backward): y of B, x of B Ry; turning them by
+    # (dphi_y, dphi_x) turns u by M dphi in (x, y)
+    ay = (B[0, 1], B[1, 1], B[2, 1])
+    lx = B[0, 0] * u[0] + B[1, 0] * u[1] + B[2, 0] * u[2]
+    lz = B[0, 2] * u[0] + B[1, 2] * u[1] + B[2, 2] * u[2]
+    rxz = math.sqrt(lx * lx + lz * lz)
+    cy, sy = (lz / rxz, lx / rxz) if rxz > 0.0 else (1.0, 0.0)
+    ax = (B[0, 0] * cy - B[0, 2] * sy, B[1, 0] * cy - B[1, 2] * sy, B[2, 0] * cy - B[2, 2] * sy)
+    uy = _cross(ay[0], ay[1], ay[2], u[0], u[1], u[2])
+    ux = _cross(ax[0], ax[1], ax[2], u[0], u[1], u[2])
+    m00 = x0 * uy[0] + x1 * uy[1] + x2 * uy[2]
+    m01 = x0 * ux[0] + x1 * ux[1] + x2 * ux[2]
+    m10 = y0 * uy[0] + y1 * uy[1] + y2 * uy[2]
+    m11 = y0 * ux[0] + y1 * ux[1] + y2 * ux[2]
+    det = m00 * m11 - m01 * m10
+    least = 1e30
+    for i in range(grads.shape[0]):
+        grads[i] = 0.0
+    for body in range(6):
+        if body == 0:  # the link
+            if d_link <= 0.0:
+                continue
+            a, e, r, disc = _row(work, 0), _row(work, 1), bodies.link_r, False
+            c, rb = _row(work, 0), 0.5 * d_link + bodies.link_r
+        elif body == 1:  # the near platform, normal u
+            if k + 1 > n:
+                continue
+            a, e, r, disc = _row(work, 2), (u[0], u[1], u[2]), bodies.platform_r[k + 1], True
+            c, rb = a, r + bodies.half_t
+        elif body == 2:  # the far platform (the backward pass's link end), normal u
+            if forward or d_link <= 0.0 or k + 2 > n:
+                continue
+            a, e, r, disc = _row(work, 16), (u[0], u[1], u[2]), bodies.platform_r[k + 2], True
+            c, rb = a, r + bodies.half_t
+        else:  # the legs
+            if not legs:
+                continue
+            leg = body - 3
+            a, e, r, disc = _row(work, 3 + leg), _row(work, 6 + leg), bodies.leg_r, False
+            c = (0.5 * (a[0] + e[0]), 0.5 * (a[1] + e[1]), 0.5 * (a[2] + e[2]))
+            w0, w1, w2 = e[0] - a[0], e[1] - a[1], e[2] - a[2]
+            rb = 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + r
+        for o in range(m):
+            if point_sdf(scene, o, c[0], c[1], c[2]) - rb > limit:
+                continue  # the broad phase: out of reach of this direction
+            if disc:
+                d = disc_obstacle(scene, o, a, e, r, bodies.half_t, pw)
+            else:
+                d = segment_obstacle(scene, o, a, e, r, pw)
+            least = min(least, d - limit)
+            if d >= limit or grads.shape[0] == 0:
+                continue
+            out, nrm = pw.out, pw.nrm
+            n0, n1, n2 = nrm[0], nrm[1], nrm[2]
+            # the witness relative to the pivot, and its moment about it
+            p0, p1, p2 = out[1] - top[0], out[2] - top[1], out[3] - top[2]
+            scale = 1.0
+            if body >= 3:  # a leg: its upper end turns with the platform, its lower does not
+                t = out[4]
+                if forward:  # the lower end turns (smallest rotation), the upper stays
+                    scale = 1.0 - t
+                    p0 = a[0] - top[0]
+                    p1 = a[1] - top[1]
+                    p2 = a[2] - top[2]
+                else:
+                    scale = t
+                    p0, p1, p2 = e[0] - top[0], e[1] - top[1], e[2] - top[2]
+            c0, c1, c2 = _cross(p0, p1, p2, n0, n1, n2)
+            if body >= 3 and not forward and det != 0.0:
+                # through the U joint: dd/dphi = -axis . c, then (a, b) = M dphi
+                gy = -(ay[0] * c0 + ay[1] * c1 + ay[2] * c2) * scale
+                gx = -(ax[0] * c0 + ax[1] * c1 + ax[2] * c2) * scale
+                ga = (m11 * gy - m10 * gx) / det
+                gb = (-m01 * gy + m00 * gx) / det
+            else:  # omega = a y - b x: dd/da = -y . c, dd/db = x . c
+                ga = -(y0 * c0 + y1 * c1 + y2 * c2) * scale
+                gb = (x0 * c0 + x1 * c1 + x2 * c2) * scale
+            res = limit - d
+            grads[0] += ga * ga
+            grads[1] += ga * gb
+            grads[2] += gb * gb
+            grads[3] += ga * res
+            grads[4] += gb * res
+    return least
+
+
+@njit(cache=True, inline="always")
+def _within_bend(u, fixed, cap):
+    """u (in place) turned towards the unit ``fixed`` along their great circle until its
+    angle to it is at most ``cap`` [rad] (the cone rule's turn, Eq. 16-19)."""
+    c = u[0] * fixed[0] + u[1] * fixed[1] + u[2] * fixed[2]
+    if c >= math.cos(cap):
+        return
+    h0, h1, h2 = _cross(fixed[0], fixed[1], fixed[2], u[0], u[1], u[2])
+    r = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+    if r < 1e-14:
+        return
+    h0, h1, h2 = h0 / r, h1 / r, h2 / r
+    t0, t1, t2 = _cross(h0, h1, h2, fixed[0], fixed[1], fixed[2])
+    cc, sc = math.cos(cap), math.sin(cap)
+    u[0], u[1], u[2] = cc * fixed[0] + sc * t0, cc * fixed[1] + sc * t1, cc * fixed[2] + sc * t2
 
 
 @njit(cache=True)
-def push(obs, k, base, top, B, u, d_link, legs, forward, work):
-    """Turn the unit direction u (in place) until the bodies it places are clear of the
-    scene, at most ``obs.pushes`` Gauss-Newton steps on their smallest clearance.
+def push(obs, k, base, top, B, u, d_link, legs, forward, work, fixed, cap):
+    """Turn the unit direction u (in place) until the bodies it places are ``obs.aim``
+    from the scene, at most ``obs.pushes`` Gauss-Newton steps (module docstring), each
+    step kept within ``cap`` [rad] of the unit ``fixed`` (the link the module bends from:
+    a projected step that slides along the bend the rules allow, so that they need not
+    undo it; pi: free).
 
-    The bodies: the link of length ``d_link`` from ``top`` along u (none for 0), the
-    platform at ``top`` with normal u (link k+2 and platform k+1) and, with ``legs``,
+    The bodies: the link of length ``d_link`` from ``top`` along u (none for 0) and the
+    platforms at its ends, the near one at ``top`` with normal u, and with ``legs``
     module k's legs from the rim of the platform at ``base`` (frame B) to the rim of that
     at ``top`` (B turned onto u); ``forward``: the forward pass's link, which ends at
     ``top`` and starts d_link before it, its platform at the start, and with ``legs`` the
     next module's legs (``base`` then the next link's direction, B the last iteration's
-    frame at the start; :func:`_place`). The steps
-    difference the clearance over the obstacles within ``NEAR_M`` of the bodies as u
-    came. Returns whether u was turned; ``work``: :func:`push_work`.
+    frame at the start; :func:`_place`). Returns whether u was turned; ``work``:
+    :func:`push_work`.
     """
-    m = obs.kinds.shape[0]
-    if obs.pushes == 0 or m == 0:
+    if obs.pushes == 0 or obs.scene.kinds.shape[0] == 0:
         return False
-    _place(obs, k, base, top, B, u, d_link, legs, forward, work)
-    active = np.empty(m, dtype=np.bool_)
-    now = FAR
-    for o in range(m):
-        c = _obstacle_clearance(obs, o, k, u, d_link, legs, work)
-        active[o] = c < NEAR_M
-        now = min(now, c)
-    if now >= 0.0:
-        return False
-    h = DIFFERENCE_RAD
-    trial = work[12]
+    vectors, pw = work
+    grads = np.empty(5)
+    turned = False
     for _ in range(obs.pushes):
-        x0, x1, x2 = perpendicular(u[0], u[1], u[2])
-        y0, y1, y2 = u[1] * x2 - u[2] * x1, u[2] * x0 - u[0] * x2, u[0] * x1 - u[1] * x0
-        _turn(u, x0, x1, x2, h, trial)
-        ga = _clearance(obs, k, base, top, B, trial, d_link, legs, forward, work, active)
-        _turn(u, y0, y1, y2, h, trial)
-        gb = _clearance(obs, k, base, top, B, trial, d_link, legs, forward, work, active)
-        da, db = (ga - now) / h, (gb - now) / h
-        nn = da * da + db * db
-        if nn < 1e-12:
+        _place(obs, k, base, top, B, u, d_link, legs, forward, vectors)
+        least = measure(obs, k, top, B, u, d_link, legs, forward, vectors, pw, obs.aim, grads)
+        if least >= 0.0:
             break
-        s = (AIM_M - now) / nn
-        ta, tb = s * da, s * db
+        a00, a01, a11, b0, b1 = grads[0], grads[1], grads[2], grads[3], grads[4]
+        mu = 1e-6 * (a00 + a11) + 1e-300  # a rank-one contact: its least-norm step
+        det = (a00 + mu) * (a11 + mu) - a01 * a01
+        if det <= 0.0 or a00 + a11 < 1e-18:
+            break
+        ta = ((a11 + mu) * b0 - a01 * b1) / det
+        tb = ((a00 + mu) * b1 - a01 * b0) / det
         turn = math.sqrt(ta * ta + tb * tb)
         if turn > MAX_TURN_RAD:
             ta, tb = ta * MAX_TURN_RAD / turn, tb * MAX_TURN_RAD / turn
+        x0, x1, x2 = perpendicular(u[0], u[1], u[2])
+        y0, y1, y2 = _cross(u[0], u[1], u[2], x0, x1, x2)
         v0 = u[0] + ta * x0 + tb * y0
         v1 = u[1] + ta * x1 + tb * y1
         v2 = u[2] + ta * x2 + tb * y2
         r = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
         u[0], u[1], u[2] = v0 / r, v1 / r, v2 / r
-        now = _clearance(obs, k, base, top, B, u, d_link, legs, forward, work, active)
-        if now >= 0.0:
-            break
-    return True
+        if cap < math.pi:
+            _within_bend(u, fixed, cap)
+        turned = True
+    return turned
 
 
 @njit(cache=True, inline="always")
-def _turn(u, t0, t1, t2, h, out):
-    """out = u turned by about h towards the unit tangent t (normalised)."""
-    v0, v1, v2 = u[0] + h * t0, u[1] + h * t1, u[2] + h * t2
-    r = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    out[0], out[1], out[2] = v0 / r, v1 / r, v2 / r
+def bend(u, fixed):
+    """The angle between two unit vectors [rad]."""
+    c = u[0] * fixed[0] + u[1] * fixed[1] + u[2] * fixed[2]
+    return math.acos(min(1.0, max(-1.0, c)))
 
 
 @njit(cache=True)
-def push_work():
-    """The push's scratch vectors (16, 3)."""
-    return np.empty((16, 3))
+def clear(obs, k, base, top, B, u, d_link, legs, forward, work):
+    """Whether the bodies u places (as :func:`push`) keep ``obs.clear_at`` from every
+    obstacle: after the rules have acted on a pushed direction, whether they kept it."""
+    vectors, pw = work
+    _place(obs, k, base, top, B, u, d_link, legs, forward, vectors)
+    none = np.empty(0)
+    return measure(obs, k, top, B, u, d_link, legs, forward, vectors, pw, obs.clear_at, none) >= 0

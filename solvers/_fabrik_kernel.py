@@ -57,7 +57,7 @@ from hretr_bench.parameters import (
     THETA_MAX,
     D,
 )
-from hretr_bench.solvers._avoid_kernel import push
+from hretr_bench.solvers._avoid_kernel import bend, clear, push, push_work
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._shared import SYMMETRY_BREAK_RAD
 from hretr_bench.solvers.admissible import legs_fit, legs_fit_paper
@@ -237,9 +237,9 @@ def _limit(k, fixed, candidate, out, use_legs, align, params, config, scratch):
 @njit(cache=True)
 def _workspace(n):
     """Work arrays of one run: base and moving frames (n, 3, 3), bends (n, 3), points and
-    old points (n + 1, 3), the obstacle push's vectors (16, 3)."""
+    old points (n + 1, 3), the obstacle push's scratch (:func:`push_work`)."""
     frames, points = (np.empty((n, 3, 3)), np.empty((n, 3, 3))), np.empty((n + 1, 3))
-    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3)), np.empty((16, 3))
+    return frames[0], frames[1], np.empty((n, 3)), points, np.empty((n + 1, 3)), push_work()
 
 
 @njit(cache=True)
@@ -250,7 +250,8 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
     ``config``: the settings, by the names of :data:`CONFIG_FIELDS`; ``obstacles``: a
     scene's :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays` (none: the paper's
     passes, to the bit), whose push acts on each link's direction before the cone and leg
-    rules (:mod:`~hretr_bench.solvers._avoid_kernel`).
+    rules, the two in turn where the rules undo the push
+    (:mod:`~hretr_bench.solvers._avoid_kernel`).
     ``q_out`` (2n,) receives the joint angles. ``history`` (any length >= 1) receives the
     tip errors; when the iterations outrun it, a buffer twice as long replaces it, so that
     memory grows with the iterations made, not with the cap. ``workspace``
@@ -270,7 +271,7 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
         Bs, Fs, L, P, old, pw = _workspace(n)
     else:
         Bs, Fs, L, P, old, pw = workspace  # L: each module's bend, its next link in its base frame
-    avoid = obstacles.pushes > 0 and obstacles.kinds.shape[0] > 0
+    avoid = obstacles.pushes > 0 and obstacles.scene.kinds.shape[0] > 0
     R, tmpR = np.empty((3, 3)), np.empty((3, 3))
     scratch = Scratch(Bs, np.empty((4, 3)))
     u, fixed, nxt, end = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -335,15 +336,22 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
                 u[0], u[1], u[2] = nxt[0], nxt[1], nxt[2]
             else:
                 u[0], u[1], u[2] = Bs[j - 1, 0, 2], Bs[j - 1, 1, 2], Bs[j - 1, 2, 2]
-            if avoid:  # link j, platform j-1 and their module's legs out of the obstacles
-                push(
-                    obstacles, j - 2, nxt, P[j], Bs[j - 1], u, params[j - 1, D], have_nxt, True, pw
-                )
-            if have_nxt and constrained:
-                if not _within(j - 1, nxt, u, legs_forward, params):
+            dk = params[j - 1, D]
+            cap = params[j - 1, THETA_MAX] if have_nxt and constrained else math.pi
+            for _ in range(obstacles.rounds):  # the push, then the rules (the last word)
+                # link j, platform j-1 and their module's legs out of the obstacles
+                turned = avoid and push(obstacles, j - 2, nxt, P[j], Bs[j - 1], u, dk,
+                                        have_nxt, True, pw, nxt, cap)  # fmt: skip
+                ruled = False
+                if have_nxt and constrained and not _within(j - 1, nxt, u, legs_forward, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
                     _limit(j - 1, nxt, cand, u, legs_forward, True, params, config, scratch)
-            dk = params[j - 1, D]
+                    ruled = u[0] != cand[0] or u[1] != cand[1] or u[2] != cand[2]
+                if not (turned and ruled) or clear(
+                    obstacles, j - 2, nxt, P[j], Bs[j - 1], u, dk, have_nxt, True, pw
+                ):
+                    break
+                cap = bend(u, nxt)  # the bend the rules allow: the next push within it
             for i in range(3):
                 P[j - 1, i] = P[j, i] - dk * u[i]
                 nxt[i] = u[i]
@@ -367,13 +375,22 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
                 u[0], u[1], u[2] = v0 / nv, v1 / nv, v2 / nv
             else:
                 u[0], u[1], u[2] = fixed[0], fixed[1], fixed[2]
-            if avoid:  # link j, platform j-1 and module j-1's legs out of the obstacles
-                push(obstacles, k, P[j - 2], P[j - 1], R, u, params[j - 1, D], True, False, pw)
-            if constrained:
-                if not _within(k, fixed, u, legs_on, params):
+            dk = params[j - 1, D]
+            cap = params[k, THETA_MAX] if constrained else math.pi
+            for _ in range(obstacles.rounds):  # the push, then the rules (the last word)
+                # link j, both platforms of module j-1's link and its legs out of the obstacles
+                turned = avoid and push(obstacles, k, P[j - 2], P[j - 1], R, u, dk, True, False,
+                                        pw, fixed, cap)  # fmt: skip
+                ruled = False
+                if constrained and not _within(k, fixed, u, legs_on, params):
                     cand[0], cand[1], cand[2] = u[0], u[1], u[2]
                     _limit(k, fixed, cand, u, legs_on, False, params, config, scratch)
-            dk = params[j - 1, D]
+                    ruled = u[0] != cand[0] or u[1] != cand[1] or u[2] != cand[2]
+                if not (turned and ruled) or clear(
+                    obstacles, k, P[j - 2], P[j - 1], R, u, dk, True, False, pw
+                ):
+                    break
+                cap = bend(u, fixed)  # the bend the rules allow: the next push within it
             for i in range(3):
                 P[j, i] = P[j - 1, i] + dk * u[i]
             # the bend in the module's base frame, renormalised: R is orthonormal only to
@@ -395,13 +412,22 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
             else:
                 _limit(n - 1, fixed, normal, end, legs_on, False, params, config, scratch)
         elif avoid:  # a position target: the end normal is free, pushed like a link
+            fixed[0], fixed[1], fixed[2] = end[0], end[1], end[2]
             cand[0], cand[1], cand[2] = end[0], end[1], end[2]
-            if push(obstacles, n - 1, P[n - 1], P[n], R, cand, 0.0, True, False, pw):
-                fixed[0], fixed[1], fixed[2] = end[0], end[1], end[2]
+            cap = params[n - 1, THETA_MAX] if constrained else math.pi
+            for _ in range(obstacles.rounds):
+                if not push(obstacles, n - 1, P[n - 1], P[n], R, cand, 0.0, True, False, pw,
+                            fixed, cap):  # fmt: skip
+                    break
                 if not constrained or _within(n - 1, fixed, cand, legs_on, params):
                     end[0], end[1], end[2] = cand[0], cand[1], cand[2]
-                else:
-                    _limit(n - 1, fixed, cand, end, legs_on, False, params, config, scratch)
+                    break
+                _limit(n - 1, fixed, cand, end, legs_on, False, params, config, scratch)
+                same = end[0] == cand[0] and end[1] == cand[1] and end[2] == cand[2]
+                if same or clear(obstacles, n - 1, P[n - 1], P[n], R, end, 0.0, True, False, pw):
+                    break
+                cand[0], cand[1], cand[2] = end[0], end[1], end[2]
+                cap = bend(end, fixed)
         _local_unit(R, end, loc)
         L[n - 1, 0], L[n - 1, 1], L[n - 1, 2] = loc[0], loc[1], loc[2]
         # ---- stop test (Fig. 8)

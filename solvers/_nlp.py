@@ -370,13 +370,22 @@ def build_nlp(
 
 
 class IterateRecorder(ca.Callback):
-    """An ``nlpsol`` iteration callback that keeps each iterate (for the error history)."""
+    """An ``nlpsol`` iteration callback that keeps each iterate (for the error history,
+    where ``record``) and stops the solver once ``limit`` iterations are done (IPOPT's own
+    ``max_iter`` is fixed when the solver is built; this one is set before each call, so
+    that one built solver serves every iteration cap). Set ``limit`` and clear
+    ``iterates`` before each call (:meth:`start`)."""
 
-    def __init__(self, nx: int, ng: int, np_: int) -> None:
+    def __init__(self, nx: int, ng: int, np_: int, record: bool = True) -> None:
         ca.Callback.__init__(self)
-        self.nx, self.ng, self.np_ = nx, ng, np_
+        self.nx, self.ng, self.np_, self.record = nx, ng, np_, record
         self.iterates: list[np.ndarray] = []
+        self.limit, self.calls = 0, 0
         self.construct("hretr_iterates", {})
+
+    def start(self, limit: int) -> None:
+        self.iterates.clear()
+        self.limit, self.calls = int(limit), 0
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -403,8 +412,118 @@ class IterateRecorder(ca.Callback):
         return ca.Sparsity.dense(sizes[name], 1)
 
     def eval(self, args):
-        self.iterates.append(np.array(args[0]).ravel())
-        return [0]
+        if self.record:
+            self.iterates.append(np.array(args[0]).ravel())
+        self.calls += 1  # the call at iteration k is the (k + 1)-th
+        return [1 if self.calls > self.limit else 0]  # 1: stop here
+
+
+class ClearanceRows(ca.Callback):
+    """A scene's clearance as NLP rows: every (body, obstacle) pair's signed distance, by
+    the distance core (:mod:`hretr_bench.distance`: exact), as a CasADi function of the
+    joint angles q and the scene packed as parameters (:func:`hretr_bench.distance.
+    pack_scene`), so that one NLP serves every scene of ``n_obstacles`` obstacles. Its
+    Jacobian is the core's gradients; the rows' curvature is left out of the Hessian
+    (:class:`_ClearanceJacobian`'s derivative is zero), as the SQP's ``hessian="target"``
+    leaves out every limit's."""
+
+    def __init__(self, robot, model, n_obstacles: int) -> None:
+        ca.Callback.__init__(self)
+        from hretr_bench import distance  # noqa: PLC0415 - numba
+
+        self._dc = distance
+        self.robot, self.nq = robot, robot.nq
+        self.bodies = distance.body_model(robot, model)
+        self.n_rows = distance.body_count(robot.n_modules) * n_obstacles
+        self.n_params = distance.SCENE_FIELDS * n_obstacles
+        self._pl, self._work = distance.placement_work(robot.n_modules), distance.pair_work()
+        self._D, self._G = np.empty(self.n_rows), np.empty((self.n_rows, self.nq))
+        self._none = np.empty((0, self.nq))
+        self._at = None  # (q, scene vector) of the last evaluation with gradients
+        self._jacobian = _ClearanceJacobian(self)
+        self.construct("hretr_clearance", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.nq if i == 0 else self.n_params, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.n_rows, 1)
+
+    def evaluate(self, q, flat, gradients: bool) -> None:
+        """The distances (and with ``gradients`` their gradients) at (q, the packed
+        scene) into the buffers: an NLP solver's trial points need the values only, its
+        accepted ones the gradients too (once per point)."""
+        q = np.array(q, dtype=float).ravel()
+        flat = np.array(flat, dtype=float).ravel()
+        at = self._at
+        if at is not None and np.array_equal(q, at[0]) and np.array_equal(flat, at[1]):
+            return
+        self._dc.all_pairs(
+            q, self.robot.arrays, self.bodies, self._dc.unpack_scene(flat), self._pl,
+            self._work, self._D, self._G if gradients else self._none,
+        )  # fmt: skip
+        self._at = (q, flat) if gradients else None
+
+    def eval(self, args):
+        self.evaluate(args[0], args[1], False)
+        return [self._D.copy()]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        return self._jacobian.function(name, inames, onames)
+
+
+class _ClearanceJacobian(ca.Callback):
+    """The Jacobian of :class:`ClearanceRows` in q (the scene's parameters are not
+    differentiated), whose own derivative is zero: the rows enter the Hessian linear."""
+
+    def __init__(self, rows: ClearanceRows) -> None:
+        ca.Callback.__init__(self)
+        self.rows = rows
+        self.construct("hretr_clearance_jacobian", {"enable_fd": False})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return self.rows.get_sparsity_in(i)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.rows.n_rows, self.rows.nq)
+
+    def eval(self, args):
+        self.rows.evaluate(args[0], args[1], True)
+        return [self.rows._G.copy()]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        # (q, scene, nominal J) -> (dJ/dq, dJ/dscene): zero, as sparse as can be
+        m, nq, npar = self.rows.n_rows, self.rows.nq, self.rows.n_params
+        args = [ca.MX.sym("q", nq), ca.MX.sym("scene", npar), ca.MX.sym("out", m, nq)]
+        outs = [ca.MX(ca.Sparsity(m * nq, nq)), ca.MX(ca.Sparsity(m * nq, npar))]
+        return ca.Function(name, args, outs, inames, onames)
+
+    def function(self, name, inames, onames):
+        """The Jacobian of the rows as :meth:`ClearanceRows.get_jacobian` returns it:
+        (q, scene, nominal rows) -> (d rows / dq, d rows / d scene = 0)."""
+        m, nq, npar = self.rows.n_rows, self.rows.nq, self.rows.n_params
+        q, flat, _ = ca.MX.sym("q", nq), ca.MX.sym("scene", npar), ca.MX.sym("out", m)
+        return ca.Function(
+            name, [q, flat, _], [self(q, flat), ca.MX(ca.Sparsity(m, npar))], inames, onames
+        )
 
 
 class BufferedFunction:

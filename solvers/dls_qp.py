@@ -28,6 +28,20 @@ the QP fails, it is rejected and the damping grows. A start past a limit is firs
 module by module (:func:`hretr_bench.solvers.admissible.project_modules`, as plain DLS does), so
 that every iterate is admissible and the step dq = 0 always satisfies the QP.
 
+**Among obstacles** (``solve(..., scene=)``), every (body, obstacle) pair that the distance
+core (:mod:`hretr_bench.distance`, exact and compiled) finds within the safety distance plus
+``activation_m`` is a row ``d + G dq >= safety + 2 CLEARANCE_AIM_M``, d its signed distance
+and G its gradient, closing at most ``limit_gain`` of the margin left (the velocity damper
+of mink's ``CollisionAvoidanceLimit`` and placo) and, where the pair overlaps, undoing that
+share of the overlap (and at least 1 mm of it). The clearance rows share one elastic slack
+sigma >= 0, priced ``elastic_penalty`` sigma in the QP's cost, wherever the QP with them
+hard has no step: from a colliding start, where the rows conflict with each other or with
+the mechanism's, it takes the step that leaves the obstacles fastest within the limits. A trial
+is measured by the core too (no coal in the loop): it must keep every body at least the
+safety distance plus ``CLEARANCE_AIM_M`` from every obstacle, or, while the iterate is still
+in collision, leave the obstacles further than it did. coal judges the answer.
+``constraints=False`` drops the mechanism's rows, never the scene's.
+
 Its products are elementwise and summed in order (:func:`hretr_bench.geometry.matmul`), the
 rows come from CasADi's virtual machine and the QP from DAQP's C code: no BLAS, so that the
 answers are the same bits on every x86-64 CPU.
@@ -41,11 +55,18 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from hretr_bench.collision import CLEARANCE_AIM_M
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._shared import PROJECTION_ROUNDS
 from hretr_bench.solvers.dls import check_damped_step
-from hretr_bench.validation import InputError, as_choice, as_in_range, as_non_negative
+from hretr_bench.validation import (
+    InputError,
+    as_choice,
+    as_in_range,
+    as_non_negative,
+    as_positive,
+)
 
 QP_SOLVERS = ("daqp", "casadi-daqp")  # DlsQpSettings.qp_solver
 _INF = 1e30  # DAQP's infinity
@@ -86,8 +107,10 @@ class DlsQpSettings:
             solver through CasADi's ``conic`` interface (slower; for comparison; not with
             a scene, whose rows change in number from step to step).
         activation_m: With a scene, the (body, obstacle) pairs nearer than the safety
-            distance plus this [m] get a clearance row in a step's QP (coal's distance
-            and its gradient, :meth:`hretr_bench.collision.CollisionWorld.linearised`).
+            distance plus this [m] get a clearance row in a step's QP (the distance
+            core's distance and gradient, :class:`hretr_bench.distance.SceneCore`).
+        elastic_penalty: The price of the clearance rows' shared slack [1/m] in the QP's
+            cost: large, so that the rows hold wherever they can.
     """
 
     damping: float = 1.0
@@ -99,10 +122,14 @@ class DlsQpSettings:
     projection_rounds: int = PROJECTION_ROUNDS
     qp_solver: str = "daqp"
     activation_m: float = 0.05
+    elastic_penalty: float = 1e3
 
     def __post_init__(self) -> None:
         check_damped_step(self)
         object.__setattr__(self, "activation_m", as_non_negative("activation_m", self.activation_m))
+        object.__setattr__(
+            self, "elastic_penalty", as_positive("elastic_penalty", self.elastic_penalty)
+        )
         object.__setattr__(self, "limit_gain", as_in_range("limit_gain", self.limit_gain, 0, 1))
         as_choice("qp_solver", self.qp_solver, QP_SOLVERS)
 
@@ -136,23 +163,30 @@ class _Rows:
 
 
 class _SceneRows:
-    """The mechanism's rows (and any other limit's) of :class:`_Rows`, then a scene's
-    clearance rows from coal for the pairs within the activation distance
-    (``distance >= safety``), their number changing with q: ``lower`` and ``upper`` are
-    those of the last call."""
+    """The mechanism's rows (and any other limit's) of :class:`_Rows` (None without the
+    limits: ``constraints=False``), then a scene's clearance rows from the distance core
+    for the pairs within the activation distance (``distance >= safety + 2 aim``), their
+    number changing with q: ``lower``, ``upper`` and ``n_clear`` are those of the last
+    call. The clearance rows share one slack: the QP's last variable."""
 
-    def __init__(self, rows: _Rows, world, safety_m: float, settings) -> None:
-        self.rows, self.world, self.safety = rows, world, safety_m
-        self.activation = safety_m + settings.activation_m
-        self.lower_q, self.upper_q = rows.lower_q, rows.upper_q
-        self.lower, self.upper = rows.lower, rows.upper
+    def __init__(self, rows: _Rows | None, core, settings, nq: int) -> None:
+        self.rows, self.core = rows, core
+        self.activation = core.safety_m + settings.activation_m
+        self.target = core.safety_m + 2.0 * CLEARANCE_AIM_M
+        self.lower_q = rows.lower_q if rows is not None else np.full(nq, -_INF)
+        self.upper_q = rows.upper_q if rows is not None else np.full(nq, _INF)
+        self._lower = rows.lower if rows is not None else np.zeros(0)
+        self._upper = rows.upper if rows is not None else np.zeros(0)
+        self._empty = (np.zeros(0), np.zeros((0, nq)))
+        self.lower, self.upper, self.n_clear = self._lower, self._upper, 0
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, G = self.rows(q)
-        d, G_c = self.world.linearised(q, self.activation)
+        g, G = self.rows(q) if self.rows is not None else self._empty
+        _, d, G_c, _ = self.core.near(q, self.activation)
         m = d.size
-        self.lower = np.concatenate([self.rows.lower, np.full(m, self.safety)])
-        self.upper = np.concatenate([self.rows.upper, np.full(m, _INF)])
+        self.n_clear = m
+        self.lower = np.concatenate([self._lower, np.full(m, self.target)])
+        self.upper = np.concatenate([self._upper, np.full(m, _INF)])
         return np.concatenate([g, d]), np.ascontiguousarray(np.vstack([G, G_c]))
 
 
@@ -189,6 +223,26 @@ def _qp_daqp(H, f, A, lower, upper):
     return x if flag > 0 else None
 
 
+def _elastic_qp(H, f, A, lower, upper, n_clear: int, penalty: float):
+    """The QP with one slack sigma >= 0 added to its last ``n_clear`` rows (a scene's
+    clearance, ``row + sigma >= bound``), priced ``penalty`` sigma (and 1e-6 sigma^2, for
+    DAQP's positive definite Hessian): its answer dq (without sigma), or None. Solved
+    where the QP with the rows hard has no step."""
+    nq = H.shape[0]
+    m = A.shape[0]
+    He = np.zeros((nq + 1, nq + 1))
+    He[:nq, :nq] = H
+    He[nq, nq] = 1e-6
+    fe = np.append(f, penalty)
+    Ae = np.zeros((m, nq + 1))
+    Ae[:, :nq] = A
+    Ae[m - n_clear :, nq] = 1.0
+    lo = np.concatenate([lower[:nq], [0.0], lower[nq:]])  # DAQP: the simple bounds first
+    hi = np.concatenate([upper[:nq], [_INF], upper[nq:]])
+    x = _qp_daqp(He, fe, Ae, lo, hi)
+    return None if x is None else x[:nq]
+
+
 class _CasadiQp:
     """The same QP through CasADi's ``conic`` interface to DAQP."""
 
@@ -212,24 +266,44 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
 
     Returns the last accepted configuration, the iterations (accepted and rejected steps),
     the tip error after each, and in ``info`` the QPs that failed (``qp_failures``, each a
-    rejected step).
+    rejected step), the steps projected back onto a limit and the steps that left a
+    start's collision or broken added limit (``recovery_steps``).
     """
+    return _solve(problem, DlsQpSettings.from_options(**options), until_clear=False)
+
+
+def leave_collision(problem: Problem, **options) -> SolverOutput:
+    """dls-qp's steps from the problem's start until the iterate keeps every limit the
+    robot holds (a scene's clearance, a limit a user added) and the mechanism's (the start
+    projected onto them module by module), towards the target all the while: the start
+    projection of a solver that keeps them from there (``sqp``). Its status is
+    ``converged`` once the iterate keeps them (the target need not be reached), else the
+    reason it stopped."""
+    return _solve(problem, DlsQpSettings.from_options(**options), until_clear=True)
+
+
+def _solve(problem: Problem, settings: DlsQpSettings, until_clear: bool) -> SolverOutput:
+    """The iteration of :func:`dls_qp_solve_problem`; with ``until_clear`` it stops as
+    soon as the iterate keeps every limit (:func:`leave_collision`)."""
     from hretr_bench.collision import split_clearance  # noqa: PLC0415
     from hretr_bench.core import aim_of, task, task_work  # noqa: PLC0415 - numba
     from hretr_bench.margins import evaluator  # noqa: PLC0415
     from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
     from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
 
-    settings = DlsQpSettings.from_options(**options)
     robot, constrained = problem.robot, problem.constraints
-    worst = evaluator(robot)  # every limit the robot holds, as the judge measures them
-    # the NLP's rows of every limit but a scene's clearance, whose rows come from coal
+    # every limit but a scene's clearance, as the judge measures them; the clearance's
+    # rows and measure come from the distance core
     free, clearance = split_clearance(robot)
+    worst = evaluator(free)
     rows = free.memo(("dls-qp", "rows"), lambda: _Rows(free)) if constrained else None
-    if constrained and clearance is not None:
+    core = None
+    if clearance is not None:
         if settings.qp_solver != "daqp":
             raise InputError("dls-qp: a scene needs qp_solver='daqp'")
-        rows = _SceneRows(rows, clearance.world(robot), clearance.model.safety_m, settings)
+        core = clearance.core(robot)
+        rows = _SceneRows(rows, core, settings, robot.nq)
+    has_rows = rows is not None
     if settings.qp_solver == "daqp":
         qp = _qp_daqp
     else:
@@ -239,17 +313,27 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     arrays, nq, rounds = robot.arrays, robot.nq, settings.projection_rounds
     tol, normal_tol = problem.tol_m, problem.normal_tol_rad
     gain, step = settings.limit_gain, settings.max_step_rad
+    added = constrained and bool(free.added_limits)
+    clear_at = 0.0 if core is None else core.safety_m + CLEARANCE_AIM_M
+
+    def clear_margin(x) -> float:
+        """< 0 where a body of x is nearer an obstacle than the safety distance and the
+        aim, by the distance core; else 0."""
+        return min(core.least(x, clear_at) - clear_at, 0.0)
 
     q = np.array(problem.q0, dtype=float)
     if constrained:  # a start past a limit: its modules moved back to admissible
         q = np.empty(nq)
         project_modules(problem.q0, np.zeros(nq), arrays, rounds, q)
+    if has_rows:
         lower_q, upper_q = rows.lower_q, rows.upper_q
     else:
         lower_q, upper_q = np.full(nq, -_INF), np.full(nq, _INF)
-    # < 0: a start past a limit added to the robot (in collision), whose margin the steps
+    # < 0: a start past a limit added to the robot or in collision, whose margin the steps
     # raise first, each accepted as it raises it (its rows undo a share of the violation)
-    outside = min(worst(q), 0.0) if constrained and robot.added_limits else 0.0
+    outside = min(worst(q), 0.0) if added else 0.0
+    if core is not None:
+        outside = min(outside, clear_margin(q))
     recovery_steps = 0
     work, trial = task_work(aim.has_normal, nq), task_work(aim.has_normal, nq)
     pos_err, n_err = task(q, aim, arrays, work)
@@ -257,11 +341,12 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
     history: list[float] = []
     status = Status.MAX_ITERATIONS
     scale, rejected, qp_failures, projected = 1.0, 0, 0, 0
-    g, G = rows(q) if constrained else (np.zeros(0), np.zeros((0, nq)))
-    lower_g, upper_g = (rows.lower, rows.upper) if constrained else (np.zeros(0), np.zeros(0))
+    g, G = rows(q) if has_rows else (np.zeros(0), np.zeros((0, nq)))
+    lower_g, upper_g = (rows.lower, rows.upper) if has_rows else (np.zeros(0), np.zeros(0))
+    n_clear = 0 if core is None else rows.n_clear
     H, f = np.empty((nq, nq)), np.empty(nq)
     lower, upper = np.empty(nq + g.size), np.empty(nq + g.size)
-    if pos_err <= tol and n_err <= normal_tol and outside == 0.0:
+    if outside == 0.0 and (until_clear or (pos_err <= tol and n_err <= normal_tol)):
         status = Status.CONVERGED
     else:
         for _ in range(problem.max_iter):
@@ -269,6 +354,8 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
             damped_normal_equations(work.J, work.e, lam, H, f)  # H = J^T J + lam I, f = J^T e
             _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper)
             dq = qp(H, -f, G, lower, upper)
+            if dq is None and n_clear:  # the clearance rows elastic: a step all the same
+                dq = _elastic_qp(H, -f, G, lower, upper, n_clear, settings.elastic_penalty)
             cost_try = math.inf
             if dq is None:
                 qp_failures += 1
@@ -281,11 +368,12 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                     raw, q_try = q_try, np.empty(nq)
                     project_modules(raw, q, arrays, rounds, q_try)
                     projected += 1
-                    if robot.added_limits:
-                        w_try = worst(q_try)
-                        if w_try < 0.0 and w_try <= outside:
-                            q_try = None  # past a limit the projection does not know,
-                            # and no nearer to leaving it: rejected
+                    w_try = worst(q_try) if added else 0.0  # what the projection keeps
+                if core is not None:
+                    w_try = min(w_try, clear_margin(q_try))
+                if w_try < 0.0 and w_try <= outside:
+                    q_try = None  # past a limit the projection does not know (or in
+                    # collision), and no nearer to leaving it: rejected
                 if q_try is not None:
                     pos_try, n_try = task(q_try, aim, arrays, trial)
                     cost_try = dot(trial.e, trial.e)
@@ -297,9 +385,10 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                     outside = min(w_try, 0.0)
                     recovery_steps += 1
                 work, trial = trial, work
-                if constrained:
+                if has_rows:
                     g, G = rows(q)
                     lower_g, upper_g = rows.lower, rows.upper  # a scene's rows come and go
+                    n_clear = 0 if core is None else rows.n_clear
                     if g.size + nq != lower.size:
                         lower, upper = np.empty(nq + g.size), np.empty(nq + g.size)
                 scale = max(scale / 10.0, 1.0)
@@ -308,7 +397,7 @@ def dls_qp_solve_problem(problem: Problem, **options) -> SolverOutput:
                 scale *= 10.0
                 rejected += 1
             history.append(pos_err)
-            if pos_err <= tol and n_err <= normal_tol and outside == 0.0:
+            if outside == 0.0 and (until_clear or (pos_err <= tol and n_err <= normal_tol)):
                 status = Status.CONVERGED
                 break
             if rejected >= settings.stall_iterations:

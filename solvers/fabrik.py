@@ -31,7 +31,7 @@ from functools import cache, lru_cache
 import numpy as np
 
 from hretr_bench import geometry as geo
-from hretr_bench.collision import SAMPLE_SPACING_M, clearance_of, platform_radii
+from hretr_bench.collision import CLEARANCE_AIM_M, clearance_of
 from hretr_bench.limits import LEG_KINDS, MECHANISM, module_worst_margins
 from hretr_bench.problem import BatchProblem, Problem, available_cores, settings_from_options
 from hretr_bench.result import BatchOutput, SolverOutput, Status
@@ -49,6 +49,7 @@ from hretr_bench.validation import (
     as_count,
     as_flag,
     as_natural,
+    as_non_negative,
     as_positive,
 )
 
@@ -94,10 +95,13 @@ class FabrikSettings:
             [rad] (at most pi).
         avoid_pushes: With a scene (``solve(..., scene=)``), the obstacle-aware passes:
             each link's direction, as a pass places it, is turned by at most this many
-            pushes until the bodies it places are at least the safety distance from every
-            obstacle, before the cone and leg rules act
-            (:mod:`~hretr_bench.solvers._avoid_kernel`; ``docs/obstacles.md``). 0: the
-            paper's passes, blind to the scene (which still judges the answer).
+            Gauss-Newton pushes until the bodies it places are at least the safety
+            distance and ``avoid_margin_m`` from every obstacle, before the cone and leg
+            rules act, the two in turn (at most three rounds) where the rules undo the
+            push (:mod:`~hretr_bench.solvers._avoid_kernel`, on the distance core;
+            ``docs/obstacles.md``). 0: the paper's passes, blind to the scene (which still
+            judges the answer).
+        avoid_margin_m: How far beyond the safety distance a push aims [m].
     """
 
     variant: str = "both"
@@ -110,6 +114,7 @@ class FabrikSettings:
     polish_max_iter: int = POLISH_MAX_ITER
     polish_step_rad: float = POLISH_STEP_RAD
     avoid_pushes: int = 4
+    avoid_margin_m: float = 0.005
 
     def __post_init__(self) -> None:
         rules = self.leg_rules
@@ -129,6 +134,9 @@ class FabrikSettings:
             self, "stall_iterations", as_count("stall_iterations", self.stall_iterations)
         )
         object.__setattr__(self, "avoid_pushes", as_natural("avoid_pushes", self.avoid_pushes))
+        object.__setattr__(
+            self, "avoid_margin_m", as_non_negative("avoid_margin_m", self.avoid_margin_m)
+        )
         check_polish_settings(self)
 
     @classmethod
@@ -161,46 +169,32 @@ def _avoider():
 
 def obstacle_arrays(robot, settings: FabrikSettings):
     """The kernels' :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays` of the scene
-    ``robot`` holds (:func:`hretr_bench.collision.with_scene`), with the settings' pushes;
-    None without a scene or with no pushes. Made once per robot and push count."""
+    ``robot`` holds (:func:`hretr_bench.collision.with_scene`), with the settings' pushes
+    and margin; None without a scene or with no pushes. Made once per robot and settings."""
     clearance = clearance_of(robot)
     if clearance is None or settings.avoid_pushes == 0:
         return None
     return robot.memo(
-        ("fabrik", "obstacles", settings.avoid_pushes),
-        lambda: scene_arrays(robot, clearance.scene, clearance.model, settings.avoid_pushes),
+        ("fabrik", "obstacles", settings.avoid_pushes, settings.avoid_margin_m),
+        lambda: scene_arrays(robot, clearance, settings.avoid_pushes, settings.avoid_margin_m),
     )
 
 
-def scene_arrays(robot, scene, model, pushes: int):
-    """A scene's obstacles and the robot's bodies (``model``, a
-    :class:`~hretr_bench.collision.CollisionModel`) as the kernels'
+def scene_arrays(robot, clearance, pushes: int, margin_m: float):
+    """A scene's clearance (its obstacles and the robot's collision model, on the distance
+    core: :meth:`hretr_bench.collision.Clearance.core`) as the kernels'
     :data:`~hretr_bench.solvers._avoid_kernel.ObstacleArrays`."""
-    from hretr_bench.solvers._avoid_kernel import KIND_CODES, ObstacleArrays  # noqa: PLC0415
+    from hretr_bench.solvers._avoid_kernel import ROUNDS, ObstacleArrays  # noqa: PLC0415
 
-    rotations = np.array([o.rotation for o in scene], dtype=float).reshape(-1, 3, 3)
-    sizes = np.zeros((len(scene), 3))
-    for i, o in enumerate(scene):
-        if o.kind == "halfspace":  # its normal as the rotation's z column, its offset
-            rotations[i] = geo.normal_frames(np.asarray(o.normal, dtype=float))
-            sizes[i, 0] = o.offset
-        else:
-            sizes[i, : len(o.size)] = o.size
-    centres = np.array([o.position for o in scene], dtype=float).reshape(-1, 3)
+    core = clearance.core(robot)
+    safety = core.safety_m
     return ObstacleArrays(
-        kinds=np.array([KIND_CODES[o.kind] for o in scene], dtype=np.int64),
-        centres=np.ascontiguousarray(centres),
-        rotations=np.ascontiguousarray(rotations),
-        sizes=sizes,
-        link_r=float(model.link_radius_m),
-        leg_r=float(model.leg_radius_m),
-        half_t=0.5 * float(model.platform_thickness_m),
-        safety=float(model.safety_m),
-        platform_r=platform_radii(robot),
-        r_base=np.array([m.r_base_m for m in robot.modules]),
-        r_moving=np.array([m.r_moving_m for m in robot.modules]),
-        spacing=SAMPLE_SPACING_M,
+        scene=core.scene,
+        bodies=core.bodies,
+        aim=safety + float(margin_m),
+        clear_at=safety + CLEARANCE_AIM_M,
         pushes=int(pushes),
+        rounds=ROUNDS,
     )
 
 
@@ -278,19 +272,32 @@ class _Chain:
         # a scene's obstacle push: the compiled one (the kernel's), on this chain's vectors
         self.obstacles = obstacle_arrays(robot, settings)
         self.push_work = None if self.obstacles is None else _avoider().push_work()
+        self.rounds = 1 if self.obstacles is None else self.obstacles.rounds
 
-    def _push(self, k, base, top, B, u, d_link, legs, forward) -> tuple[np.ndarray, bool]:
-        """u (a copy) turned out of the scene's obstacles by the compiled push
-        (:func:`~hretr_bench.solvers._avoid_kernel.push`), and whether it was; u itself
-        without a scene."""
+    def _push(self, k, base, top, B, u, d_link, legs, forward, fixed, cap):
+        """(u (a copy) turned out of the scene's obstacles by the compiled push
+        (:func:`~hretr_bench.solvers._avoid_kernel.push`) within ``cap`` [rad] of
+        ``fixed``, whether it was); (u itself, False) without a scene."""
         if self.obstacles is None:
             return u, False
         u = np.array(u, dtype=float)
         turned = _avoider().push(
             self.obstacles, k, np.ascontiguousarray(base), np.ascontiguousarray(top),
             np.ascontiguousarray(B), u, float(d_link), legs, forward, self.push_work,
+            np.ascontiguousarray(fixed, dtype=float), float(cap),
         )  # fmt: skip
         return u, bool(turned)
+
+    def _clear(self, k, base, top, B, u, d_link, legs, forward) -> bool:
+        """Whether the bodies u places keep the safety distance (the compiled
+        :func:`~hretr_bench.solvers._avoid_kernel.clear`); True without a scene."""
+        if self.obstacles is None:
+            return True
+        return bool(_avoider().clear(
+            self.obstacles, k, np.ascontiguousarray(base), np.ascontiguousarray(top),
+            np.ascontiguousarray(B), np.ascontiguousarray(u, dtype=float), float(d_link),
+            legs, forward, self.push_work,
+        ))  # fmt: skip
 
     # -- the leg rules ---------------------------------------------------------------
     def _legs_margin(self, k: int, B: np.ndarray, moving_dir: np.ndarray) -> float:
@@ -356,17 +363,25 @@ class _Chain:
             u = _unit(P[j] - old[j - 1], fallback=nxt if nxt is not None else self.B[j - 1][:, 2])
             # link j, platform j-1 and their module's legs out of a scene's obstacles
             ahead = _ZERO3 if nxt is None else nxt  # the next link: the legs' moving frame
-            u, _ = self._push(j - 2, ahead, P[j], self.B[j - 1], u, d[j - 1], nxt is not None, True)
-            if nxt is not None:
-                frame_of = None
-                if self.legs_forward:
-                    w = nxt
-                    B_prev = self.B[j - 1]
+            frame_of = None
+            if nxt is not None and self.legs_forward:
+                w = nxt
+                B_prev = self.B[j - 1]
 
-                    def frame_of(direction, w=w, B_prev=B_prev):
-                        return geo.align_z(B_prev, direction), w
+                def frame_of(direction, w=w, B_prev=B_prev):
+                    return geo.align_z(B_prev, direction), w
 
-                u = self._limit(j - 1, nxt, u, frame_of)
+            place, legs = (j - 2, ahead, P[j], self.B[j - 1]), nxt is not None
+            cap = self.theta_max[j - 1] if legs and self.constrained else math.pi
+            for _ in range(self.rounds):  # the push, then the rules (the last word)
+                u, turned = self._push(*place, u, d[j - 1], legs, True, ahead, cap)
+                ruled = False
+                if nxt is not None:
+                    limited = self._limit(j - 1, nxt, u, frame_of)
+                    ruled, u = limited is not u, limited
+                if not (turned and ruled) or self._clear(*place, u, d[j - 1], legs, True):
+                    break
+                cap = geo.angle_between(u, nxt)  # the bend the rules allow
             P[j - 1] = P[j] - d[j - 1] * u
             nxt = u
         P[0] = 0.0
@@ -382,15 +397,22 @@ class _Chain:
             self.B[k] = B
             fixed = B[:, 2]
             u = _unit(P[j] - P[j - 1], fallback=fixed)
-            # link j, platform j-1 and module j-1's legs out of a scene's obstacles
-            u, _ = self._push(k, P[j - 2], P[j - 1], B, u, d[j - 1], True, False)
+            # link j, both platforms of module j-1's link and its legs out of the obstacles
             frame_of = None
             if self.legs_on:
 
                 def frame_of(direction, B=B):
                     return B, direction
 
-            u = self._limit(k, fixed, u, frame_of)
+            place = (k, P[j - 2], P[j - 1], B)
+            cap = self.theta_max[k] if self.constrained else math.pi
+            for _ in range(self.rounds):  # the push, then the rules (the last word)
+                u, turned = self._push(*place, u, d[j - 1], True, False, fixed, cap)
+                limited = self._limit(k, fixed, u, frame_of)
+                ruled, u = limited is not u, limited
+                if not (turned and ruled) or self._clear(*place, u, d[j - 1], True, False):
+                    break
+                cap = geo.angle_between(u, fixed)  # the bend the rules allow
             P[j] = P[j - 1] + d[j - 1] * u
             phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, u))
             q[2 * k], q[2 * k + 1] = phi_y, phi_x
@@ -408,15 +430,24 @@ class _Chain:
 
             end = self._limit(n - 1, B[:, 2], self.normal, frame_of)
         else:  # a position target: the end normal is free, pushed out like a link
-            pushed, turned = self._push(n - 1, P[n - 1], P[n], B, end, 0.0, True, False)
-            if turned:
-                frame_of = None
-                if self.legs_on:
+            frame_of = None
+            if self.legs_on:
 
-                    def frame_of(direction, B=B):
-                        return B, direction
+                def frame_of(direction, B=B):
+                    return B, direction
 
-                end = self._limit(n - 1, B[:, 2], pushed, frame_of)
+            place, cand = (n - 1, P[n - 1], P[n], B), end
+            fixed = B[:, 2]
+            cap = self.theta_max[n - 1] if self.constrained else math.pi
+            for _ in range(self.rounds):
+                cand, turned = self._push(*place, cand, 0.0, True, False, fixed, cap)
+                if not turned:
+                    break
+                end = self._limit(n - 1, fixed, cand, frame_of)
+                if end is cand or self._clear(*place, end, 0.0, True, False):
+                    break
+                cand = end
+                cap = geo.angle_between(end, fixed)
         self.end_normal = end
         phi_y, phi_x = geo.yx_angles_of_direction(geo.matmul(B.T, end))
         q[2 * n - 2], q[2 * n - 1] = phi_y, phi_x

@@ -9,8 +9,14 @@ module instead of 19. The inequalities are backed off by ``backoff`` so that IPO
 admissible violation (``constr_viol_tol``) cannot make the shared evaluator see a broken
 limit.
 
-One ``nlpsol`` is built per (robot, settings, tolerance, iteration cap, target kind) and
-reused.
+One ``nlpsol`` is built per (robot, settings, tolerance, target kind, scene structure) and
+start kind (cold, or warm with IPOPT's warm-start options), and reused; the iteration cap is
+the iteration callback's, set at each call. Among obstacles the clearance is one row a
+(body, obstacle) pair, its exact signed distance by the distance core
+(:class:`~hretr_bench.solvers._nlp.ClearanceRows`, a CasADi callback with the core's
+gradients), every pair of a scene whatever its distance, the obstacles' kinds, poses and
+sizes the NLP's parameters: one solver for every scene of as many obstacles, IPOPT's
+interior point leaving a colliding start by its own restoration phase.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from hretr_bench.limits import U_JOINT_ROWS
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
 from hretr_bench.solvers._nlp import (
+    ClearanceRows,
     IterateRecorder,
     build_nlp,
     parameters,
@@ -51,6 +58,7 @@ _STATUS = {
     "Search_Direction_Becomes_Too_Small": Status.STALLED,
     "Restoration_Failed": Status.STALLED,
     "Infeasible_Problem_Detected": Status.FAILED,
+    "User_Requested_Stop": Status.MAX_ITERATIONS,  # the iteration callback's cap
 }
 
 
@@ -174,6 +182,7 @@ class _Built:
     callback: object
     jit: bool = False  # the NLP's functions were compiled (else CasADi's SX VM runs them)
     jit_fallback: str = ""  # why a requested JIT did not run
+    keep: tuple = ()  # CasADi callbacks the solver calls, kept alive with it
 
 
 # IPOPT's options for a start near the answer: take the start as it is (no push into the
@@ -184,26 +193,56 @@ WARM_START_OPTIONS = {
     "warm_start_mult_bound_push": 1e-9,
     "mu_init": 1e-5,
 }
+# IPOPT's own iteration cap in a built solver: a call's cap is the iteration callback's
+# (IterateRecorder.limit), so that one solver serves every max_iter.
+BUILT_MAX_ITER = 100_000
+
+
+class _Solvers:
+    """The built solvers of one NLP (a robot, settings, tolerance, target kind, limits on
+    or off, and a scene's structure: its obstacle count; the obstacles themselves are
+    parameters): IPOPT from a cold start and with its warm-start options, each built the
+    first time it is asked for. Neither the iteration cap nor the start kind is a key, so
+    that a warm-up call builds what the timed calls use."""
+
+    def __init__(self, robot, key: tuple, collision_model) -> None:
+        self.robot, self.key, self.collision_model = robot, key, collision_model
+        self._built: dict = {}
+
+    def get(self, warm: bool) -> tuple[_Built, float]:
+        """(the solver for a warm or cold start, the seconds this call spent building it)."""
+        if warm in self._built:
+            return self._built[warm], 0.0
+        built = _build(self.robot, *self.key, self.collision_model, warm_start=warm)
+        self._built[warm] = built
+        return built, built.build_time_s
 
 
 def _build(
     robot,
     settings: IpoptSettings,
     tol_m: float,
-    max_iter: int,
     with_normal: bool,
     constraints: bool,
+    n_obstacles: int,
+    collision_model=None,
     warm_start: bool = False,
 ) -> _Built:
-    """The NLP solver for these settings, built in CasADi SX (kept by the caller)."""
+    """The NLP solver for these settings, built in CasADi SX (kept by the caller); with a
+    scene of ``n_obstacles``, its clearance as rows of the distance core
+    (:class:`~hretr_bench.solvers._nlp.ClearanceRows`) and the NLP in MX around them."""
     check_available()
     start = time.perf_counter()
     if settings.objective == "margin" and not constraints:
         raise InputError("objective='margin' needs the limits (constraints=True)")
+    if settings.objective == "margin" and n_obstacles:
+        raise InputError("the margin objective does not take a scene's clearance")
     rows = build_nlp(
         robot, with_normal, constraints, settings.backoff, settings.u_joint_rows, settings.objective
     )
-    nlp = rows.as_dict()
+    nlp, lbg, ubg, keep = rows.as_dict(), rows.lbg, rows.ubg, ()
+    if n_obstacles:
+        nlp, lbg, ubg, keep = _with_clearance(rows, robot, collision_model, n_obstacles)
     viol = min(tol_m / 2.0, 1e-10)
     opts = {
         "print_time": False,
@@ -216,14 +255,14 @@ def _build(
         "ipopt.linear_solver": settings.linear_solver,
         "ipopt.mu_strategy": settings.mu_strategy,
         "ipopt.hessian_approximation": settings.hessian_approximation,
-        "ipopt.max_iter": max_iter,
+        "ipopt.max_iter": BUILT_MAX_ITER,
         **({f"ipopt.{k}": v for k, v in WARM_START_OPTIONS.items()} if warm_start else {}),
         **{f"ipopt.{name}": value for name, value in settings.ipopt_options},
     }
-    callback = None
-    if settings.record_history:
-        callback = IterateRecorder(rows.x.numel(), rows.lbg.size, rows.params.numel())
-        opts["iteration_callback"] = callback
+    callback = IterateRecorder(
+        rows.x.numel(), lbg.size, nlp["p"].numel(), record=settings.record_history
+    )
+    opts["iteration_callback"] = callback
     jit, fallback = False, ""
     if settings.jit:
         compiler = c_compiler()
@@ -255,8 +294,8 @@ def _build(
         solver = ca.nlpsol("hretr_ipopt", "ipopt", nlp, opts)
     return _Built(
         solver=solver,
-        lbg=rows.lbg,
-        ubg=rows.ubg,
+        lbg=lbg,
+        ubg=ubg,
         lbx=rows.lbx,
         ubx=rows.ubx,
         n_eq=rows.n_eq,
@@ -264,7 +303,28 @@ def _build(
         callback=callback,
         jit=jit,
         jit_fallback=fallback,
+        keep=keep,
     )
+
+
+def _with_clearance(rows, robot, model, n_obstacles: int):
+    """The NLP of ``rows`` (SX) in MX with a scene's clearance rows appended, every pair
+    ``distance >= safety + 2 CLEARANCE_AIM_M``, the packed scene after the parameters:
+    (its nlpsol dict, lbg, ubg, the callbacks to keep alive)."""
+    from hretr_bench.collision import CLEARANCE_AIM_M  # noqa: PLC0415
+
+    clearance = ClearanceRows(robot, model, n_obstacles)
+    base = ca.Function("hretr_nlp", [rows.x, rows.params], [rows.f, rows.g])
+    x = ca.MX.sym("x", rows.x.numel())
+    p = ca.MX.sym("p", rows.params.numel())
+    scene = ca.MX.sym("scene", clearance.n_params)
+    f, g = base(x, p)
+    nlp = {"x": x, "p": ca.vertcat(p, scene), "f": f,
+           "g": ca.vertcat(g, clearance(x[: robot.nq], scene))}  # fmt: skip
+    target = model.safety_m + 2.0 * CLEARANCE_AIM_M
+    lbg = np.concatenate([rows.lbg, np.full(clearance.n_rows, target)])
+    ubg = np.concatenate([rows.ubg, np.full(clearance.n_rows, np.inf)])
+    return nlp, lbg, ubg, (clearance, base)
 
 
 def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
@@ -273,32 +333,38 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     Returns IPOPT's iterate, its iteration count, the tip error of each iterate (if
     ``record_history``), and in ``info`` IPOPT's return status, the time of the nlpsol call
     alone (``ipopt_time_s``) and of its function evaluations (``nlp_eval_time_s``), and
-    the NLP build time (``build_time_s``, 0 when a built solver was reused). One call from
-    the problem's start: a failed warm start is the framework's to restart
-    (``solve(..., restarts=N)``), as for every solver.
+    the NLP build time (``build_time_s``, 0 when a built solver was reused: one is built
+    per robot, settings, tolerance, target kind and scene structure, for cold and warm
+    starts). One call from the problem's start: a failed warm start is the framework's to
+    restart (``solve(..., restarts=N)``), as for every solver.
     """
+    from hretr_bench.collision import split_clearance  # noqa: PLC0415
+
     settings = IpoptSettings.from_options(**options)
     robot = problem.robot
     target = problem.target
     with_normal = target.normal is not None
-    key = (settings, problem.tol_m, problem.max_iter, with_normal, problem.constraints)
+    # the NLP of every limit but a scene's clearance, whose rows are the distance core's
+    free, clearance = split_clearance(robot)
+    n_obstacles = 0 if clearance is None else len(clearance.scene)
+    model = None if clearance is None else clearance.model
+    key = (settings, problem.tol_m, with_normal, problem.constraints, n_obstacles)
+    solvers = free.memo(("ipopt", *key, model), lambda: _Solvers(free, key, model))
     warm = settings.warm_start and not np.array_equal(problem.q0, robot.q_home())
-    built_now = []  # filled when this call builds the NLP (once per robot, key and start kind)
-
-    def build():
-        built_now.append(_build(robot, *key, warm_start=warm))
-        return built_now[-1]
-
-    built = robot.memo(("ipopt", *key, warm), build)
-    if built.callback is not None:
-        built.callback.iterates.clear()
+    built, build_time = solvers.get(warm)
+    built.callback.start(problem.max_iter)
     x0 = problem.q0
     if built.lbx.size > x0.size:  # the margin objective's slack t, from 0
         x0 = np.append(x0, 0.0)
+    p = parameters(target, problem.q0)
+    if clearance is not None:
+        from hretr_bench.distance import pack_scene  # noqa: PLC0415 - numba
+
+        p = np.concatenate([p, pack_scene(clearance.core(robot).scene)])
     start = time.perf_counter()
     sol = built.solver(
         x0=np.clip(x0, built.lbx, built.ubx),
-        p=parameters(target, problem.q0),
+        p=p,
         lbg=built.lbg,
         ubg=built.ubg,
         lbx=built.lbx,
@@ -307,7 +373,7 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
     call_time = time.perf_counter() - start
     stats = built.solver.stats()
     nq = robot.nq
-    iterates = [] if built.callback is None else [x[:nq] for x in built.callback.iterates[1:]]
+    iterates = [x[:nq] for x in built.callback.iterates[1:]]
     iterates = _one_per_iteration(iterates, stats)
     q = np.array(sol["x"]).ravel()[:nq]
     return_status = stats.get("return_status", "unknown")
@@ -324,7 +390,7 @@ def ipopt_solve_problem(problem: Problem, **options) -> SolverOutput:
             "ipopt_status": return_status,
             "ipopt_time_s": call_time,
             "nlp_eval_time_s": _eval_time(stats),
-            "build_time_s": sum(b.build_time_s for b in built_now),
+            "build_time_s": build_time,
             **info,
         },
     )

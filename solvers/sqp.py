@@ -43,18 +43,19 @@ start, and on paths accepted steps from failed QPs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
 from hretr_bench import geometry as geo
+from hretr_bench.collision import CLEARANCE_AIM_M, split_clearance
 from hretr_bench.parameters import MARGINS_PER_MODULE
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches
 from hretr_bench.solvers._linalg import cholesky, damped_normal_solve
 from hretr_bench.solvers._shared import OBJECTIVES, PROJECTION_ROUNDS
-from hretr_bench.validation import InputError, as_choice, as_count, as_positive
+from hretr_bench.validation import InputError, as_choice, as_count, as_non_negative, as_positive
 
 _INF = 1e30  # DAQP's infinity
 _EQUALITY = 5  # DAQP's sense of an equality row
@@ -105,6 +106,9 @@ class SqpSettings:
             keeps, so that its rows hold at every iterate) or ``"bend"`` (the least total
             bend). The QP's Hessian is then that of the objective plus the rows', and the
             merit's first term the objective.
+        activation_m: With a scene, the (body, obstacle) pairs nearer than the safety
+            distance plus this [m] get a clearance row in a step's QP (the distance
+            core's, :class:`hretr_bench.distance.SceneCore`).
     """
 
     step_tol_rad: float = 1e-6
@@ -118,10 +122,12 @@ class SqpSettings:
     projection_rounds: int = PROJECTION_ROUNDS
     fallback: str | None = "dls-qp"
     objective: str = "motion"
+    activation_m: float = 0.05
 
     def __post_init__(self) -> None:
         for name in ("step_tol_rad", "radius_rad", "penalty", "elastic_weight"):
             object.__setattr__(self, name, as_positive(name, getattr(self, name)))
+        object.__setattr__(self, "activation_m", as_non_negative("activation_m", self.activation_m))
         object.__setattr__(self, "max_backtracks", as_count("max_backtracks", self.max_backtracks))
         as_choice("hessian", self.hessian, HESSIANS)
         for name in ("stall_iterations", "projection_rounds"):
@@ -378,6 +384,9 @@ def _sqp(problem: Problem, settings: SqpSettings, start) -> SolverOutput:
 # Armijo's sufficient decrease: a trial step must lower the merit by this share of the
 # decrease the QP model predicts for it.
 ARMIJO = 1e-4
+# The share of a clearance's margin above its row's target that one step may close (the
+# velocity damper of dls-qp's limit_gain, mink and placo).
+_DAMPER = 0.5
 
 
 class _Qp:
@@ -456,6 +465,8 @@ class _Run:
 
         robot, target = problem.robot, problem.target
         self.problem, self.settings, self.robot = problem, settings, robot
+        # the NLP of every limit but a scene's clearance, whose rows come from the core
+        free, clearance = split_clearance(robot)
         self.with_normal, self.constrained = target.normal is not None, problem.constraints
         if settings.objective == "margin" and not self.constrained:
             raise InputError("objective='margin' needs the limits (constraints=True)")
@@ -468,19 +479,66 @@ class _Run:
         }
         # the default's memo key as it was: one model for it
         memo = tuple(key.values())[:4] if settings.objective == "motion" else tuple(key.values())
-        self.model = model = robot.memo(("sqp", *memo), lambda: _Model(robot, **key))
+        self.model = model = free.memo(("sqp", *memo), lambda: _Model(free, **key))
         self.nq, self.n_eq = model.nq, model.n_eq
         self.nv = model.nx  # the QP's step: q's, then the slack's if any
         self.motion = settings.objective == "motion"
         self.params = parameters(target, np.asarray(problem.q0, dtype=float))
         self.q0 = np.asarray(problem.q0, dtype=float)
-        self.worst = evaluator(robot)  # every limit the robot holds, as the judge measures
+        self.worst = evaluator(free)  # every limit but the clearance, as the judge measures
         self._margins = np.empty(MARGINS_PER_MODULE * robot.n_modules)
-        self.qp = _Qp(self.nv, model.m, self.n_eq, settings.elastic_weight)
-        self.corrections = self.projected = 0
+        self._qps: dict = {}
+        self.corrections = self.projected = self.restored = 0
+        # a scene: its clearance by the distance core, rows for the pairs within the
+        # activation distance, every iterate at least the safety distance and the aim clear
+        self.core = None if clearance is None else clearance.core(robot)
+        if self.core is not None:
+            safety = self.core.safety_m
+            self.clear_at = safety + CLEARANCE_AIM_M
+            self.row_target = safety + 2.0 * CLEARANCE_AIM_M
+            self.activation = safety + settings.activation_m
+
+    def qp_for(self, m: int) -> _Qp:
+        """The QPs of m rows (the NLP's, then the clearance's: their number changes)."""
+        if m not in self._qps:
+            self._qps[m] = _Qp(self.nv, m, self.n_eq, self.settings.elastic_weight)
+        return self._qps[m]
+
+    @property
+    def qp(self) -> _Qp:
+        return self.qp_for(self.model.m)
+
+    def clear(self, x) -> bool:
+        """Every body of x at least the safety distance and the aim from the scene (the
+        distance core's measure); True without a scene."""
+        return self.core is None or self.core.least(x[: self.nq], self.clear_at) >= self.clear_at
 
     def admissible(self, x) -> bool:
-        return not self.constrained or self.worst(x[: self.nq]) >= 0.0
+        if self.constrained and self.worst(x[: self.nq]) < 0.0:
+            return False
+        return self.clear(x)
+
+    def rows_at(self, x, g, J):
+        """The QP's rows at x: the NLP's (g, J and their bounds) and, with a scene, one
+        for each pair within the activation distance, ``G dq >= min(target, d) - d`` with
+        a share of the margin above the target allowed (the velocity damper), so that the
+        step 0 keeps every row at a clear iterate. Returns (g, J, lower, upper)."""
+        model = self.model
+        if self.core is None:
+            return g, J, model.lower, model.upper
+        _, d, G, _ = self.core.near(x[: self.nq], self.activation)
+        if not d.size:
+            return g, J, model.lower, model.upper
+        if self.nv > self.nq:  # the margin objective's slack: no clearance in it
+            G = np.hstack([G, np.zeros((G.shape[0], self.nv - self.nq))])
+        # rows on d itself: d + G dq >= d - gain (d - target) where d is above the target
+        low = np.where(d > self.row_target, d - _DAMPER * (d - self.row_target), d)
+        return (
+            np.concatenate([g, d]),
+            np.ascontiguousarray(np.vstack([J, G])),
+            np.concatenate([model.lower, low]),
+            np.concatenate([model.upper, np.full(d.size, _INF)]),
+        )
 
     def capped(self, x):
         """x with the slack t at most the worst normalised margin its q keeps (every slack
@@ -521,8 +579,15 @@ class _Run:
 
     def start(self, start):
         q = np.array(start, dtype=float)
-        if self.constrained and not self.admissible(q):  # a start past a limit: moved back
+        if self.constrained and self.worst(q) < 0.0:  # a start past a limit: moved back
             q = self.project(q, np.zeros(self.nq))
+        if not self.clear(q):  # a start in collision: dls-qp's steps out of it first
+            from hretr_bench.solvers.dls_qp import leave_collision  # noqa: PLC0415
+
+            out = leave_collision(replace(self.problem, q0=q))
+            self.restored = out.iterations
+            if out.status is Status.CONVERGED:
+                q = np.array(out.q, dtype=float)
         if self.nv > self.nq:  # the slack from the margin the start keeps
             q = self.capped(np.append(q, 1.0))
         return q
@@ -563,7 +628,7 @@ class _Run:
 
     def run(self, start) -> SolverOutput:
         """The iteration from ``start`` (the module docstring)."""
-        problem, settings, model, qp = self.problem, self.settings, self.model, self.qp
+        problem, settings, model = self.problem, self.settings, self.model
         params, n_eq, nv = self.params, self.n_eq, self.nv
         tol, normal_tol = problem.tol_m, problem.normal_tol_rad
         q = self.start(start)
@@ -579,15 +644,17 @@ class _Run:
         progress = _Progress(settings.stall_iterations, weight, rho)
         progress.short(pos, ang)
         for _ in range(problem.max_iter):
+            g_all, J_all, lower_g, upper_g = self.rows_at(q, g, J)
+            qp = self.qp_for(g_all.size)
             if self.motion:
                 _regularise(HL, J[:n_eq], qp.H, qp.scratch)
                 grad = 2.0 * (q - self.q0)
             else:  # the objective's own Hessian and gradient
                 f_q, grad, hess_f = model.objective_terms(q, params)
                 _regularise(HL + hess_f, J[:n_eq], qp.H, qp.scratch, 0.0)
-            _bounds(q, model.lower_q, model.upper_q, radius, g, model.lower, model.upper,
+            _bounds(q, model.lower_q, model.upper_q, radius, g_all, lower_g, upper_g,
                     qp.lower, qp.upper, nv)  # fmt: skip
-            found = qp.solve(grad, J, g, radius, rho)
+            found = qp.solve(grad, J_all, g_all, radius, rho)
             reached = pos <= tol and ang <= normal_tol
             if found is None:  # never a step: a smaller box, and again (at the target,
                 qp_failures += 1  # where the rows' gradients are dependent, stop there)
@@ -623,7 +690,7 @@ class _Run:
                     break
                 continue
             q, g, alpha = accepted
-            lam = qp_lam
+            lam = qp_lam[: model.m]  # the clearance rows' multipliers have no curvature
             J, HL = model.derivatives(q, params, lam)
             pos, ang = self.errors(q)
             history.append(pos)
@@ -656,6 +723,7 @@ class _Run:
                 "line_searches_failed": searches_failed,
                 "penalty": rho,
                 "stop": stop,
+                **({} if self.core is None else {"restoration_steps": self.restored}),
                 **info,
             },
         )

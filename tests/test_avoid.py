@@ -1,20 +1,22 @@
-"""FABRIK's obstacle-aware passes (``avoid_pushes``): the compiled distances against coal's,
-the push turning the trunk out of an obstacle in its way, the kernel against the reference
-with a scene, a batch against one solve, and the paper's passes where there is no scene."""
+"""FABRIK's obstacle-aware passes (``avoid_pushes``): the push's gradient against the
+distance core's differences, its steps within the bend it is given, the push turning the
+trunk out of an obstacle in its way, the kernel against the reference with a scene, a batch
+against one solve, and the paper's passes where there is no scene (the distances
+themselves: tests/test_distance.py)."""
 
-import coal
 import numpy as np
 import pytest
 
 from hretr_bench import Obstacle, Robot, Scene, Target, paper, solve, solve_batch
-from hretr_bench.collision import CollisionModel, obstacle_shape
+from hretr_bench.collision import CollisionModel, clearance_of, with_scene
+from hretr_bench.core import perpendicular
 from hretr_bench.solvers import _avoid_kernel as avoid
 from hretr_bench.solvers.fabrik import scene_arrays
+from hretr_bench.targets import random_configurations
 from hretr_bench.validation import InputError
 
 MODEL = CollisionModel()
 TARGET = np.array([0.35, 0.25, 0.95])
-KINDS = ("sphere", "capsule", "box", "cylinder", "halfspace")
 
 
 @pytest.fixture(scope="module")
@@ -22,104 +24,82 @@ def robot():
     return Robot.paper()
 
 
-def _obstacle(kind, rng):
-    position = rng.uniform(-0.1, 0.1, 3)
-    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-    rotation *= np.sign(np.linalg.det(rotation))
-    if kind == "sphere":
-        return Obstacle.sphere(rng.uniform(0.03, 0.1), position)
-    if kind == "capsule":
-        return Obstacle.capsule(rng.uniform(0.03, 0.08), rng.uniform(0.05, 0.2), position, rotation)
-    if kind == "box":
-        return Obstacle.box(rng.uniform(0.05, 0.2, 3), position, rotation)
-    if kind == "cylinder":
-        return Obstacle.cylinder(rng.uniform(0.03, 0.1), rng.uniform(0.05, 0.2), position, rotation)
-    normal = rng.normal(size=3)
-    return Obstacle.halfspace(normal / np.linalg.norm(normal), -0.2)
+def _scene_arrays(robot, scene):
+    judged = with_scene(robot, scene)
+    return scene_arrays(judged, clearance_of(judged), 4, 0.005)
 
 
-def _arrays(robot, obstacle):
-    return scene_arrays(robot, Scene((obstacle,)), MODEL, 4)
+def _nearest(obs, placed, a, b, limit=10.0, grads=None):
+    """The nearest pair's distance less ``limit`` for the direction ``placed``'s u turned
+    by (a, b) in its tangent basis (and its Gauss-Newton sums into ``grads``)."""
+    k, base, top, B, u, forward, work = placed
+    vectors, pair = work
+    x = np.array(perpendicular(*u))
+    v = u + a * x + b * np.cross(u, x)
+    v /= np.linalg.norm(v)
+    avoid._place(obs, k, base, top, B, v, 0.2, True, forward, vectors)
+    grads = np.empty(0) if grads is None else grads
+    return avoid.measure(obs, k, top, B, v, 0.2, True, forward, vectors, pair, limit, grads)
 
 
-def _coal(shape, placement, obstacle):
-    other, where = obstacle_shape(obstacle)
-    request = coal.DistanceRequest()
-    request.gjk_tolerance = request.epa_tolerance = 1e-12
-    return coal.distance(
-        shape, coal.Transform3s(placement[0], placement[1]),
-        other, coal.Transform3s(where.rotation, where.translation),
-        request, coal.DistanceResult(),
-    )  # fmt: skip
+@pytest.mark.parametrize("forward", [False, True])
+def test_the_pushs_gradient_is_the_distances(robot, forward):
+    """The push's Gauss-Newton gradient, in the turn (a, b) of the direction it places,
+    against central differences of the nearest pair's distance: exact for the links and
+    platforms of both passes and the backward pass's legs (through the U joint), to first
+    order up to the aligned frame's spin for the forward pass's legs."""
+    rng = np.random.default_rng(5)
+    work = avoid.push_work()
+    errors = []
+    for trial in range(80):
+        q = random_configurations(robot, 1, trial)[0]
+        B, F = robot.frames(q)
+        P = robot.points_geometric(q)
+        k = int(rng.integers(0, robot.n_modules - 1))
+        u = F[k][:, 2].copy()
+        base = F[k + 1][:, 2] if forward else P[k]
+        placed = (k, base, P[k + 1], B[k], u, forward, work)
+        probe = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, [0.0, 0.0, -5.0]),)))
+        _nearest(probe, placed, 0.0, 0.0)
+        spot = work[0][int(rng.integers(0, 9))] + rng.normal(size=3) * 0.02
+        obs = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, spot),)))
+        nearest = _nearest(obs, placed, 0.0, 0.0) + 10.0
+        grads = np.empty(5)  # the nearest pair alone within the limit: A = g g^T, b = g r
+        _nearest(obs, placed, 0.0, 0.0, nearest + 1e-9, grads)
+        g = np.array([np.sign(grads[3]) * np.sqrt(grads[0]), np.sign(grads[4]) * np.sqrt(grads[2])])
+        h = 1e-6
+        fd = np.array(
+            [
+                _nearest(obs, placed, h, 0.0) - _nearest(obs, placed, -h, 0.0),
+                _nearest(obs, placed, 0.0, h) - _nearest(obs, placed, 0.0, -h),
+            ]
+        ) / (2 * h)
+        errors.append(np.abs(g - fd).max() / max(np.abs(fd).max(), 1e-3))
+    errors = np.array(errors)
+    if forward:
+        assert np.median(errors) < 0.2
+    else:
+        assert np.median(errors) < 1e-6 and np.mean(errors < 1e-4) > 0.85
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_the_signed_distance_function_is_coals(robot, kind):
-    # a small ball anywhere about the obstacle, outside it or in it: coal's signed
-    # distance is the function's, less the ball's radius
-    rng = np.random.default_rng([7, KINDS.index(kind)])
-    for _ in range(20):
-        obstacle = _obstacle(kind, rng)
-        obs = _arrays(robot, obstacle)
-        x = rng.uniform(-0.3, 0.3, 3)
-        sdf = avoid.point_sdf(obs, 0, *x)
-        assert sdf - 1e-3 == pytest.approx(
-            _coal(coal.Sphere(1e-3), (np.eye(3), x), obstacle), abs=1e-9
-        ), kind
-
-
-def _segment(rng):
-    a = rng.uniform(-0.4, 0.4, 3)
-    return a, a + rng.uniform(-0.3, 0.3, 3)
-
-
-@pytest.mark.parametrize("kind", KINDS)
-def test_a_capsules_distance_is_coals_or_its_sampled_bound(robot, kind):
-    rng = np.random.default_rng([8, KINDS.index(kind)])
-    for _ in range(30):
-        obstacle = _obstacle(kind, rng)
-        obs = _arrays(robot, obstacle)
-        a, b = _segment(rng)
-        d = avoid.segment_distance(obs, 0, a, b, MODEL.leg_radius_m)
-        length = np.linalg.norm(b - a)
-        axis = (b - a) / length
-        frame = np.linalg.qr(np.column_stack([axis, rng.normal(size=(3, 2))]))[0]
-        frame = np.column_stack([frame[:, 1], np.cross(axis, frame[:, 1]), axis])
-        exact = _coal(coal.Capsule(MODEL.leg_radius_m, length), (frame, 0.5 * (a + b)), obstacle)
-        if d == avoid.FAR:  # out of reach: truly far
-            assert exact > MODEL.safety_m + avoid.AIM_M, kind
-        elif kind in ("sphere", "halfspace"):  # closed form
-            assert d == pytest.approx(exact, abs=1e-9), kind
-        else:  # sampled: never nearer than the truth; outside, within the samples' spacing
-            assert exact - 1e-9 <= d, kind
-            assert exact < 0 or d <= exact + obs.spacing, kind
-
-
-@pytest.mark.parametrize("kind", KINDS)
-def test_a_platforms_distance_is_coals_or_its_sampled_bound(robot, kind):
-    rng = np.random.default_rng([9, KINDS.index(kind)])
-    half = 0.5 * MODEL.platform_thickness_m
-    for _ in range(30):
-        obstacle = _obstacle(kind, rng)
-        obs = _arrays(robot, obstacle)
-        centre = rng.uniform(-0.3, 0.3, 3)
-        normal = rng.normal(size=3)
-        normal /= np.linalg.norm(normal)
-        radius = rng.uniform(0.05, 0.2)
-        d = avoid.disc_distance(obs, 0, centre, *normal, radius)
-        x = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-        x /= np.linalg.norm(x)
-        frame = np.column_stack([x, np.cross(normal, x), normal])
-        exact = _coal(coal.Cylinder(radius, 2 * half), (frame, centre), obstacle)
-        # a sphere whose centre is in the 1 cm platform: coal's depth counts the centre's own
-        centre_in = kind == "sphere" and d <= -obstacle.size[0]
-        if d == avoid.FAR:
-            assert exact > MODEL.safety_m + avoid.AIM_M, kind
-        elif kind == "halfspace" or (kind == "sphere" and not centre_in):
-            assert d == pytest.approx(exact, abs=1e-9), kind
-        else:  # 12 rim points and the centre, less the half thickness: every point sampled
-            # is on the platform, so never nearer than coal's distance by more than that
-            assert d >= exact - half - 1e-9, kind
+def test_a_push_keeps_the_bend_it_is_given(robot):
+    """Each push step stays within the cap of the fixed link (a step past the cone slides
+    along it), so that the rules need not undo it."""
+    scene = _ball_on_link(robot)
+    obs = _scene_arrays(robot, scene)
+    free = solve(robot, TARGET, solver="fabrik")
+    B, F = robot.frames(free.q)
+    P = free.points
+    work = avoid.push_work()
+    pushed = 0
+    for k in range(robot.n_modules - 1):
+        fixed = B[k][:, 2]
+        u = F[k][:, 2].copy()
+        cap = 0.5 * np.arccos(np.clip(u @ fixed, -1, 1)) + 0.05
+        if avoid.push(obs, k, P[k], P[k + 1], B[k], u, 0.2, True, False, work, fixed, cap):
+            pushed += 1
+            assert np.arccos(np.clip(u @ fixed, -1.0, 1.0)) <= cap + 1e-12
+    assert pushed
 
 
 # ------------------------------------------------------------------ the passes
@@ -145,11 +125,13 @@ def test_the_passes_turn_the_trunk_out_of_a_ball_in_its_way(robot):
 
 @pytest.mark.parametrize("normal", [False, True])
 def test_the_kernel_pushes_as_the_reference(robot, normal):
+    """The compiled passes and the NumPy reference push alike: after ten iterations their
+    joint angles agree to round-off (over many iterations the pushes' decisions, to push or
+    not, let round-off grow as the iteration's own sensitivity does)."""
     scene = _ball_on_link(robot)
     target = Target(TARGET, paper.TABLE3_NORMAL if normal else None)
-    compiled = solve(robot, target, solver="fabrik", scene=scene)
-    reference = solve(robot, target, solver="fabrik", scene=scene, backend="reference")
-    # the push differences its clearance over 1e-3 rad: round-off grows by about 1e3
+    compiled = solve(robot, target, solver="fabrik", scene=scene, max_iter=10)
+    reference = solve(robot, target, solver="fabrik", scene=scene, backend="reference", max_iter=10)
     np.testing.assert_allclose(compiled.q, reference.q, atol=1e-9)
     assert compiled.iterations == reference.iterations
     assert compiled.status == reference.status

@@ -72,7 +72,7 @@ def compiled_offences() -> dict[str, list[str]]:
 def probe(path: str, inspect: bool = False) -> None:
     """Solve a fixed set of problems with every compiled path; save the answers to ``path``
     (and, with ``inspect``, :func:`compiled_offences` beside it as JSON)."""
-    from hretr_bench import Robot, Target, paper, solve, solve_batch  # noqa: PLC0415
+    from hretr_bench import Obstacle, Robot, Scene, Target, paper, solve, solve_batch  # noqa: PLC0415  # noqa: PLC0415
     from hretr_bench.targets import near_full_reach_targets, random_targets  # noqa: PLC0415
 
     out = {}
@@ -101,6 +101,21 @@ def probe(path: str, inspect: bool = False) -> None:
             res = solve(robot, Target(p, n), tol=1e-4, polish="margin")
             rows.append([*res.q, res.info.get("polish_iterations", -1), res.worst_margin, 0.0])
         out[f"{frames}/local"] = np.array(rows)
+        # among obstacles: the distance core under each aware solver (a ball and a plate
+        # beside the Table III answer, so that closed forms and GJK both run)
+        answer = solve(robot, Target(paper.TABLE3_TARGET_M, paper.TABLE3_NORMAL)).q
+        P = robot.points_geometric(answer)
+        scene = Scene(
+            (
+                Obstacle.sphere(0.05, 0.5 * (P[2] + P[3]) + [0.03, 0.0, 0.0], name="ball"),
+                Obstacle.box([0.4, 0.4, 0.02], P[4] + [0.3, -0.3, 0.05], name="plate"),
+            )
+        )
+        rows = []
+        for solver in ("fabrik", "dls-qp", "sqp"):
+            res = solve(robot, paper.TABLE3_TARGET_M, solver=solver, tol=1e-6, scene=scene)
+            rows.append([*res.q, res.iterations, res.worst_margin, res.position_error_m])
+        out[f"{frames}/scene"] = np.array(rows)
     np.savez(path, **out)
     if inspect:
         Path(path).with_suffix(".json").write_text(json.dumps(compiled_offences()))

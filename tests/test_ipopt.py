@@ -100,10 +100,15 @@ def test_missing_ipopt_plugin_names_what_to_install(monkeypatch):
         solve(fresh, Target([0.0, 0.1, 0.35]), solver="ipopt")
 
 
-def test_iteration_cap_is_ipopts(robot):
+def test_iteration_cap_is_kept_and_one_solver_serves_every_cap(robot):
+    """The cap is the iteration callback's (IPOPT's own is fixed when the solver is
+    built): a call with another cap, or a warm-up of one iteration, builds nothing."""
     res = solve(robot, TABLE3, solver="ipopt", tol=1e-9, max_iter=3)
-    assert res.iterations <= 3 and res.status is Status.MAX_ITERATIONS
-    assert res.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
+    assert res.iterations == 3 and res.status is Status.MAX_ITERATIONS
+    assert res.info["ipopt_status"] == "User_Requested_Stop"
+    again = solve(robot, TABLE3, solver="ipopt", tol=1e-9)
+    assert again.converged and again.info["build_time_s"] == 0.0
+    assert again.iterations > 3
 
 
 # ---------------------------------------------------------------------- the JIT

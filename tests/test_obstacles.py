@@ -13,7 +13,6 @@ from hretr_bench.collision import (
     Clearance,
     CollisionModel,
     bodies,
-    clearance_rows,
     platform_radii,
     with_scene,
 )
@@ -21,7 +20,6 @@ from hretr_bench.limits import State
 from hretr_bench.problem import Problem
 from hretr_bench.restarts import policy_starts
 from hretr_bench.scene import Obstacle, Scene, rpy_rotation
-from hretr_bench.solvers._nlp import NlpChain
 from hretr_bench.targets import random_configurations
 from hretr_bench.validation import InputError
 
@@ -219,33 +217,38 @@ def test_other_primitives_against_a_dense_sample(kind, robot, rng):
     assert (D < 0).any() and (D > 0).any()  # both cases met
 
 
-def test_the_nlp_rows_are_the_exact_distances_where_they_are_written(any_robot, rng):
+def test_the_nlp_rows_are_the_cores_exact_distances_and_gradients(any_robot, rng):
+    """IPOPT's clearance rows (a CasADi callback on the distance core, the scene packed as
+    parameters) are every pair's distance by coal, and CasADi's Jacobian of them the core's
+    gradients, for every obstacle kind."""
     casadi = pytest.importorskip("casadi")
+    from hretr_bench.distance import pack_scene, scene_arrays  # noqa: PLC0415
+    from hretr_bench.solvers._nlp import ClearanceRows  # noqa: PLC0415
+
     robot = any_robot
     obstacles = (
         Obstacle.sphere(0.05, [0.25, -0.1, 0.7]),
-        Obstacle.sphere(0.04, [-0.2, 0.2, 0.4]),
+        Obstacle.capsule(0.03, 0.2, [-0.2, 0.2, 0.4], rpy_rotation([0.3, 0.1, 0.0])),
+        Obstacle.box([0.1, 0.3, 0.05], [0.1, 0.2, 0.55], rpy_rotation([0.0, 0.4, 0.2])),
+        Obstacle.cylinder(0.04, 0.2, [-0.1, -0.25, 0.6]),
         Obstacle.halfspace(rng.normal(size=3), -0.3),
     )
-    q_sym = casadi.SX.sym("q", robot.nq)
-    chain = NlpChain(robot, q_sym)
-    Q = random_configurations(robot, 4, 2)
-    D = Clearance(Scene(obstacles)).values(State(robot, Q))
-    for o, obstacle in enumerate(obstacles):
-        rows = clearance_rows(chain, Scene((obstacle,)), MODEL)
-        assert all(r.lower == MODEL.safety_m and r.upper == np.inf for r in rows)
-        f = casadi.Function("rows", [q_sym], [casadi.vertcat(*[r.expr for r in rows])])
-        for j, q in enumerate(Q):
-            got = np.array(f(q)).ravel()
-            if obstacle.kind == "sphere":  # one row a body, in the bodies' order
-                np.testing.assert_allclose(got, D[j, :, o], atol=1e-9)
-            else:  # a platform one row, a capsule one an end: the smallest is the distance
-                per_body = [got[0]]
-                for k in range(robot.n_modules):
-                    first = 1 + 9 * k
-                    per_body += [min(got[first + 2 * i], got[first + 2 * i + 1]) for i in range(4)]
-                    per_body.append(got[first + 8])
-                np.testing.assert_allclose(per_body, D[j, :, o], atol=1e-9)
+    scene = Scene(obstacles)
+    rows = ClearanceRows(robot, MODEL, len(scene))
+    q_sym = casadi.MX.sym("q", robot.nq)
+    p_sym = casadi.MX.sym("p", rows.n_params)
+    expr = rows(q_sym, p_sym)
+    f = casadi.Function("rows", [q_sym, p_sym], [expr, casadi.jacobian(expr, q_sym)])
+    flat = pack_scene(scene_arrays(scene))
+    core = Clearance(scene).core(robot)
+    for q in random_configurations(robot, 4, 2):
+        D = Clearance(scene).values(State(robot, q))[0]
+        got, J = (np.array(v) for v in f(q, flat))
+        got = got.reshape(D.shape)
+        apart = D > 1e-3
+        np.testing.assert_allclose(got[apart], D[apart], atol=1e-7)
+        _, G = core.every(q)
+        np.testing.assert_allclose(J, G.reshape(-1, robot.nq), atol=1e-12)
 
 
 # ------------------------------------------------------------------ the clearance as a limit
@@ -319,7 +322,9 @@ def test_the_command_line_takes_a_scene(tmp_path, capsys):
     assert "--withhold-scene needs --scene" in capsys.readouterr().err
 
 
-def test_dls_qp_rows_are_the_gradient_of_coal_distances(robot):
+def test_the_solvers_rows_are_coals_distances_and_their_gradients(robot):
+    """The rows dls-qp (and sqp) take from the distance core are the judge's distances of
+    the pairs within the activation distance, and their gradients its first-order change."""
     q = random_configurations(robot, 1, 4)[0]
     P = robot.points_geometric(q)
     clearance = Clearance(
@@ -328,15 +333,20 @@ def test_dls_qp_rows_are_the_gradient_of_coal_distances(robot):
             Obstacle.box([0.1] * 3, P[5] + [0.12, -0.1, 0.05]),
         ]
     )
-    d, G = clearance.world(robot).linearised(q, 0.5)
+    pairs, d, G, _ = clearance.core(robot).near(q, 0.5)
     D0 = clearance.values(State(robot, q))[0]
     near = np.argwhere(D0 < 0.5)
-    np.testing.assert_array_equal(d, D0[near[:, 0], near[:, 1]])
-    assert len(d) > 20
+    np.testing.assert_array_equal(pairs, near)
+    coal_d = D0[near[:, 0], near[:, 1]]
+    shallow = coal_d > -0.01  # coal's depth of a deeper overlap is not exact (test_distance)
+    np.testing.assert_allclose(d[shallow], coal_d[shallow], atol=1e-9)
+    assert len(d) > 20 and shallow.sum() < len(d)
     dq = np.random.default_rng(0).normal(size=robot.nq) * 1e-6
-    moved = clearance.values(State(robot, q + dq))[0][near[:, 0], near[:, 1]] - d
+    moved = clearance.values(State(robot, q + dq))[0][near[:, 0], near[:, 1]] - coal_d
     # first order, to the finite difference's own accuracy (coal's GJK to 1e-10 m)
-    np.testing.assert_allclose(G @ dq, moved, atol=2e-3 * np.abs(moved).max())
+    np.testing.assert_allclose(
+        (G @ dq)[shallow], moved[shallow], atol=2e-3 * np.abs(moved[shallow]).max()
+    )
 
 
 def test_fabrik_plus_keeps_the_scene_and_its_free_space_bits(robot):
@@ -359,11 +369,15 @@ def test_what_a_solver_cannot_take_is_refused(robot):
     target = Target(robot.end_position(q_w))
     with pytest.raises(InputError, match="qp_solver='daqp'"):
         solve(robot, target, solver="dls-qp", scene=scene, qp_solver="casadi-daqp")
+    with pytest.raises(InputError, match="margin objective"):
+        solve(robot, target, solver="ipopt", scene=scene, objective="margin")
+    # eight plates, which the sampled rows of old made too many NLP rows for: taken by all
     plates = Scene(tuple(Obstacle.box([0.3, 0.3, 0.02], [0, 0, 0.1 * (i + 1)]) for i in range(8)))
-    with pytest.raises(InputError, match="NLP rows"):
-        solve(robot, target, solver="ipopt", scene=plates)
-    taken = solve(robot, target, solver="dls-qp", scene=plates)  # its rows are coal's
-    assert taken.constraints.closest is not None and "obstacle 'box" in taken.constraints.closest[0]
+    for solver in ("dls-qp", "sqp", "ipopt"):
+        taken = solve(robot, target, solver=solver, scene=plates, max_iter=50)
+        closest = robot.check(taken.q, plates).closest
+        assert "obstacle 'box" in closest[0]
+        assert not taken.converged or closest[1] >= MODEL.safety_m
 
 
 def test_a_robot_with_more_limits_shares_its_geometry(robot):
