@@ -14,6 +14,11 @@ so that the first k draws of N are those of ``restarts=k``. With a scene (a limi
 the robot, :mod:`hretr_bench.collision`), a draw that collides is drawn again, from the
 seeds ``(S, i, j)``, until one is clear (up to ``CLEAR_TRIES``), and the straight
 configuration is left out where it collides: the starts are collision-free where they can be.
+And the restarts are informed by the collisions: where the last attempt's answer collides,
+the next start is, among its draw and ``AWAY_CANDIDATES`` more (seeds ``(S, i, 1000 + j)``),
+the clear one whose bodies that collided keep furthest from the obstacles they collided with
+(the distance core's measure, :meth:`hretr_bench.collision.Clearance.core`): the attempt
+after a collision starts away from it. The same policy for every solver.
 
 A restart is a new problem: its start is both the solver's initial point and, for the
 least-motion solvers (``ipopt``, ``sqp``), the reference of their objective. Every attempt
@@ -32,6 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from hretr_bench.collision import clearance_of, split_clearance
 from hretr_bench.limits import State, added_limits_hold, worst_margins
 from hretr_bench.result import Result
 from hretr_bench.targets import random_configurations_by_module
@@ -39,6 +45,7 @@ from hretr_bench.validation import as_natural
 
 RESTART_SCALE = 0.8  # restarts draw each module's angles within this share of theta_max
 CLEAR_TRIES = 32  # redraws of a start that collides with a scene (_clear_draw)
+AWAY_CANDIDATES = 8  # draws beside the policy's own after an answer that collides (_away)
 
 
 def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
@@ -50,7 +57,7 @@ def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
     def draw() -> np.ndarray:
         out = np.empty((restarts, robot.nq))
         for i in range(restarts):
-            out[i] = random_configurations_by_module(robot, 1, [seed, i], RESTART_SCALE)[0]
+            out[i] = _drawn(robot, seed, i)
             if robot.added_limits:  # a scene: redrawn (seeds (S, i, j)) until clear
                 out[i] = _clear_draw(robot, out[i], seed, i)
         out.setflags(write=False)
@@ -59,16 +66,43 @@ def restart_starts(robot, restarts: int, seed: int = 0) -> np.ndarray:
     return robot.memo(("restarts", restarts, seed), draw)
 
 
+def _drawn(robot, seed: int, *index: int) -> np.ndarray:
+    """The seeded admissible draw (seed, *index) of the policy, read-only: kept on the robot
+    without a scene's clearance, since it does not depend on the scene (every scene of a
+    family's targets draws the same)."""
+    free = split_clearance(robot)[0]
+
+    def draw() -> np.ndarray:
+        q = random_configurations_by_module(free, 1, [seed, *index], RESTART_SCALE)[0]
+        q.setflags(write=False)
+        return q
+
+    return free.memo(("restart draw", seed, *index), draw)
+
+
+def _start_margin(robot, q) -> float:
+    """The smallest margin of the limits added to the robot at the start q, < 0 where one
+    breaks (a scene's clearance by the distance core, and only where it breaks: >= 0 when
+    clear), +inf without."""
+    clearance = clearance_of(robot)
+    others = tuple(limit for limit in robot.added_limits if limit is not clearance)
+    margin = float(worst_margins(State(robot, q), others)[0]) if others else np.inf
+    if clearance is not None:
+        core = clearance.core(robot)
+        margin = min(margin, core.least(q, core.safety_m) - core.safety_m)
+    return margin
+
+
 def _clear_draw(robot, q: np.ndarray, seed: int, i: int) -> np.ndarray:
     """Draw i, or where it breaks a limit added to the robot (a start in collision) the
     first of up to ``CLEAR_TRIES`` redraws from the seeds (seed, i, j) that keeps them all,
     else the one nearest to it (the largest worst margin)."""
-    best, best_margin = q, float(worst_margins(State(robot, q), robot.added_limits)[0])
+    best, best_margin = q, _start_margin(robot, q)
     for j in range(1, CLEAR_TRIES + 1):
         if best_margin >= 0.0:
             break
-        candidate = random_configurations_by_module(robot, 1, [seed, i, j], RESTART_SCALE)[0]
-        margin = float(worst_margins(State(robot, candidate), robot.added_limits)[0])
+        candidate = _drawn(robot, seed, i, j)
+        margin = _start_margin(robot, candidate)
         if margin > best_margin:
             best, best_margin = candidate, margin
     return best
@@ -87,6 +121,40 @@ def policy_starts(problem, restarts: int, seed: int = 0) -> list[tuple[str, np.n
     draws = restart_starts(robot, restarts - len(out), seed)
     out += [(f"draw {i + 1}", q) for i, q in enumerate(draws)]
     return out
+
+
+def colliding_pairs(robot, q) -> np.ndarray:
+    """The (body, obstacle) pairs of q nearer than the safety distance, (k, 2), by the
+    distance core; none without a scene."""
+    clearance = clearance_of(robot)
+    if clearance is None:
+        return np.zeros((0, 2), dtype=np.int64)
+    core = clearance.core(robot)
+    pairs, _, _, _ = core.near(q, core.safety_m, gradients=False)
+    return pairs
+
+
+def _away(robot, q: np.ndarray, seed: int, i: int, pairs: np.ndarray) -> np.ndarray:
+    """Start i of the policy, or, among it and :data:`AWAY_CANDIDATES` draws more from the
+    seeds (seed, i, 1000 + j), the clear one (by the distance core) whose ``pairs`` (the
+    last answer's colliding bodies and obstacles) are furthest apart: its smallest
+    distance the largest. ``q`` itself where no candidate is clear."""
+    core = clearance_of(robot).core(robot)
+    safety = core.safety_m
+
+    def score(x) -> float:
+        if core.least(x, safety) < safety:
+            return -np.inf
+        D, _ = core.every(x, gradients=False)
+        return float(D[pairs[:, 0], pairs[:, 1]].min())
+
+    best, best_score = q, score(q)
+    for j in range(1, AWAY_CANDIDATES + 1):
+        candidate = _drawn(robot, seed, i, 1000 + j)
+        value = score(candidate)
+        if value > best_score:
+            best, best_score = candidate, value
+    return best
 
 
 def better(a: Result, b: Result) -> bool:
@@ -128,8 +196,15 @@ def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) 
     results = [first]
     best = first
     if not first.converged:
-        for i, (label, q) in enumerate(policy_starts(problem, restarts, seed)):
+        last = first
+        for i, (drawn, q_drawn) in enumerate(policy_starts(problem, restarts, seed)):
+            label, q = drawn, q_drawn
+            pairs = colliding_pairs(problem.robot, last.q)
+            if len(pairs) and drawn != "straight":  # the last answer collides: start away
+                q = _away(problem.robot, q_drawn, seed, i, pairs)
+                label = f"{drawn}, away"
             result = solve_from(replace(problem, q0=q))
+            last = result
             attempts.append(_attempt(f"restart {i + 1}: {label}", result))
             results.append(result)
             if better(result, best):
@@ -152,4 +227,12 @@ def with_restarts(problem, first: Result, solve_from, restarts: int, seed: int) 
     )
 
 
-__all__ = ["RESTART_SCALE", "better", "policy_starts", "restart_starts", "with_restarts"]
+__all__ = [
+    "AWAY_CANDIDATES",
+    "RESTART_SCALE",
+    "better",
+    "colliding_pairs",
+    "policy_starts",
+    "restart_starts",
+    "with_restarts",
+]

@@ -13,6 +13,7 @@ from hretr_bench.collision import (
     Clearance,
     CollisionModel,
     bodies,
+    clearance_of,
     platform_radii,
     with_scene,
 )
@@ -304,6 +305,30 @@ def test_the_restart_starts_are_clear_of_the_scene(robot):
     assert [label for label, _ in starts][0] == "draw 1"  # the straight start collides
     for _, q in starts:
         assert judged.check(q).ok
+
+
+def test_after_an_answer_that_collides_the_next_start_is_drawn_away(robot):
+    """The policy's restart after a colliding answer is, among its draw and more, the clear
+    start whose colliding bodies keep furthest from their obstacles, and is named so."""
+    from hretr_bench.restarts import _away, colliding_pairs  # noqa: PLC0415
+
+    q_w, scene = _witness_scene(robot)
+    judged = with_scene(robot, scene)
+    target = Target(robot.end_position(q_w))
+    blind = solve(robot, target, scene=scene, withhold_scene=True)
+    pairs = colliding_pairs(judged, blind.q)
+    assert len(pairs) and not blind.converged
+    core = clearance_of(judged).core(judged)
+    drawn = policy_starts(Problem.make(judged, target), 1, 0)[0][1]
+    away = _away(judged, drawn, 0, 0, pairs)
+    assert core.least(away, core.safety_m) >= core.safety_m  # clear
+
+    def apart(q):
+        return core.every(q, gradients=False)[0][pairs[:, 0], pairs[:, 1]].min()
+
+    assert apart(away) >= apart(drawn)
+    again = solve(robot, target, scene=scene, withhold_scene=True, restarts=3)
+    assert again.info["restarts"][1]["start"].endswith("away")
 
 
 def test_the_command_line_takes_a_scene(tmp_path, capsys):
