@@ -105,6 +105,8 @@ EXPERIMENTS: dict[str, Experiment] = {
                 "trajectory_repeats": 1,
                 "trajectory_points": 12,
                 "process_repeats": 1,
+                "distance_pairs": 300,
+                "distance_configs": 10,
             },
             timing=True,
         ),
@@ -124,8 +126,8 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "obstacles",
             "every solver among obstacles built around a collision-free witness",
-            full={"n_targets": 30, "n_paths": 2, "slow": 8},
-            quick={"n_targets": 1, "n_paths": 1, "path_points": 6, "slow": 1},
+            full={"n_targets": 200, "n_paths": 2, "slow": 60},
+            quick={"n_targets": 1, "n_paths": 1, "path_points": 6, "slow": 1, "workers": 1},
         ),
         Experiment(
             "ipopt_options",

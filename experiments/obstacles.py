@@ -39,6 +39,7 @@ from hretr_bench.api import solve, solve_batch
 from hretr_bench.collision import CLEARANCE_TOL_M, CollisionModel, bodies, with_scene
 from hretr_bench.experiments.plotting import draw_robot, plt, set_equal_3d
 from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.restarts import restart_starts
 from hretr_bench.robot import Robot
 from hretr_bench.scene import Obstacle, Scene
 from hretr_bench.target import Target
@@ -52,8 +53,8 @@ WINDOW_CLEARANCE_M = 0.03
 PLATE_M = 0.02  # the plates' thickness
 PATH_POINTS = 60
 MODEL = CollisionModel()
-# Given a scene, these build their NLP for it (seconds for a plate's boxes): they run on
-# the first ``slow`` cases of a family; withheld, on all.
+# The NLP solvers: on the first ``slow`` cases of a family (given and withheld), the others
+# on all (IPOPT given a duct takes seconds a target: what limits the run's size).
 SLOW = ("sqp", "ipopt")
 
 
@@ -201,8 +202,14 @@ def runs() -> list[tuple[str, bool]]:
     return out
 
 
-def steps(n_targets: int = 60, n_paths: int = 2, families=FAMILIES, **_) -> int:
-    return sum(n_paths if f == "path" else n_targets for f in families) * len(runs())
+def steps(n_targets: int = 200, n_paths: int = 2, families=FAMILIES, slow: int = 60, **_) -> int:
+    """The progress steps of :func:`run`: one a target (a path) of each run."""
+    total = 0
+    for family in families:
+        count = n_paths if family == "path" else n_targets
+        for solver, _ in runs():
+            total += min(count, slow) if solver in SLOW else count
+    return total
 
 
 def _row(family, case, solver, given, restarts, result, robot, scene, build_s) -> dict:
@@ -230,8 +237,12 @@ def _solve_target(robot, family, case, q, scene, solver, given, progress):
     judged = with_scene(robot, scene)
     build_s = 0.0
     if given and solver in registry.select(takes="scene"):
-        start = time.perf_counter()  # the scene's rows, built once: timed apart
+        # what a solver builds for a scene (IPOPT's NLP, once per scene structure, from a
+        # cold start and a warm one; the distance core's arrays; coal's world), built by
+        # a call of one iteration from each kind of start: timed apart
+        start = time.perf_counter()
         solve(judged, target, solver=solver, tol=TOL_M, max_iter=1)
+        solve(judged, target, solver=solver, tol=TOL_M, max_iter=1, q0=restart_starts(judged, 1)[0])
         build_s = time.perf_counter() - start
     rows = []
     first = solve(robot, target, solver=solver, tol=TOL_M, scene=scene, withhold_scene=not given)
@@ -288,35 +299,85 @@ def _warm_up(robot) -> None:
         solve_batch(robot, tips, tol=TOL_M, chain=True, solver=solver, q0=Q[0])
 
 
+def _solve_chunk(task) -> tuple[list, list]:
+    """One task of :func:`run`: a run (solver, scene given) on a family's cases, rows of
+    targets and of path points (on the robot given, or the paper's)."""
+    family, solver, given, made, first, robot = task
+    robot = Robot.paper() if robot is None else robot
+    rows, path_rows = [], []
+    for offset, (q, scene) in enumerate(made):
+        case = first + offset
+        if family == "path":
+            path_rows += _solve_path(robot, case, q, scene, solver, given, None)
+        else:
+            rows += _solve_target(robot, family, case, q, scene, solver, given, None)
+    return rows, path_rows
+
+
+def _worker_start() -> None:
+    """A worker process's start: the compiled code loaded and every solver called once, so
+    that no timed call pays for it."""
+    _warm_up(Robot.paper())
+
+
+CHUNK = 10  # targets (or paths) a task of the pool
+
+
 def run(
-    n_targets: int = 60,
+    n_targets: int = 200,
     n_paths: int = 2,
     path_points: int = PATH_POINTS,
     families=FAMILIES,
-    slow: int = 10,
+    slow: int = 60,
     seed: int = 11,
     robot: Robot | None = None,
+    workers: int | None = None,
     progress=None,
 ) -> dict:
-    """Every run on every family's cases (``n_paths`` paths of ``path_points`` points);
-    the solvers whose NLP is built again for every scene (:data:`SLOW`) on the first
-    ``slow`` cases of each family only (the tables give every run's count)."""
-    robot = Robot.paper() if robot is None else robot
-    _warm_up(robot)
-    rows, path_rows = [], []
+    """Every run on every family's cases (``n_paths`` paths of ``path_points`` points); the
+    NLP solvers (:data:`SLOW`) on the first ``slow`` cases of each family only (the tables
+    give every run's count). The targets are solved in chunks of :data:`CHUNK` on
+    ``workers`` processes (every core by default; each target solved alone, timed on one
+    core, its answer the same whatever the workers; a custom ``robot`` is solved here)."""
+    from hretr_bench.problem import available_cores  # noqa: PLC0415
+
+    made = {
+        family: cases(
+            robot or Robot.paper(), family, n_paths if family == "path" else n_targets, seed,
+            path_points,
+        )
+        for family in families
+    }  # fmt: skip
+    tasks = []
     for family in families:
-        count = n_paths if family == "path" else n_targets
-        made = cases(robot, family, count, seed, path_points)
         for solver, given in runs():
-            for case, (q, scene) in enumerate(made):
-                if given and solver in SLOW and case >= slow:
-                    if progress is not None:
+            count = len(made[family]) if solver not in SLOW else min(len(made[family]), slow)
+            for first in range(0, count, CHUNK):
+                chunk = made[family][first : min(first + CHUNK, count)]
+                tasks.append((family, solver, given, chunk, first, robot))
+    workers = available_cores() if workers is None else workers
+    rows, path_rows = [], []
+    if workers <= 1 or robot is not None:
+        _warm_up(robot or Robot.paper())
+        outs = (_solve_chunk(task) for task in tasks)
+        for task, (r, p) in zip(tasks, outs, strict=True):
+            rows += r
+            path_rows += p
+            if progress is not None:
+                for _ in task[3]:
+                    progress()
+    else:
+        import multiprocessing  # noqa: PLC0415
+        from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
+
+        context = multiprocessing.get_context("spawn")  # not fork: numba's threads
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start) as pool:
+            for task, (r, p) in zip(tasks, pool.map(_solve_chunk, tasks), strict=True):
+                rows += r
+                path_rows += p
+                if progress is not None:
+                    for _ in task[3]:
                         progress()
-                    continue
-                if family == "path":
-                    path_rows += _solve_path(robot, case, q, scene, solver, given, progress)
-                else:
-                    rows += _solve_target(robot, family, case, q, scene, solver, given, progress)
     df, path = pd.DataFrame(rows), pd.DataFrame(path_rows)
     for frame in (df, path):
         if len(frame):
@@ -349,6 +410,9 @@ def summary(df: pd.DataFrame) -> pd.DataFrame:
                 "collision_free_rate": float((g["clearance_m"] >= clear_at).mean()),
                 "median_time_s": float(g["time_s"].median()),
                 "p95_time_s": float(g["time_s"].quantile(0.95)),
+                "median_build_time_s": float(g["build_time_s"].median())
+                if "build_time_s" in g
+                else np.nan,
                 "min_clearance_m": float(g["clearance_m"].min()),
                 "min_converged_clearance_m": float(ok["clearance_m"].min()) if len(ok) else np.nan,
                 "n_false_success": int((ok["clearance_m"] < clear_at).sum()),

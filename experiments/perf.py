@@ -4,8 +4,9 @@ Measures, on this machine: the Table III solve at 0.1 mm (the paper's 0.145 s), 
 random-target set per solver (median and p95 per ``solve`` call, and the solver call alone
 without the framework's judging), IPOPT's one-off build, batch throughput of the compiled
 FABRIK, trajectory 1 as a whole (the paper's Table IV), the margin polish and
-``solutions()`` (k answers from many starts, per target). Written to ``perf.csv`` and
-``perf.md``; numbers go here, never into tests.
+``solutions()`` (k answers from many starts, per target), and the distance core against
+coal (``distance_core.csv``). Written to ``perf.csv`` and ``perf.md``; numbers go here,
+never into tests.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import pandas as pd
 
 from hretr_bench import paper, solvers
 from hretr_bench.api import solve, solve_batch
+from hretr_bench.experiments import distance_core
 from hretr_bench.experiments.reporting import markdown_header
 from hretr_bench.problem import Problem, available_cores
 from hretr_bench.redundancy import solutions
@@ -121,11 +123,15 @@ def run(
     trajectory_repeats: int = 3,
     trajectory_points: int = 60,
     process_repeats: int = 5,
+    distance_pairs: int = 100_000,
+    distance_configs: int = 500,
     tol_m: float = 1e-4,
     robot: Robot | None = None,
     progress=None,
 ) -> dict:
-    """Time every solver; one row per (case, run) with median and p95 [s]."""
+    """Time every solver; one row per (case, run) with median and p95 [s]; and the
+    distance core against coal (:mod:`hretr_bench.experiments.distance_core`,
+    ``distance_pairs`` a pair kind, ``distance_configs`` configurations a family)."""
     robot = Robot.paper() if robot is None else robot
     runs = timing_runs()
     rows = _Rows({label: name for label, name, _ in runs} | {"ipopt-vm": "ipopt"})
@@ -146,9 +152,10 @@ def run(
     df["ratio_to_fabrik"] = [
         r.median_time_s / base[r.case] if r.case in base.index else np.nan for r in df.itertuples()
     ]
+    core = distance_core.measure(distance_pairs, distance_configs, robot=robot)
     if progress is not None:
         progress()
-    return {"perf": df}
+    return {"perf": df, "distance_core": core}
 
 
 class _Rows:
@@ -418,6 +425,8 @@ def report(tables: dict, info: dict) -> str:
             f"| {r['ratio_to_fabrik']:.2f} | {its} | {rate} | {note} |"
         )
     lines += ["", *_ratios(df), ""]
+    if "distance_core" in tables:
+        lines += [*distance_core.section(tables["distance_core"]), ""]
     return "\n".join(lines)
 
 

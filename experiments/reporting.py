@@ -142,7 +142,18 @@ COLUMNS = {
     "collision_free_rate": "fraction of answers every body of which keeps the safety distance",
     "min_clearance_m": "smallest clearance_m [m]",
     "min_converged_clearance_m": "smallest clearance_m of the converged answers [m]",
-    "n_false_success": "answers judged converged whose clearance is negative (must be 0)",
+    "n_false_success": "answers judged converged nearer the obstacles than the safety "
+    "distance, by coal beyond its 1e-9 m tolerance (must be 0)",
+    "median_build_time_s": "median build_time_s [s]",
+    # the distance core against coal
+    "kind": "a distance benchmark row: body kind-obstacle kind, or a family's full body",
+    "method": "the distance core's method for the kind (closed form, GJK/EPA, sweep)",
+    "n_pairs": "body-obstacle pairs measured",
+    "max_abs_error_m": "largest absolute difference of the core's distance from coal's [m]",
+    "max_optimistic_m": "largest amount by which the core's distance exceeds coal's [m]",
+    "core_ns_per_pair": "the distance core's time per pair, in its compiled loop [ns]",
+    "coal_ns_per_pair": "coal's time per pair, in computeDistances (C++) [ns]",
+    "coal_over_core": "coal_ns_per_pair over core_ns_per_pair",
     "polish_iterations": 'the margin polish\'s tries (polish="margin"), apart from the '
     "solver's iterations",
 }

@@ -62,7 +62,7 @@ import numpy as np
 from numba import njit
 
 import hretr_bench.jit  # noqa: F401 - says so on stderr when these first compile
-from hretr_bench.core import frames_and_points, joint_axis
+from hretr_bench.core import direction_frame, frames_and_points, joint_axis
 from hretr_bench.geometry import LEG_ANGLES_RAD
 from hretr_bench.parameters import COS_TAU, SIN_TAU
 
@@ -1066,17 +1066,12 @@ def placement_work(n):
 
 @njit(cache=True, inline="always")
 def _frame_point(n0, n1, n2, c, s, cb, sb):
-    """The paper's platform frame A(n) turned by the twist tau (c, s its cosine and sine)
-    applied to (cos beta, sin beta, 0): the attachment direction A(n) Rz(tau) u_beta."""
-    cx = math.sqrt(n0 * n0 + n2 * n2)
-    if cx > 0.0:
-        cy, sy = n2 / cx, n0 / cx
-    else:
-        cy, sy = 1.0, 0.0
-    sx = -n1
-    # A = Ry Rx by its columns: x = (cy, 0, -sy), y = (sy sx, cx, cy sx)
+    """The paper's platform frame A(n) (:func:`hretr_bench.core.direction_frame`) turned
+    by the twist tau (c, s its cosine and sine) applied to (cos beta, sin beta, 0): the
+    attachment direction A(n) Rz(tau) u_beta."""
+    A = direction_frame(n0, n1, n2)
     u0, u1 = c * cb - s * sb, s * cb + c * sb
-    return cy * u0 + sy * sx * u1, cx * u1, -sy * u0 + cy * sx * u1
+    return A[0] * u0 + A[1] * u1, A[3] * u0 + A[4] * u1, A[6] * u0 + A[7] * u1
 
 
 @njit(cache=True)
@@ -1282,6 +1277,30 @@ def all_pairs(q, arrays, bodies, scene, pl, work, D, G):
     :func:`sweep` with no activation."""
     pairs = np.empty((D.shape[0], 2), dtype=np.int64)
     sweep(q, arrays, bodies, scene, math.inf, pl, work, pairs, D, G)
+
+
+@njit(cache=True)
+def nlp_rows(q, arrays, bodies, scene, far, pl, work, D, G):
+    """Every (body, obstacle) pair of q as an NLP's clearance row, into ``D`` (nb m,: body b,
+    obstacle o at b m + o) and, where G has rows ((nb m, 2n)), its gradient: the exact
+    signed distance for the pairs the broad phase puts within ``far`` [m], the broad
+    phase's bound (a lower bound: conservative) with no gradient for the others, so that a
+    pair out of reach costs a few nanoseconds and never binds."""
+    place(q, arrays, bodies, pl)
+    nb, m = pl.bound_r.shape[0], scene.kinds.shape[0]
+    grads = G.shape[0] > 0
+    for b in range(nb):
+        for o in range(m):
+            at = b * m + o
+            bound = lower_bound(pl, b, scene, o)
+            if bound > far:
+                D[at] = bound
+                if grads:
+                    G[at, :] = 0.0
+                continue
+            D[at] = body_pair(pl, bodies, b, scene, o, work)
+            if grads:
+                pair_gradient(pl, bodies, b, work, G[at])
 
 
 @njit(cache=True)

@@ -418,14 +418,30 @@ class IterateRecorder(ca.Callback):
         return [1 if self.calls > self.limit else 0]  # 1: stop here
 
 
-class ClearanceRows(ca.Callback):
+# A clearance row of a pair the broad phase puts further than this beyond the safety
+# distance [m] is its lower bound (ClearanceRows): exact where it can bind, cheap elsewhere.
+FAR_ROW_M = 0.15
+
+
+class _Rows(ca.Callback):
+    """A CasADi callback of the joint angles and a packed scene, one dense output."""
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+
+class ClearanceRows(_Rows):
     """A scene's clearance as NLP rows: every (body, obstacle) pair's signed distance, by
-    the distance core (:mod:`hretr_bench.distance`: exact), as a CasADi function of the
-    joint angles q and the scene packed as parameters (:func:`hretr_bench.distance.
-    pack_scene`), so that one NLP serves every scene of ``n_obstacles`` obstacles. Its
-    Jacobian is the core's gradients; the rows' curvature is left out of the Hessian
-    (:class:`_ClearanceJacobian`'s derivative is zero), as the SQP's ``hessian="target"``
-    leaves out every limit's."""
+    the distance core (:mod:`hretr_bench.distance`: exact where the broad phase puts it
+    within :data:`FAR_ROW_M` of the safety distance, its conservative lower bound beyond,
+    :func:`hretr_bench.distance.nlp_rows`), as a CasADi function of the joint angles q and
+    the scene packed as parameters (:func:`hretr_bench.distance.pack_scene`), so that one
+    NLP serves every scene of ``n_obstacles`` obstacles. Its Jacobian is the core's
+    gradients; the rows' curvature is left out of the Hessian (:class:`_ClearanceJacobian`'s
+    derivative is zero), as the SQP's ``hessian="target"`` leaves out every limit's."""
 
     def __init__(self, robot, model, n_obstacles: int) -> None:
         ca.Callback.__init__(self)
@@ -434,6 +450,9 @@ class ClearanceRows(ca.Callback):
         self._dc = distance
         self.robot, self.nq = robot, robot.nq
         self.bodies = distance.body_model(robot, model)
+        # beyond this [m] a pair's row is the broad phase's lower bound (conservative,
+        # never binding: the safety distance is 5 mm), not its exact distance
+        self.far = float(model.safety_m) + FAR_ROW_M
         self.n_rows = distance.body_count(robot.n_modules) * n_obstacles
         self.n_params = distance.SCENE_FIELDS * n_obstacles
         self._pl, self._work = distance.placement_work(robot.n_modules), distance.pair_work()
@@ -442,12 +461,6 @@ class ClearanceRows(ca.Callback):
         self._at = None  # (q, scene vector) of the last evaluation with gradients
         self._jacobian = _ClearanceJacobian(self)
         self.construct("hretr_clearance", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 2
-
-    def get_n_out(self):
-        return 1
 
     def get_sparsity_in(self, i):
         return ca.Sparsity.dense(self.nq if i == 0 else self.n_params, 1)
@@ -464,9 +477,9 @@ class ClearanceRows(ca.Callback):
         at = self._at
         if at is not None and np.array_equal(q, at[0]) and np.array_equal(flat, at[1]):
             return
-        self._dc.all_pairs(
-            q, self.robot.arrays, self.bodies, self._dc.unpack_scene(flat), self._pl,
-            self._work, self._D, self._G if gradients else self._none,
+        self._dc.nlp_rows(
+            q, self.robot.arrays, self.bodies, self._dc.unpack_scene(flat), self.far,
+            self._pl, self._work, self._D, self._G if gradients else self._none,
         )  # fmt: skip
         self._at = (q, flat) if gradients else None
 
@@ -481,7 +494,7 @@ class ClearanceRows(ca.Callback):
         return self._jacobian.function(name, inames, onames)
 
 
-class _ClearanceJacobian(ca.Callback):
+class _ClearanceJacobian(_Rows):
     """The Jacobian of :class:`ClearanceRows` in q (the scene's parameters are not
     differentiated), whose own derivative is zero: the rows enter the Hessian linear."""
 
@@ -489,12 +502,6 @@ class _ClearanceJacobian(ca.Callback):
         ca.Callback.__init__(self)
         self.rows = rows
         self.construct("hretr_clearance_jacobian", {"enable_fd": False})
-
-    def get_n_in(self):
-        return 2
-
-    def get_n_out(self):
-        return 1
 
     def get_sparsity_in(self, i):
         return self.rows.get_sparsity_in(i)

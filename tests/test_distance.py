@@ -8,7 +8,8 @@ import pytest
 
 from hretr_bench import Robot
 from hretr_bench import distance as dc
-from hretr_bench.collision import CollisionModel, clearance_of, with_scene
+from hretr_bench.collision import CollisionModel, clearance_of, obstacle_shape, with_scene
+from hretr_bench.geometry import normal_frames
 from hretr_bench.limits import State
 from hretr_bench.scene import Obstacle, Scene
 from hretr_bench.targets import random_configurations
@@ -30,12 +31,6 @@ def _rotation(rng):
     )
 
 
-def _frame(z):
-    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-    x /= np.linalg.norm(x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
-
-
 def _obstacle(kind, rng):
     c, R = rng.uniform(-0.15, 0.15, 3), _rotation(rng)
     if kind == "sphere":
@@ -49,19 +44,6 @@ def _obstacle(kind, rng):
     return Obstacle.halfspace(rng.normal(size=3), rng.uniform(-0.2, 0.2))
 
 
-def _coal_obstacle(o):
-    if o.kind == "halfspace":
-        return coal.Halfspace(np.array(o.normal), o.offset), coal.Transform3s()
-    s = o.size
-    shape = {
-        "sphere": lambda: coal.Sphere(s[0]),
-        "capsule": lambda: coal.Capsule(s[0], s[1]),
-        "box": lambda: coal.Box(*s),
-        "cylinder": lambda: coal.Cylinder(s[0], s[1]),
-    }[o.kind]()
-    return shape, coal.Transform3s(np.array(o.rotation), np.array(o.position))
-
-
 def _pair(body, kind, rng, work):
     """A random pair: (the core's signed distance, coal's)."""
     o = _obstacle(kind, rng)
@@ -73,7 +55,7 @@ def _pair(body, kind, rng, work):
         core = dc.segment_obstacle(scene, 0, tuple(a), tuple(b), r, work)
         length = np.linalg.norm(b - a)
         shape = coal.Capsule(r, length)
-        placed = coal.Transform3s(_frame((b - a) / length), (a + b) / 2)
+        placed = coal.Transform3s(normal_frames((b - a) / length), (a + b) / 2)
     else:
         c = rng.uniform(-0.25, 0.25, 3)
         n = rng.normal(size=3)
@@ -81,8 +63,9 @@ def _pair(body, kind, rng, work):
         radius = rng.uniform(0.05, 0.2)
         core = dc.disc_obstacle(scene, 0, tuple(c), tuple(n), radius, 0.005, work)
         shape = coal.Cylinder(radius, 0.01)
-        placed = coal.Transform3s(_frame(n), c)
-    other, where = _coal_obstacle(o)
+        placed = coal.Transform3s(normal_frames(n), c)
+    other, where = obstacle_shape(o)
+    where = coal.Transform3s(where.rotation, where.translation)
     return core, coal.distance(shape, placed, other, where, REQUEST, coal.DistanceResult())
 
 

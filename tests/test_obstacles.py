@@ -220,8 +220,9 @@ def test_other_primitives_against_a_dense_sample(kind, robot, rng):
 
 def test_the_nlp_rows_are_the_cores_exact_distances_and_gradients(any_robot, rng):
     """IPOPT's clearance rows (a CasADi callback on the distance core, the scene packed as
-    parameters) are every pair's distance by coal, and CasADi's Jacobian of them the core's
-    gradients, for every obstacle kind."""
+    parameters) are every near pair's distance by coal, and CasADi's Jacobian of them the
+    core's gradients, for every obstacle kind; a far pair's row is a lower bound of coal's
+    distance, beyond the reach of the safety distance, with no gradient."""
     casadi = pytest.importorskip("casadi")
     from hretr_bench.distance import pack_scene, scene_arrays  # noqa: PLC0415
     from hretr_bench.solvers._nlp import ClearanceRows  # noqa: PLC0415
@@ -246,10 +247,20 @@ def test_the_nlp_rows_are_the_cores_exact_distances_and_gradients(any_robot, rng
         D = Clearance(scene).values(State(robot, q))[0]
         got, J = (np.array(v) for v in f(q, flat))
         got = got.reshape(D.shape)
-        apart = D > 1e-3
-        np.testing.assert_allclose(got[apart], D[apart], atol=1e-7)
         _, G = core.every(q)
-        np.testing.assert_allclose(J, G.reshape(-1, robot.nq), atol=1e-12)
+        G = G.reshape(-1, robot.nq)
+        # within the reach of the safety distance a row is the core's exact distance and
+        # gradient; beyond, it may be the broad phase's lower bound with no gradient
+        near = (got <= rows.far).ravel()
+        apart = near & (D > 1e-3).ravel()
+        np.testing.assert_allclose(got.ravel()[apart], D.ravel()[apart], atol=1e-7)
+        np.testing.assert_allclose(J[near], G[near], atol=1e-12)
+        far = ~near
+        assert (got.ravel()[far] <= D.ravel()[far] + 1e-9).all()  # conservative
+        bounded = far & ~J.any(axis=1) & (got.ravel() < D.ravel() - 1e-6)
+        assert bounded.any() and near.any()  # both met
+        exact = far & ~bounded
+        np.testing.assert_allclose(J[exact], G[exact], atol=1e-12)
 
 
 # ------------------------------------------------------------------ the clearance as a limit

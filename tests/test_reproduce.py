@@ -18,7 +18,7 @@ from hretr_bench.experiments import reproduce
 
 COMMITTED = Path(__file__).resolve().parent.parent / "results" / "quick"
 TIMING = {"time_s", "build_time_s", "paper_time_s", "total_time_s", "paper_total_time_s"}
-TIMING |= {"median_time_s", "p95_time_s"}
+TIMING |= {"median_time_s", "p95_time_s", "median_build_time_s"}
 
 
 @pytest.fixture(scope="module")
