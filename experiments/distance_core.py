@@ -10,8 +10,8 @@ is 5 mm). Each pair's signed distance is the core's (:func:`hretr_bench.distance
 and coal's (``coal.distance``, GJK and EPA to 1e-10 m, as the judge's); ``max_abs_error_m``
 is the largest |core - coal|, ``max_optimistic_m`` the largest core - coal clipped at 0 (the
 core nearer to freedom than coal). The times are per pair, the core's in its compiled loop
-over all the pairs, coal's in Pinocchio's ``computeDistances`` over the first 2,000 pairs in
-one ``GeometryModel`` (C++ throughout, no Python a pair). Pairs overlapping by more than
+over all the pairs, coal's in Pinocchio's ``computeDistances`` over the first 2,000 pairs,
+100 a ``GeometryModel`` (C++ throughout, no Python a pair). Pairs overlapping by more than
 1 cm are a row of their own per body kind: there coal's EPA depths of the curved shapes are
 not exact (a sphere centred in a 1 cm platform gets a depth beyond its radius and the half
 thickness together; tests/test_distance.py), so their error is coal's as much as the core's.
@@ -38,12 +38,13 @@ from hretr_bench import geometry as geo
 from hretr_bench.collision import CollisionModel, clearance_of, obstacle_shape, with_scene
 from hretr_bench.limits import State
 from hretr_bench.robot import Robot
-from hretr_bench.scene import Obstacle, Scene
+from hretr_bench.scene import Obstacle
 
 KINDS = ("sphere", "capsule", "box", "cylinder", "halfspace")
 BODIES = ("capsule", "platform")
 OVERLAP_M = 0.01  # the deepest overlap of the headline rows
-COAL_TIMED = 2000  # pairs in coal's timed GeometryModel
+COAL_TIMED = 2000  # pairs coal is timed on
+COAL_CHUNK = 100  # pairs a GeometryModel of those
 GJK_TOLERANCE = 1e-10
 HALF_T = 0.005
 MODEL_SAFETY = CollisionModel().safety_m
@@ -111,7 +112,16 @@ def _request() -> coal.DistanceRequest:
 
 
 def _coal_times(shapes, obstacles) -> float:
-    """Seconds a pair of coal's computeDistances over the pairs in one GeometryModel."""
+    """Seconds a pair of coal's computeDistances over the pairs, :data:`COAL_CHUNK` pairs
+    a GeometryModel (adding an object to one grows faster than linearly in its objects)."""
+    total = 0.0
+    for lo in range(0, len(shapes), COAL_CHUNK):
+        total += _coal_chunk(shapes[lo : lo + COAL_CHUNK], obstacles[lo : lo + COAL_CHUNK])
+    return total / len(shapes)
+
+
+def _coal_chunk(shapes, obstacles) -> float:
+    """Seconds of one computeDistances over the pairs in one GeometryModel (once to load)."""
     model = pin.GeometryModel()
     for i, ((shape, pose), o) in enumerate(zip(shapes, obstacles, strict=True)):
         other, where = obstacle_shape(o)
@@ -127,7 +137,7 @@ def _coal_times(shapes, obstacles) -> float:
     pin.computeDistances(model, data)
     start = time.perf_counter()
     pin.computeDistances(model, data)
-    return (time.perf_counter() - start) / len(shapes)
+    return time.perf_counter() - start
 
 
 def _kind_rows(body: str, kind: str, n_pairs: int, rng) -> list[dict]:
@@ -139,7 +149,7 @@ def _kind_rows(body: str, kind: str, n_pairs: int, rng) -> list[dict]:
         obstacles = _obstacles(kind, rng, n)
         A, radius, shapes = _bodies(body, rng, n)
         core = np.empty(n)
-        dc.pair_batch(body == "platform", A, radius, dc.scene_arrays(Scene(tuple(obstacles))), core)
+        dc.pair_batch(body == "platform", A, radius, dc.scene_arrays(obstacles), core)
         for i in range(n):
             other, where = obstacle_shape(obstacles[i])
             shape, pose = shapes[i]
@@ -161,7 +171,7 @@ def _kind_rows(body: str, kind: str, n_pairs: int, rng) -> list[dict]:
                 kept["deep"].append((core[i], d))
     # the core's time over the kept pairs, in its compiled loop (once to load, then timed)
     A_kept, r_kept = np.array(A_kept), np.array(r_kept)
-    scene = dc.scene_arrays(Scene(tuple(obstacles_kept)))
+    scene = dc.scene_arrays(obstacles_kept)
     out = np.empty(len(r_kept))
     dc.pair_batch(body == "platform", A_kept, r_kept, scene, out)
     start = time.perf_counter()

@@ -34,6 +34,8 @@ violation naming the pair.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import coal
@@ -347,25 +349,40 @@ class Clearance(Limit):
         )
 
 
+# The robots holding a scene that a robot keeps (with_scene), the most recently used: a
+# loop over many scenes (an experiment's, a scene builder's trials) holds no more than these.
+SCENES_KEPT = 16
+_SCENES_LOCK = threading.Lock()
+
+
 def with_scene(robot, scene):
     """``robot`` holding the clearance from ``scene`` (a :class:`Scene`, a list of
     obstacles, a path to a scene file, or a :class:`Clearance` with its own model), made
-    once per scene object and kept on the robot; ``robot`` itself for no scene or an empty
-    one, so that an empty scene changes nothing."""
+    once per scene object and kept on the robot (the :data:`SCENES_KEPT` most recently
+    used: another is made again, the same); ``robot`` itself for no scene or an empty one,
+    so that an empty scene changes nothing."""
     if scene is None:
         return robot
     if not isinstance(scene, Clearance):
         scene = as_scene(scene)
         if scene is None:
             return robot
-
-    def build():
-        clearance = scene if isinstance(scene, Clearance) else Clearance(scene)
-        judged = robot.with_limits(clearance)
-        judged.memo(("scene", "free"), lambda: robot)  # what split_clearance returns
-        return judged, scene  # the scene kept alive with its key
-
-    return robot.memo(("scene", id(scene)), build)[0]
+    kept = robot.memo(("scene", "kept"), OrderedDict)  # id(scene) -> (robot, scene)
+    key = id(scene)  # the scene kept alive with its entry: its id is not reused meanwhile
+    with _SCENES_LOCK:
+        entry = kept.get(key)
+        if entry is not None:
+            kept.move_to_end(key)
+            return entry[0]
+    clearance = scene if isinstance(scene, Clearance) else Clearance(scene)
+    judged = robot.with_limits(clearance)
+    judged.memo(("scene", "free"), lambda: robot)  # what split_clearance returns
+    with _SCENES_LOCK:
+        entry = kept.setdefault(key, (judged, scene))  # another thread's, if it was first
+        kept.move_to_end(key)
+        while len(kept) > SCENES_KEPT:
+            kept.popitem(last=False)
+    return entry[0]
 
 
 def split_clearance(robot):

@@ -70,6 +70,7 @@ class BatchOutput:
 
 _VALUES = np.array([status.value for status in Status])  # converged first
 _CODE = {value: code for code, value in enumerate(_VALUES.tolist())}
+_ONE_BY_ONE = 8  # decide_status: up to this many answers, one by one (no array passes)
 
 
 def decide_status(reached, feasible, constraints: bool, unreachable, own, clear=True):
@@ -90,11 +91,24 @@ def decide_status(reached, feasible, constraints: bool, unreachable, own, clear=
             return Status.UNREACHABLE
         own = Status(own)
         return Status.MAX_ITERATIONS if own is Status.CONVERGED else own
-    codes = np.fromiter(map(_CODE.__getitem__, own), np.int64, len(own))
+    own = np.asarray(own).tolist()  # Python strings: one dict look-up each
+    if len(own) <= _ONE_BY_ONE:  # a few answers: each by the one-answer rule above
+        held = feasible if constraints else clear
+        many = [np.ndim(v) > 0 for v in (held, unreachable)]
+        return _VALUES[
+            [
+                _CODE[decide_status(
+                    bool(reached[i]), bool(held[i] if many[0] else held), True,
+                    bool(unreachable[i] if many[1] else unreachable), value,
+                ).value]
+                for i, value in enumerate(own)
+            ]
+        ]  # fmt: skip
+    codes = np.fromiter([_CODE[value] for value in own], np.int64, len(own))
     codes[codes == _CODE["converged"]] = _CODE["max_iterations"]
-    codes[unreachable] = _CODE["unreachable"]
-    held = np.broadcast_to(np.asarray(feasible if constraints else clear), reached.shape)
-    codes[reached] = np.where(held[reached], 0, _CODE["infeasible"])
+    codes = np.where(unreachable, _CODE["unreachable"], codes)
+    held = feasible if constraints else clear
+    codes = np.where(reached, np.where(held, 0, _CODE["infeasible"]), codes)
     return _VALUES[codes]
 
 

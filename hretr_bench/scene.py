@@ -250,8 +250,10 @@ class Scene:
                 kind = type(given).__name__
                 raise InputError(f"obstacle {i}: must be an Obstacle, got {kind}")
             named.append(given if given.name else replace(given, name=f"{given.kind}{i}"))
-        names = [o.name for o in named]
-        repeated = sorted({n for n in names if names.count(n) > 1})
+        seen, repeated = set(), set()
+        for o in named:  # linear in the obstacles: a scene may hold many
+            (repeated if o.name in seen else seen).add(o.name)
+        repeated = sorted(repeated)
         if repeated:
             raise InputError(f"obstacle names must be unique: {', '.join(map(repr, repeated))}")
         object.__setattr__(self, "obstacles", tuple(named))

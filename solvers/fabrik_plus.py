@@ -16,9 +16,10 @@ This solver composes the stages that fix the first (measured in ``results/``):
    where FABRIK crawls and whose projection keeps every limit.
 
 With a scene (``solve(..., scene=)``), FABRIK's answer is kept only where it is clear of
-the obstacles too; otherwise the finish is the QP-step DLS (:mod:`~hretr_bench.solvers.
-dls_qp`) from it, whose rows keep the clearance and which leaves a colliding start: plain
-DLS's projection knows only the mechanism's limits.
+the obstacles too, by the distance core (:mod:`hretr_bench.distance`, the safety distance
+and ``CLEARANCE_AIM_M`` beyond it, as both stages aim); otherwise the finish is the QP-step
+DLS (:mod:`~hretr_bench.solvers.dls_qp`) from it, whose rows keep the clearance and which
+leaves a colliding start: plain DLS's projection knows only the mechanism's limits.
 
 The second is the framework's restart policy, the same for every solver
 (``solve(..., restarts=N)``, :mod:`hretr_bench.restarts`): each restart runs both stages
@@ -34,7 +35,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hretr_bench.collision import clearance_of
+from hretr_bench.collision import CLEARANCE_AIM_M, split_clearance
 from hretr_bench.limits import added_limits_hold
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status, reaches, target_errors
@@ -100,14 +101,21 @@ def fabrik_plus_solve_problem(problem: Problem, **options) -> SolverOutput:
             problem, SolverOutput(out.q, len(hist), hist, status, {"stages": stages}), settings
         )
 
-    scene = clearance_of(problem.robot) is not None
+    free, clearance = split_clearance(problem.robot)
+    scene = clearance is not None
+    if scene:  # the scene by the distance core, as the stages keep it; coal judges
+        core = clearance.core(problem.robot)
+        clear_at = core.safety_m + CLEARANCE_AIM_M
+
+    def clear(q) -> bool:  # every added limit held, the scene's clearance by the core
+        return core.least(q, clear_at) >= clear_at and added_limits_hold(free, q)
 
     def found(q) -> bool:  # at the target, and (with a scene) clear of it
-        return reaches(problem, q) and (not scene or added_limits_hold(problem.robot, q))
+        return reaches(problem, q) and (not scene or clear(q))
 
     first = run("fabrik", fabrik_solve_problem, problem.q0)
     if (first.status is Status.CONVERGED or reaches(problem, first.q)) and (
-        not scene or added_limits_hold(problem.robot, first.q)
+        not scene or clear(first.q)
     ):
         return done(first, Status.CONVERGED)
     if scene:  # the finish that keeps the clearance: the QP step's rows hold it

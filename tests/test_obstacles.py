@@ -425,6 +425,25 @@ def test_a_robot_with_more_limits_shares_its_geometry(robot):
     assert with_scene(robot, Scene(scene.obstacles)) is not judged
 
 
+def test_a_robot_keeps_the_recent_scenes_only():
+    from hretr_bench.collision import SCENES_KEPT  # noqa: PLC0415
+
+    robot = Robot.paper()  # its own: the memo is the robot's
+    first = Scene((Obstacle.sphere(0.05, [0.3, 0, 0.5]),))
+    judged = with_scene(robot, first)
+    for i in range(SCENES_KEPT - 1):  # the first scene the oldest but kept
+        with_scene(robot, Scene((Obstacle.sphere(0.05, [0.3, 0.01 * i, 0.5]),)))
+    assert with_scene(robot, first) is judged  # now the most recent
+    for i in range(SCENES_KEPT):  # the first scene pushed out
+        with_scene(robot, Scene((Obstacle.sphere(0.05, [0.3, 0.01 * i, 0.6]),)))
+    kept = robot.memo(("scene", "kept"), dict)
+    assert len(kept) == SCENES_KEPT and id(first) not in kept
+    again = with_scene(robot, first)  # made again: another robot, the same verdicts
+    assert again is not judged
+    q = np.full(robot.nq, 0.1)
+    assert again.check(q).closest == judged.check(q).closest
+
+
 def test_a_pair_measured_again_gives_coals_distance(robot):
     # the fallback for a pair whose EPA failed: coal's own defaults, the same distance here
     clearance = Clearance([Obstacle.box([0.2, 0.2, 0.2], [0, 0, 0.5])])
