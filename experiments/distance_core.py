@@ -11,17 +11,21 @@ and coal's (``coal.distance``, GJK and EPA to 1e-10 m, as the judge's); ``max_ab
 is the largest |core - coal|, ``max_optimistic_m`` the largest core - coal clipped at 0 (the
 core nearer to freedom than coal). The times are per pair, the core's in its compiled loop
 over all the pairs, coal's in Pinocchio's ``computeDistances`` over the first 2,000 pairs,
-100 a ``GeometryModel`` (C++ throughout, no Python a pair). Pairs overlapping by more than
-1 cm are a row of their own per body kind: there coal's EPA depths of the curved shapes are
-not exact (a sphere centred in a 1 cm platform gets a depth beyond its radius and the half
-thickness together; tests/test_distance.py), so their error is coal's as much as the core's.
+100 a ``GeometryModel`` (C++ throughout, no Python a pair). The row of a kind is every pair
+measured (the timed set); the same pairs apart and in overlap (to 1 cm) are rows of their
+own, and pairs overlapping by more than 1 cm a fourth. In overlap coal's EPA depths against
+a cylinder are not exact: a sphere centred in a 1 cm platform gets a depth beyond its
+radius and the half thickness together (tests/test_distance.py), and a platform 6.7 mm
+into a box, which a translation of 6.74 mm separates (the smallest over 4,000 directions,
+each bisected by coal's own distance), gets 9.1 mm; there the error is coal's as much as
+the core's, and the core's smaller depth the truer one.
 
 **Full body.** For each scene family of the obstacles experiment, ``n_configs`` admissible
 configurations near its witnesses against its scenes: every pair of all 31 bodies, per pair,
 the core's whole sweep (:func:`hretr_bench.distance.sweep_many`: the bodies placed, every
 pair exact) and with its broad phase (the pairs within 5 cm of the safety distance, as the
 solvers ask), against ``computeDistances`` over the judge's ``GeometryModel`` (its
-placements set beforehand, not timed).
+placements set beforehand, not timed); their error is over the pairs apart.
 """
 
 from __future__ import annotations
@@ -179,10 +183,17 @@ def _kind_rows(body: str, kind: str, n_pairs: int, rng) -> list[dict]:
     core_s = (time.perf_counter() - start) / len(r_kept)
     coal_s = _coal_times(shapes_kept[:COAL_TIMED], obstacles_kept[:COAL_TIMED])
     rows = []
-    for name, pairs in (("", kept["near"]), (" (overlap > 1 cm)", kept["deep"])):
-        if not pairs:
+    near = np.array(kept["near"])
+    apart = near[:, 1] >= 0.0
+    groups = (
+        ("", near),  # every pair measured: the timed set
+        (" (apart)", near[apart]),
+        (" (overlap to 1 cm)", near[~apart]),
+        (" (overlap > 1 cm)", np.array(kept["deep"]).reshape(-1, 2)),
+    )
+    for name, v in groups:
+        if not len(v):
             continue
-        v = np.array(pairs)
         error = v[:, 0] - v[:, 1]
         rows.append(
             {
@@ -191,7 +202,7 @@ def _kind_rows(body: str, kind: str, n_pairs: int, rng) -> list[dict]:
                 "max_abs_error_m": float(np.abs(error).max()),
                 "max_optimistic_m": float(max(error.max(), 0.0)),
                 "core_ns_per_pair": core_s * 1e9 if not name else np.nan,
-                "coal_ns_per_pair": coal_s * 1e9 if not name else np.nan,
+                "coal_ns_per_pair": coal_s * 1e9 if not name else np.nan,  # the whole set
                 "method": dc.PAIR_KINDS[(body, kind)],
             }
         )
@@ -227,8 +238,8 @@ def _full_body_rows(family: str, n_configs: int, seed: int, robot) -> list[dict]
             pin.computeDistances(world.geometry, world.data)
             coal_s += time.perf_counter() - start
             mine, _ = core.every(q, gradients=False)
-            near = D > -OVERLAP_M
-            errors.append(np.abs(mine - D)[near].max() if near.any() else 0.0)
+            apart = D >= 0.0  # the pairs in overlap are the pair rows' (coal's EPA there)
+            errors.append(np.abs(mine - D)[apart].max() if apart.any() else 0.0)
         pairs += len(Q) * D.size
     rows = []
     for mode, seconds in (("every pair", core_exact), ("broad phase 5 cm", core_broad)):
@@ -267,12 +278,15 @@ def section(df: pd.DataFrame) -> list[str]:
     lines = [
         "## The distance core against coal",
         "",
-        "Pairs apart or up to 1 cm deep (the overlap rows: deeper, where coal's EPA depths "
-        "of curved shapes are not exact), every body kind against every obstacle kind; the "
-        "core per pair in its compiled loop, coal per pair in `computeDistances` (C++), the "
-        "full-body rows every pair of the 31 bodies against a family's scenes "
-        "(`experiments/distance_core.py`). Goals: within 1e-7 m of coal and never 1e-9 m "
-        "optimistic; the full body at least 50 times faster than coal.",
+        "Pairs apart or up to 1 cm deep, every body kind against every obstacle kind (and "
+        "the same pairs apart and in overlap; those deeper than 1 cm a row of their own), the "
+        "core per pair in its compiled loop, coal per pair in `computeDistances` (C++); the "
+        "full-body rows every pair of the 31 bodies against a family's scenes, their error "
+        "over the pairs apart (`experiments/distance_core.py`). In overlap coal's EPA "
+        "depths against a cylinder are not exact (a platform 6.7 mm into a box, which a "
+        "translation of 6.74 mm separates, gets 9.1 mm from coal): there the core's depth "
+        "is the truer one. Goals: within 1e-7 m of coal and never 1e-9 m optimistic; the "
+        "full body at least 50 times faster than coal.",
         "",
         "| kind | method | pairs | max abs error [m] | max optimistic [m] | core [ns a pair] | "
         "coal [ns a pair] | coal / core |",

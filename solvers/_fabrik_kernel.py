@@ -235,29 +235,6 @@ def _limit(k, fixed, candidate, out, use_legs, align, params, config, scratch):
 
 
 @njit(cache=True)
-def _pushed_and_ruled(
-    obstacles, avoid, k, base, top, B, dk, legs, forward, pw, k_rule, fixed, rule, legs_rule,
-    params, config, scratch, u, cand,
-):  # fmt: skip
-    """u (in place) pushed out of a scene's obstacles (:func:`push`: the bodies module k's
-    direction places, ``avoid``) and then held to module ``k_rule``'s limits by the cone and
-    leg rules (where ``rule``), the two in turn where the rules undo the push, each push
-    within the bend the rules left (:mod:`~hretr_bench.solvers._avoid_kernel`): the rules
-    have the last word. ``cand`` is scratch (3,)."""
-    cap = params[k_rule, THETA_MAX] if rule else math.pi
-    for _ in range(obstacles.rounds):
-        turned = avoid and push(obstacles, k, base, top, B, u, dk, legs, forward, pw, fixed, cap)
-        ruled = False
-        if rule and not _within(k_rule, fixed, u, legs_rule, params):
-            cand[0], cand[1], cand[2] = u[0], u[1], u[2]
-            _limit(k_rule, fixed, cand, u, legs_rule, forward, params, config, scratch)
-            ruled = u[0] != cand[0] or u[1] != cand[1] or u[2] != cand[2]
-        if not (turned and ruled) or clear(obstacles, k, base, top, B, u, dk, legs, forward, pw):
-            break
-        cap = bend(u, fixed)  # the bend the rules allow: the next push within it
-
-
-@njit(cache=True)
 def _workspace(n):
     """Work arrays of one run: base and moving frames (n, 3, 3), bends (n, 3), points and
     old points (n + 1, 3), the obstacle push's scratch (:func:`push_work`)."""
@@ -360,12 +337,21 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
             else:
                 u[0], u[1], u[2] = Bs[j - 1, 0, 2], Bs[j - 1, 1, 2], Bs[j - 1, 2, 2]
             dk = params[j - 1, D]
-            # link j, platform j-1 and their module's legs out of the obstacles; the rules
-            _pushed_and_ruled(
-                obstacles, avoid, j - 2, nxt, P[j], Bs[j - 1], dk, have_nxt, True, pw,
-                j - 1, nxt, have_nxt and constrained, legs_forward, params, config, scratch,
-                u, cand,
-            )  # fmt: skip
+            cap = params[j - 1, THETA_MAX] if have_nxt and constrained else math.pi
+            for _ in range(obstacles.rounds):  # the push, then the rules (the last word)
+                # link j, platform j-1 and their module's legs out of the obstacles
+                turned = avoid and push(obstacles, j - 2, nxt, P[j], Bs[j - 1], u, dk,
+                                        have_nxt, True, pw, nxt, cap)  # fmt: skip
+                ruled = False
+                if have_nxt and constrained and not _within(j - 1, nxt, u, legs_forward, params):
+                    cand[0], cand[1], cand[2] = u[0], u[1], u[2]
+                    _limit(j - 1, nxt, cand, u, legs_forward, True, params, config, scratch)
+                    ruled = u[0] != cand[0] or u[1] != cand[1] or u[2] != cand[2]
+                if not (turned and ruled) or clear(
+                    obstacles, j - 2, nxt, P[j], Bs[j - 1], u, dk, have_nxt, True, pw
+                ):
+                    break
+                cap = bend(u, nxt)  # the bend the rules allow: the next push within it
             for i in range(3):
                 P[j - 1, i] = P[j, i] - dk * u[i]
                 nxt[i] = u[i]
@@ -390,11 +376,21 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
             else:
                 u[0], u[1], u[2] = fixed[0], fixed[1], fixed[2]
             dk = params[j - 1, D]
-            # link j, both platforms of module j-1's link and its legs out of the obstacles
-            _pushed_and_ruled(
-                obstacles, avoid, k, P[j - 2], P[j - 1], R, dk, True, False, pw, k, fixed,
-                constrained, legs_on, params, config, scratch, u, cand,
-            )  # fmt: skip
+            cap = params[k, THETA_MAX] if constrained else math.pi
+            for _ in range(obstacles.rounds):  # the push, then the rules (the last word)
+                # link j, both platforms of module j-1's link and its legs out of the obstacles
+                turned = avoid and push(obstacles, k, P[j - 2], P[j - 1], R, u, dk, True, False,
+                                        pw, fixed, cap)  # fmt: skip
+                ruled = False
+                if constrained and not _within(k, fixed, u, legs_on, params):
+                    cand[0], cand[1], cand[2] = u[0], u[1], u[2]
+                    _limit(k, fixed, cand, u, legs_on, False, params, config, scratch)
+                    ruled = u[0] != cand[0] or u[1] != cand[1] or u[2] != cand[2]
+                if not (turned and ruled) or clear(
+                    obstacles, k, P[j - 2], P[j - 1], R, u, dk, True, False, pw
+                ):
+                    break
+                cap = bend(u, fixed)  # the bend the rules allow: the next push within it
             for i in range(3):
                 P[j, i] = P[j - 1, i] + dk * u[i]
             # the bend in the module's base frame, renormalised: R is orthonormal only to
