@@ -27,7 +27,10 @@ that build is timed apart (``build_time_s``), not in ``time_s``.
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -356,28 +359,23 @@ def run(
                 chunk = made[family][first : min(first + CHUNK, count)]
                 tasks.append((family, solver, given, chunk, first, robot))
     workers = available_cores() if workers is None else workers
-    rows, path_rows = [], []
-    if workers <= 1 or robot is not None:
-        _warm_up(robot or Robot.paper())
-        outs = (_solve_chunk(task) for task in tasks)
+    with contextlib.ExitStack() as stack:
+        if workers <= 1 or robot is not None:
+            _warm_up(robot or Robot.paper())
+            outs = map(_solve_chunk, tasks)
+        else:
+            context = multiprocessing.get_context("spawn")  # not fork: numba's threads
+            pool = stack.enter_context(
+                ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start)
+            )
+            outs = pool.map(_solve_chunk, tasks)
+        rows, path_rows = [], []
         for task, (r, p) in zip(tasks, outs, strict=True):
             rows += r
             path_rows += p
             if progress is not None:
                 for _ in task[3]:
                     progress()
-    else:
-        import multiprocessing  # noqa: PLC0415
-        from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
-
-        context = multiprocessing.get_context("spawn")  # not fork: numba's threads
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_start) as pool:
-            for task, (r, p) in zip(tasks, pool.map(_solve_chunk, tasks), strict=True):
-                rows += r
-                path_rows += p
-                if progress is not None:
-                    for _ in task[3]:
-                        progress()
     df, path = pd.DataFrame(rows), pd.DataFrame(path_rows)
     for frame in (df, path):
         if len(frame):
