@@ -415,11 +415,15 @@ def aim_of(problem, weight_m: float | None = None) -> tuple[Aim, float]:
     return aim, far_target_shift(target.position, robot.p1_m)
 
 
-@njit(cache=True)
-def task_work(has_normal, nq):
-    """A :data:`TaskWork` for a task with (5 rows) or without (3) a normal."""
+def make_task_work(has_normal, nq):
+    """A :data:`TaskWork` for a task with (5 rows) or without (3) a normal; from Python
+    (``task_work`` is its compiled twin: a tuple of arrays returned from compiled code
+    costs more to box than its arrays cost to make)."""
     m = 5 if has_normal else 3
     return TaskWork(np.empty(m), np.empty((m, nq)), np.zeros((2, 3)))
+
+
+task_work = njit(cache=True)(make_task_work)
 
 
 @njit(cache=True, inline="always")
@@ -440,9 +444,11 @@ def task(q, aim, arrays, work):
     chain (module k's joints at P_(k+1), about the y axis of B_k, then the x axis of
     B_k Ry, which Rx keeps: F_k's; a joint of axis a at P moves the tip by a x (P_n - P)
     and turns the normal by a, the world-aligned frame Jacobian Pinocchio gives). Returns
-    (tip position error [m], normal error [rad])."""
-    e, J, T = work.e, work.J, work.T
-    p_t, n_t, w = aim.position, aim.normal, aim.weight
+    (tip position error [m], normal error [rad]). ``aim`` and ``work`` are read by
+    position, so that plain tuples of their fields serve as well: a Python caller's, which
+    the dispatcher types in C (a named tuple it types in Python, about 1 us each a call)."""
+    e, J, T = work
+    p_t, n_t, has_normal, w = aim
     n = arrays.twist_R.shape[0]
     nq = 2 * n
     Bs, Fs, P = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n + 1, 3))
@@ -460,7 +466,7 @@ def task(q, aim, arrays, work):
         J[1, j] = a2 * r0 - a0 * r2
         J[2, j] = a0 * r1 - a1 * r0
     pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    if not aim.has_normal:
+    if not has_normal:
         return pos_err, 0.0
     # the rotation vector taking the normal onto the target's
     ax0 = normal[1] * n_t[2] - normal[2] * n_t[1]

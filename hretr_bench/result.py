@@ -380,17 +380,21 @@ def judge(
     """
     robot, target = problem.robot, problem.target
     q = robot.validate_q(out.q)
-    tip, normal = robot.end_pose(q)
-    e = tip - target.position
-    pos_err = math.hypot(e[0], e[1], e[2])  # no overflow for far targets
+    tip, normal = robot.end_pose_of_valid(q)
+    (x, y, z), (tx, ty, tz) = tip.tolist(), target.position.tolist()
+    pos_err = math.hypot(x - tx, y - ty, z - tz)  # no overflow for far targets
     n_err = None if target.normal is None else float(angle_between(normal, target.normal))
     state = None
     if reference:  # the mechanism's limits by the NumPy evaluator
         state = State(robot, q)
-        mechanism = worst_margins(state, MECHANISM)
+        mechanism = float(worst_margins(state, MECHANISM)[0])
     else:
-        mechanism = np.array([_margins().worst_margin(q, robot.arrays)])
-    worst, feasible, clear = (v[0] for v in verdict(robot, q[None], mechanism, state))
+        mechanism = float(_margins().worst_margin(q, robot.arrays))
+    if robot.added_limits:
+        verdicts = verdict(robot, q[None], np.array([mechanism]), state)
+        worst, feasible, clear = (v[0] for v in verdicts)
+    else:  # the mechanism's limits alone: verdict's rule, without its arrays
+        worst, feasible, clear = mechanism, mechanism >= -FEASIBLE_TOL, True
     reached = within_tolerance(problem, pos_err, 0.0 if n_err is None else n_err)
     status = decide_status(
         reached, bool(feasible), problem.constraints, problem.unreachable, out.status, bool(clear)

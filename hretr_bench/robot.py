@@ -432,7 +432,11 @@ class Robot:
 
     def end_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Pinocchio forward kinematics of the tip alone: P_n [m] (3,) and end normal (3,)."""
-        q = self.validate_q(q)
+        return self.end_pose_of_valid(self.validate_q(q))
+
+    def end_pose_of_valid(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`end_pose` of a ``q`` that :meth:`validate_q` has returned (the judge's,
+        checked once)."""
         pin.forwardKinematics(self.model, self.data, q)
         M = pin.updateFramePlacement(self.model, self.data, self.end_frame_id)
         return M.translation.copy(), M.rotation[:, 2].copy()

@@ -80,17 +80,26 @@ OBSTACLE_FIELDS = ("scene", "bodies", "aim", "clear_at", "pushes", "rounds")
 ObstacleArrays = namedtuple("ObstacleArrays", OBSTACLE_FIELDS)
 
 
-def no_obstacles(n: int) -> ObstacleArrays:
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+# The scene arrays of no scene: empty and read-only, as a scene's are (a compiled function
+# takes them as constants of the same types).
+_NO_KINDS = _read_only(np.zeros(0, dtype=np.int64))
+_NO_CENTRES, _NO_SIZES = _read_only(np.zeros((0, 3))), _read_only(np.zeros((0, 3)))
+_NO_ROTATIONS, _NO_BOUNDS = _read_only(np.zeros((0, 3, 3))), _read_only(np.zeros(0))
+
+
+@njit(cache=True)
+def no_obstacles(n):
     """The arrays of no scene, for an n-module robot: the kernel then runs the paper's
-    passes to the bit (the same types as a scene's: read-only arrays)."""
-    scene = SceneArrays(
-        np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)),
-        np.zeros(0),
-    )  # fmt: skip
-    for a in scene:
-        a.setflags(write=False)
+    passes to the bit. Of the same types as a scene's (read-only scene arrays), made in
+    compiled code too: the FABRIK kernel's free-space entry makes them itself."""
+    scene = SceneArrays(_NO_KINDS, _NO_CENTRES, _NO_ROTATIONS, _NO_SIZES, _NO_BOUNDS)
     bodies = BodyModel(0.0, 0.0, 0.0, np.zeros(n + 1), np.zeros(n), np.zeros(n), False)
-    return ObstacleArrays(scene, bodies, 0.0, 0.0, 0, 1)
+    return ObstacleArrays(scene, bodies, 0.0, 0.0, np.int64(0), np.int64(1))
 
 
 @njit(cache=True)

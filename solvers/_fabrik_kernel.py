@@ -57,7 +57,7 @@ from hretr_bench.parameters import (
     THETA_MAX,
     D,
 )
-from hretr_bench.solvers._avoid_kernel import bend, clear, push, push_work
+from hretr_bench.solvers._avoid_kernel import bend, clear, no_obstacles, push, push_work
 from hretr_bench.solvers._codes import CONVERGED, MAX_ITERATIONS, STALLED
 from hretr_bench.solvers._shared import SYMMETRY_BREAK_RAD
 from hretr_bench.solvers.admissible import legs_fit, legs_fit_paper
@@ -453,6 +453,15 @@ def fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history,
         for k in range(n):
             q_out[2 * k], q_out[2 * k + 1] = _yx_angles(L[k, 0], L[k, 1], L[k, 2])
     return iterations, status, history
+
+
+@njit(cache=True)
+def fabrik_free(q0, target, normal, arrays, config, q_out, history):
+    """:func:`fabrik_kernel` in free space (the paper's passes), the arrays of no scene made
+    here (:func:`~hretr_bench.solvers._avoid_kernel.no_obstacles`): a call from Python
+    passes no scene, whose nested arrays cost the dispatcher more than the rest together."""
+    obstacles = no_obstacles(arrays.twist_R.shape[0])
+    return fabrik_kernel(q0, target, normal, arrays, config, obstacles, q_out, history)
 
 
 @njit(cache=True, nogil=True)

@@ -55,10 +55,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hretr_bench.collision import CLEARANCE_AIM_M
+from hretr_bench.collision import CLEARANCE_AIM_M, split_clearance
+from hretr_bench.core import aim_of, make_task_work, task
+from hretr_bench.margins import evaluator
 from hretr_bench.problem import Problem, settings_from_options
 from hretr_bench.result import SolverOutput, Status
+from hretr_bench.solvers._linalg import damped_normal_equations, dot
 from hretr_bench.solvers._shared import PROJECTION_ROUNDS
+from hretr_bench.solvers.admissible import project_modules
 from hretr_bench.solvers.dls import check_damped_step
 from hretr_bench.validation import (
     InputError,
@@ -285,12 +289,6 @@ def leave_collision(problem: Problem, **options) -> SolverOutput:
 def _solve(problem: Problem, settings: DlsQpSettings, until_clear: bool) -> SolverOutput:
     """The iteration of :func:`dls_qp_solve_problem`; with ``until_clear`` it stops as
     soon as the iterate keeps every limit (:func:`leave_collision`)."""
-    from hretr_bench.collision import split_clearance  # noqa: PLC0415
-    from hretr_bench.core import aim_of, task, task_work  # noqa: PLC0415 - numba
-    from hretr_bench.margins import evaluator  # noqa: PLC0415
-    from hretr_bench.solvers._linalg import damped_normal_equations, dot  # noqa: PLC0415
-    from hretr_bench.solvers.admissible import project_modules  # noqa: PLC0415
-
     robot, constrained = problem.robot, problem.constraints
     # every limit but a scene's clearance, as the judge measures them; the clearance's
     # rows and measure come from the distance core
@@ -335,9 +333,12 @@ def _solve(problem: Problem, settings: DlsQpSettings, until_clear: bool) -> Solv
     if core is not None:
         outside = min(outside, clear_margin(q))
     recovery_steps = 0
-    work, trial = task_work(aim.has_normal, nq), task_work(aim.has_normal, nq)
+    # the task's aim and work arrays (e, J, T) as plain tuples, which task() reads by
+    # position and the dispatcher types faster
+    work, trial = (tuple(make_task_work(aim.has_normal, nq)) for _ in range(2))
+    aim = tuple(aim)
     pos_err, n_err = task(q, aim, arrays, work)
-    cost = dot(work.e, work.e)
+    cost = dot(work[0], work[0])
     history: list[float] = []
     status = Status.MAX_ITERATIONS
     scale, rejected, qp_failures, projected = 1.0, 0, 0, 0
@@ -351,7 +352,7 @@ def _solve(problem: Problem, settings: DlsQpSettings, until_clear: bool) -> Solv
     else:
         for _ in range(problem.max_iter):
             lam = scale * (settings.damping * cost + settings.damping_bias)
-            damped_normal_equations(work.J, work.e, lam, H, f)  # H = J^T J + lam I, f = J^T e
+            damped_normal_equations(work[1], work[0], lam, H, f)  # H = J^T J + lam I, f = J^T e
             _qp_bounds(q, lower_q, upper_q, step, g, lower_g, upper_g, gain, lower, upper)
             dq = qp(H, -f, G, lower, upper)
             if dq is None and n_clear:  # the clearance rows elastic: a step all the same
@@ -376,11 +377,11 @@ def _solve(problem: Problem, settings: DlsQpSettings, until_clear: bool) -> Solv
                     # collision), and no nearer to leaving it: rejected
                 if q_try is not None:
                     pos_try, n_try = task(q_try, aim, arrays, trial)
-                    cost_try = dot(trial.e, trial.e)
+                    cost_try = dot(trial[0], trial[0])
                     if outside < 0.0:  # leaving an added limit: progress is accepted
                         cost_try = -math.inf if w_try > outside else math.inf
             if cost_try < cost:
-                q, cost, pos_err, n_err = q_try, dot(trial.e, trial.e), pos_try, n_try
+                q, cost, pos_err, n_err = q_try, dot(trial[0], trial[0]), pos_try, n_try
                 if outside < 0.0:
                     outside = min(w_try, 0.0)
                     recovery_steps += 1

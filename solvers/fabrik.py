@@ -592,10 +592,16 @@ def _solve_compiled(problem: Problem, settings: FabrikSettings) -> SolverOutput:
     aim = geo.iteration_target(position, p1)
     q = np.empty(problem.robot.nq)
     history = np.empty(min(problem.max_iter, _kernel().HISTORY_START))
-    iterations, code, history = _kernel().fabrik_kernel(
-        problem.q0, aim, _ZERO3 if normal is None else normal, arrays, config,
-        _kernel_obstacles(problem.robot, settings), q, history,
-    )  # fmt: skip
+    normal = _ZERO3 if normal is None else normal
+    obstacles = obstacle_arrays(problem.robot, settings)
+    if obstacles is None:  # free space: the kernel's entry that makes no scene's arrays
+        iterations, code, history = _kernel().fabrik_free(
+            problem.q0, aim, normal, arrays, config, q, history
+        )
+    else:
+        iterations, code, history = _kernel().fabrik_kernel(
+            problem.q0, aim, normal, arrays, config, obstacles, q, history
+        )
     history = history[:iterations].copy()
     if aim is not position:  # errors from the stand-in back to errors from the target
         history += geo.far_target_shift(position, p1)
