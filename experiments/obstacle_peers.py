@@ -105,8 +105,5 @@ def report(tables: dict, info: dict) -> str:
             f"| {r.median_time_s * 1e3:.2f} | {r.p95_time_s * 1e3:.2f} | "
             f"{r.min_clearance_m * 1e3:.2f} |"
         )
-    if len(table):
-        false = int(table["n_false_success"].sum())
-        lines += ["", f"Answers judged converged whose clearance is negative: {false}."]
-    lines.append("")
+    lines += obstacles.false_successes(table)
     return "\n".join(lines)

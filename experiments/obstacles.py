@@ -450,14 +450,21 @@ def report(tables: dict, info: dict) -> str:
             f"{100 * r.collision_free_rate:.1f} % | {r.median_time_s * 1e3:.2f} | "
             f"{r.p95_time_s * 1e3:.2f} | {r.min_clearance_m * 1e3:.2f} | {conv} | {step} |"
         )
-    if len(table):
-        false = int(table["n_false_success"].sum())
-        lines += [
-            "",
-            f"Answers judged converged whose clearance is below the safety distance: {false}.",
-        ]
-    lines.append("")
+    lines += false_successes(table)
     return "\n".join(lines)
+
+
+def false_successes(table: pd.DataFrame) -> list[str]:
+    """A report's last lines: how many answers of a summary (:func:`summary`) were judged
+    converged with a clearance below the safety distance."""
+    if not len(table):
+        return [""]
+    false = int(table["n_false_success"].sum())
+    return [
+        "",
+        f"Answers judged converged whose clearance is below the safety distance: {false}.",
+        "",
+    ]
 
 
 def figures(tables: dict, out_dir: Path) -> list[Path]:

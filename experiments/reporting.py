@@ -225,6 +225,25 @@ def provenance() -> dict:
     }
 
 
+def logged_axes(axes, xlabel: str) -> None:
+    """The framing of a figure's log-scaled panels: each its x label, a grid on every
+    decade and a small legend."""
+    for ax in axes:
+        ax.set_xlabel(xlabel)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+
+
+def saved(fig, path: Path, dpi: int = 120) -> Path:
+    """``fig`` laid out, written to ``path`` and closed."""
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - the figures alone need it
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def markdown_header(title: str, info: dict) -> str:
     """A Markdown heading followed by the provenance as a short list."""
     pkgs = ", ".join(f"{k} {v}" for k, v in info["packages"].items())

@@ -17,7 +17,7 @@ import pandas as pd
 from hretr_bench import solvers as registry
 from hretr_bench.api import solve
 from hretr_bench.experiments.plotting import plt
-from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.experiments.reporting import logged_axes, markdown_header, saved
 from hretr_bench.robot import Robot
 from hretr_bench.target import Target
 from hretr_bench.targets import random_configurations_by_module
@@ -114,14 +114,8 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     axes[2].set_ylabel("median iterations")
     axes[3].set_ylabel("success rate [%]")
     axes[3].set_ylim(0, 105)
-    for ax in axes:
-        ax.set_xlabel("modules")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    logged_axes(axes, "modules")
+    return [saved(fig, path)]
 
 
 def report(tables: dict, info: dict) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from hretr_bench.experiments.plotting import plt
-from hretr_bench.experiments.reporting import markdown_header
+from hretr_bench.experiments.reporting import logged_axes, markdown_header, saved
 from hretr_bench.sweep import SweepSpec, run_sweep
 
 TITLE = "Sweep throughput against Dask workers and task size"
@@ -74,14 +74,9 @@ def figures(tables: dict, out_dir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 4))
     for (case, w), g in df.groupby(["case", "workers"], sort=False):
         ax.semilogx(g.task_size, g.throughput_per_s, "o-", label=f"{case}, {w} worker(s)")
-    ax.set_xlabel("targets per task")
     ax.set_ylabel("solves per second (wall)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    logged_axes([ax], "targets per task")
+    return [saved(fig, path)]
 
 
 def report(tables: dict, info: dict) -> str:

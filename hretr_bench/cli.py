@@ -232,24 +232,10 @@ def _cmd_solve(args, robot: Robot) -> int:
         **_secondary(args),
     )
     if args.json:
-        keys = (
-            "solver",
-            "status",
-            "converged",
-            "iterations",
-            "q",
-            "points",
-            "position_error_m",
-            "normal_error_rad",
-            "constraints_ok",
-            "violations",
-            "time_s",
-            "history",
-        )
-        data = result.as_dict()
-        keys += tuple(k for k in ("closest_pair", "closest_distance_m") if k in data)
+        # Result.as_dict but the solver's own info (its backend, below)
+        data = {k: v for k, v in result.as_dict().items() if k != "info"}
         backend = {"backend": result.info["backend"]} if "backend" in result.info else {}
-        print(json.dumps({"leg_frames": robot.leg_frames, **{k: data[k] for k in keys}, **backend}))
+        print(json.dumps({"leg_frames": robot.leg_frames, **data, **backend}))
     else:
         how = (
             "its NumPy reference, no compiled code loaded"
