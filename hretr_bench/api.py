@@ -200,7 +200,7 @@ def _asks_reference(solver: str, options: dict) -> bool:
     declares it (``variants["reference"]``, FABRIK's ``backend="reference"``): then the
     judge is the NumPy evaluator too, so that such a solve loads nothing compiled. What is
     asked, not what the solver says: the judge reads nothing of its ``info``."""
-    if not options:  # a variant is options asked: none are
+    if not options:  # a variant is a set of options: with none, none is asked
         return False
     variant = solvers.declaration(solver).variants.get("reference")
     return variant is not None and all(options.get(k) == v for k, v in variant.items())

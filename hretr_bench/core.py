@@ -446,7 +446,7 @@ def task(q, aim, arrays, work):
     and turns the normal by a, the world-aligned frame Jacobian Pinocchio gives). Returns
     (tip position error [m], normal error [rad]). ``aim`` and ``work`` are read by
     position, so that plain tuples of their fields serve as well: a Python caller's, which
-    the dispatcher types in C (a named tuple it types in Python, about 1 us each a call)."""
+    the dispatcher takes faster (four arrays: 0.35 us a call as a tuple, 1 us named)."""
     e, J, T = work
     p_t, n_t, has_normal, w = aim
     n = arrays.twist_R.shape[0]
