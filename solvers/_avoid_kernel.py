@@ -80,16 +80,15 @@ OBSTACLE_FIELDS = ("scene", "bodies", "aim", "clear_at", "pushes", "rounds")
 ObstacleArrays = namedtuple("ObstacleArrays", OBSTACLE_FIELDS)
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 # The scene arrays of no scene: empty and read-only, as a scene's are (a compiled function
 # takes them as constants of the same types).
-_NO_KINDS = _read_only(np.zeros(0, dtype=np.int64))
-_NO_CENTRES, _NO_SIZES = _read_only(np.zeros((0, 3))), _read_only(np.zeros((0, 3)))
-_NO_ROTATIONS, _NO_BOUNDS = _read_only(np.zeros((0, 3, 3))), _read_only(np.zeros(0))
+_NO_SCENE = (
+    np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)),
+    np.zeros(0),
+)  # fmt: skip
+for _empty in _NO_SCENE:
+    _empty.setflags(write=False)
+_NO_KINDS, _NO_CENTRES, _NO_ROTATIONS, _NO_SIZES, _NO_BOUNDS = _NO_SCENE
 
 
 @njit(cache=True)
