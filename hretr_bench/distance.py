@@ -46,8 +46,11 @@ the attachment points' turn with their platforms' frames A(n) (SPEC §1), differ
 through n.
 
 **Broad phase.** A body's bounding sphere against the obstacle's own signed distance
-function (exact for every kind, a few nanoseconds) bounds the pair's distance from below;
-:func:`sweep` measures only the pairs whose bound is within an activation distance.
+function (exact for every kind, a few nanoseconds) bounds the pair's distance from below,
+and where that bound is within reach, the obstacle's tangent plane at its point nearest
+the body's centre less the body's extent normal to it (:func:`body_bound`: tight for a
+platform beside a plate, where the sphere's bound is its radius too low); :func:`sweep`
+measures only the pairs whose bounds are within an activation distance.
 
 Products are written out index by index (no BLAS), so that the answers are the same bits on
 every x86-64 CPU (``docs/reproducibility.md``).
@@ -985,71 +988,85 @@ def _obstacle_core(kind, c, R, s, sb):
     return G_CYLINDER
 
 
+# The hot loops (:func:`measure`, :func:`nlp_rows`, :func:`pair_batch`, the FABRIK push)
+# choose between a pair's closed form and its GJK themselves, each with ``needs_gjk``, and
+# hand the scratch to :func:`gjk_pair` alone: a function that takes the scratch (a named
+# tuple of arrays) and writes through it, inlined or not, costs numba some 80 ns a call in
+# reference counting, where a closed form costs 5-20 ns (measured in a compiled loop).
 @njit(cache=True, inline="always")
-def _gjk_answer(kind_a, kind, c, R, s, work):
-    """GJK between the core in ``work.sa`` (of ``kind_a``) and the obstacle's, its answer
-    as :func:`segment_point`'s tuple (t 0)."""
-    kind_b = _obstacle_core(kind, c, R, s, work.sb)
-    out, nrm = work.out, work.nrm
-    gjk(kind_a, work.sa, kind_b, work.sb, out, nrm, work.simplex, work.weights, work.index)
-    return out[0], out[1], out[2], out[3], 0.0, nrm[0], nrm[1], nrm[2]
+def needs_gjk(disc, kind):
+    """Whether a body (a platform with ``disc``, else a capsule) and an obstacle of kind
+    ``kind`` have no closed form here: GJK's pairs (:data:`PAIR_KINDS`)."""
+    if disc:
+        return kind == CAPSULE or kind == BOX or kind == CYLINDER  # noqa: PLR1714 - numba
+    return kind == CYLINDER
 
 
 @njit(cache=True, inline="always")
-def segment_obstacle(scene, o, a, b, radius, work):
-    """A capsule (segment a-b, 3-tuples, ``radius``) and obstacle o: the signed distance
-    into ``work.out[0]``, the segment's witness point and parameter into ``out[1:5]``, the
-    normal towards the obstacle into ``work.nrm``; returns the distance."""
+def costly(disc, kind):
+    """Whether a pair costs well above its tighter bound (:func:`body_bound`, some 10 ns):
+    GJK's pairs and a capsule's box (150-200 ns), not the other closed forms (5-20 ns)."""
+    return kind == BOX or needs_gjk(disc, kind)
+
+
+@njit(cache=True, inline="always")
+def closed_pair(disc, scene, o, a, e, radius, half):
+    """A pair with a closed form (not :func:`needs_gjk`): a capsule (segment a-e, 3-tuples,
+    ``radius``) or with ``disc`` a platform (a cylinder: centre a, unit normal e, ``radius``,
+    half thickness ``half``), and obstacle o. Returns (the signed distance, the body's
+    witness point (3), for a segment the witness's parameter t along it (0 at a, 1 at e;
+    0 for a platform), the unit normal from the body towards the obstacle (3))."""
     kind, c, R, s = _obstacle(scene, o)
     core = 0.0  # the obstacle's ball radius (a sphere's, a capsule's)
+    if disc:
+        if kind == SPHERE:
+            r, core = cylinder_point(a, e, radius, half, c), s[0]
+        else:
+            r = cylinder_halfspace(a, e, radius, half, (R[2], R[5], R[8]), s[0])
+        return (r[0] - core, r[1], r[2], r[3], r[4], r[5], r[6], r[7])
     if kind == SPHERE:
-        r, core = segment_point(a, b, c), s[0]
+        r, core = segment_point(a, e, c), s[0]
     elif kind == CAPSULE:
         h = 0.5 * s[1]
         e0 = (c[0] - h * R[2], c[1] - h * R[5], c[2] - h * R[8])
         e1 = (c[0] + h * R[2], c[1] + h * R[5], c[2] + h * R[8])
-        r, core = segment_segment(a, b, e0, e1), s[0]
+        r, core = segment_segment(a, e, e0, e1), s[0]
     elif kind == BOX:
-        r = segment_box(a, b, c, R, (0.5 * s[0], 0.5 * s[1], 0.5 * s[2]))
-    elif kind == HALFSPACE:
-        r = segment_halfspace(a, b, (R[2], R[5], R[8]), s[0])
+        r = segment_box(a, e, c, R, (0.5 * s[0], 0.5 * s[1], 0.5 * s[2]))
     else:
-        sa = work.sa
-        for i in range(3):
-            sa[i], sa[3 + i] = a[i], b[i]
-        g = _gjk_answer(G_SEGMENT, kind, c, R, s, work)
-        t = _closest_on_segment(a, b, g[1], g[2], g[3])
-        r = (g[0], g[1], g[2], g[3], t, g[5], g[6], g[7])
-    d = r[0] - core - radius
-    out, nrm = work.out, work.nrm
-    out[0], out[1], out[2], out[3], out[4] = d, r[1], r[2], r[3], r[4]
-    nrm[0], nrm[1], nrm[2] = r[5], r[6], r[7]
-    return d
+        r = segment_halfspace(a, e, (R[2], R[5], R[8]), s[0])
+    return (r[0] - core - radius, r[1], r[2], r[3], r[4], r[5], r[6], r[7])
 
 
-@njit(cache=True, inline="always")
-def disc_obstacle(scene, o, c, n, radius, half, work):
-    """A platform (a cylinder: centre c, unit normal n, 3-tuples, ``radius``, half
-    thickness ``half``) and obstacle o, as :func:`segment_obstacle` (``out[4]`` is 0)."""
-    kind, p, R, s = _obstacle(scene, o)
-    core = 0.0
-    if kind == SPHERE:
-        r, core = cylinder_point(c, n, radius, half, p), s[0]
-    elif kind == HALFSPACE:
-        r = cylinder_halfspace(c, n, radius, half, (R[2], R[5], R[8]), s[0])
-    else:
-        sa = work.sa
-        for i in range(3):
-            sa[i], sa[3 + i] = c[i], n[i]
+@njit(cache=True)
+def gjk_pair(disc, scene, o, a, e, radius, half, work):
+    """A pair without a closed form (:func:`needs_gjk`), as :func:`closed_pair` answers
+    (``work`` a :data:`PairWork`): GJK, and EPA in overlap, on the two cores; a ball's
+    radius (the capsule body's, a capsule obstacle's) subtracted after."""
+    kind, c, R, s = _obstacle(scene, o)
+    sa = work.sa
+    for i in range(3):
+        sa[i], sa[3 + i] = a[i], e[i]
+    if disc:
         sa[6], sa[7] = radius, half
-        r = _gjk_answer(G_CYLINDER, kind, p, R, s, work)
-        if kind == CAPSULE:
-            core = s[0]
-    d = r[0] - core
+    kind_b = _obstacle_core(kind, c, R, s, work.sb)
     out, nrm = work.out, work.nrm
-    out[0], out[1], out[2], out[3], out[4] = d, r[1], r[2], r[3], r[4]
-    nrm[0], nrm[1], nrm[2] = r[5], r[6], r[7]
-    return d
+    kind_a = G_CYLINDER if disc else G_SEGMENT
+    gjk(kind_a, sa, kind_b, work.sb, out, nrm, work.simplex, work.weights, work.index)
+    d = out[0] - (s[0] if kind == CAPSULE else 0.0)
+    if disc:
+        return d, out[1], out[2], out[3], 0.0, nrm[0], nrm[1], nrm[2]
+    t = _closest_on_segment(a, e, out[1], out[2], out[3])
+    return d - radius, out[1], out[2], out[3], t, nrm[0], nrm[1], nrm[2]
+
+
+@njit(cache=True)
+def body_obstacle(disc, scene, o, a, e, radius, half, work):
+    """One body and obstacle o, by :func:`closed_pair` or :func:`gjk_pair`, for a caller
+    off the hot loops (a test, a single pair): their answer."""
+    if needs_gjk(disc, scene.kinds[o]):
+        return gjk_pair(disc, scene, o, a, e, radius, half, work)
+    return closed_pair(disc, scene, o, a, e, radius, half)
 
 
 # ------------------------------------------------------------------ the trunk's bodies
@@ -1140,19 +1157,17 @@ def _row3(A, k, i):
 
 
 @njit(cache=True, inline="always")
-def body_pair(pl, bodies, b, scene, o, work):
-    """Body b of the placement (the order of :func:`hretr_bench.collision.bodies`) and
-    obstacle o: :func:`segment_obstacle` or :func:`disc_obstacle`; returns the distance."""
+def body_shape(pl, bodies, b):
+    """Body b of the placement (the order of :func:`hretr_bench.collision.bodies`) as the
+    pair functions take it: (whether it is a platform, its segment's ends or its centre
+    and normal (3-tuples), its radius)."""
     k, j = (b - 1) // 5, (b - 1) % 5
     if b == 0 or j == 4:  # a platform: its centre and normal
         at = 0 if b == 0 else k + 1
-        return disc_obstacle(scene, o, _row(pl.P, at), _row(pl.normals, at),
-                             bodies.platform_r[at], bodies.half_t, work)  # fmt: skip
+        return True, _row(pl.P, at), _row(pl.normals, at), bodies.platform_r[at]
     if j == 0:  # a link
-        a, e, r = _row(pl.P, k), _row(pl.P, k + 1), bodies.link_r
-    else:  # a leg
-        a, e, r = _row3(pl.low, k, j - 1), _row3(pl.high, k, j - 1), bodies.leg_r
-    return segment_obstacle(scene, o, a, e, r, work)
+        return False, _row(pl.P, k), _row(pl.P, k + 1), bodies.link_r
+    return False, _row3(pl.low, k, j - 1), _row3(pl.high, k, j - 1), bodies.leg_r
 
 
 @njit(cache=True, inline="always")
@@ -1191,24 +1206,23 @@ def _paper_turn(pl, jnt, normal, off, n0, n1, n2):
 
 
 @njit(cache=True, inline="always")
-def pair_gradient(pl, bodies, b, work, row):
-    """The gradient with respect to q (into ``row``, (2n,)) of the last pair's distance
-    that :func:`body_pair` measured for body b: -normal . J_p at its witness point p, J_p
-    the point's Jacobian through the joints below it."""
-    out, nrm = work.out, work.nrm
-    n0, n1, n2 = nrm[0], nrm[1], nrm[2]
+def pair_gradient(pl, bodies, b, r, row):
+    """The gradient with respect to q (into ``row``, (2n,)) of the distance of body b's
+    pair whose answer (:func:`closed_pair`'s tuple) is r: -normal . J_p at its witness
+    point p, J_p the point's Jacobian through the joints below it."""
+    n0, n1, n2 = r[5], r[6], r[7]
     for jnt in range(row.shape[0]):
         row[jnt] = 0.0
     if b == 0:
         return
     k, j = (b - 1) // 5, (b - 1) % 5
-    p0, p1, p2 = out[1], out[2], out[3]
+    p0, p1, p2 = r[1], r[2], r[3]
     if j == 0 or j == 4:  # noqa: PLR1714 - numba: a link (below module k's joints) or platform k+1
         for jnt in range(2 * k if j == 0 else 2 * k + 2):
             row[jnt] = _moment(pl, jnt, p0, p1, p2, n0, n1, n2)
         return
     leg = j - 1
-    t = out[4]
+    t = r[4]
     lo, hi = _row3(pl.low, k, leg), _row3(pl.high, k, leg)
     for jnt in range(2 * k + 2):
         g = t * _moment(pl, jnt, hi[0], hi[1], hi[2], n0, n1, n2)
@@ -1231,6 +1245,77 @@ def lower_bound(pl, b, scene, o):
     return point_sdf(scene, o, C[b, 0], C[b, 1], C[b, 2]) - pl.bound_r[b]
 
 
+@njit(cache=True, inline="always")
+def _nearest_direction(scene, o, x0, x1, x2):
+    """Obstacle o's signed distance at the point x and, where x is outside, the unit
+    direction from the obstacle's point nearest x towards x (the obstacle's outward normal
+    there, so that the obstacle lies behind the plane through that point normal to it);
+    (0, 0, 0) where x is inside or on it."""
+    kind, c, R, s = _obstacle(scene, o)
+    if kind == HALFSPACE:
+        return R[2] * x0 + R[5] * x1 + R[8] * x2 - s[0], R[2], R[5], R[8]
+    v0, v1, v2 = x0 - c[0], x1 - c[1], x2 - c[2]
+    if kind == SPHERE:
+        r = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        if r <= s[0] or r <= 0.0:
+            return r - s[0], 0.0, 0.0, 0.0
+        return r - s[0], v0 / r, v1 / r, v2 / r
+    l0 = R[0] * v0 + R[3] * v1 + R[6] * v2
+    l1 = R[1] * v0 + R[4] * v1 + R[7] * v2
+    l2 = R[2] * v0 + R[5] * v1 + R[8] * v2
+    inner = 0.0  # the obstacle's ball radius about its core (a capsule's)
+    if kind == CAPSULE:  # from the axis segment
+        h = 0.5 * s[1]
+        d0, d1, d2 = l0, l1, l2 - min(h, max(-h, l2))
+        inner = s[0]
+    elif kind == BOX:
+        h0, h1, h2 = 0.5 * s[0], 0.5 * s[1], 0.5 * s[2]
+        d0 = l0 - min(h0, max(-h0, l0))
+        d1 = l1 - min(h1, max(-h1, l1))
+        d2 = l2 - min(h2, max(-h2, l2))
+    else:  # a cylinder: the radial and the axial excess
+        rho = math.sqrt(l0 * l0 + l1 * l1)
+        f = max(rho - s[0], 0.0) / rho if rho > 0.0 else 0.0
+        d0, d1 = l0 * f, l1 * f
+        h = 0.5 * s[1]
+        d2 = l2 - min(h, max(-h, l2))
+    r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if r <= inner or r <= 0.0:
+        return point_sdf(scene, o, x0, x1, x2), 0.0, 0.0, 0.0
+    d0, d1, d2 = d0 / r, d1 / r, d2 / r
+    return (
+        r - inner,
+        R[0] * d0 + R[1] * d1 + R[2] * d2,
+        R[3] * d0 + R[4] * d1 + R[5] * d2,
+        R[6] * d0 + R[7] * d1 + R[8] * d2,
+    )
+
+
+@njit(cache=True, inline="always")
+def body_bound(scene, o, disc, a, e, radius, half):
+    """A lower bound on the distance between obstacle o and a body (:func:`closed_pair`'s
+    shapes), tighter than the bounding sphere's for a flat platform or a long leg: the
+    obstacle lies behind its tangent plane at its point nearest the body's centre x (its
+    normal u there, outward), so that no point of the body is nearer to it than the plane's
+    distance from x less the body's extent along u (a platform's R |u x n| + h |u . n|, a
+    capsule's half its segment along u and its radius). Where x is inside the obstacle,
+    the bounding sphere's bound (its signed distance at x less the body's radius)."""
+    if disc:
+        x0, x1, x2 = a
+    else:
+        x0, x1, x2 = 0.5 * (a[0] + e[0]), 0.5 * (a[1] + e[1]), 0.5 * (a[2] + e[2])
+    sdf, u0, u1, u2 = _nearest_direction(scene, o, x0, x1, x2)
+    if disc:
+        z = abs(u0 * e[0] + u1 * e[1] + u2 * e[2])
+        if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
+            return sdf - math.sqrt(radius * radius + half * half)
+        return sdf - radius * math.sqrt(max(1.0 - z * z, 0.0)) - half * z
+    w0, w1, w2 = e[0] - a[0], e[1] - a[1], e[2] - a[2]
+    if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
+        return sdf - 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - radius
+    return sdf - 0.5 * abs(u0 * w0 + u1 * w1 + u2 * w2) - radius
+
+
 # ------------------------------------------------------------------ a whole configuration
 @njit(cache=True)
 def measure(pl, bodies, scene, activation, work, pairs, D, G):
@@ -1249,14 +1334,23 @@ def measure(pl, bodies, scene, activation, work, pairs, D, G):
         for o in range(m):
             if lower_bound(pl, b, scene, o) > activation:
                 continue
-            d = body_pair(pl, bodies, b, scene, o, work)
+            disc, a, e, radius = body_shape(pl, bodies, b)
+            if costly(disc, scene.kinds[o]) and body_bound(
+                scene, o, disc, a, e, radius, bodies.half_t
+            ) > activation:  # fmt: skip
+                continue
+            if needs_gjk(disc, scene.kinds[o]):
+                r = gjk_pair(disc, scene, o, a, e, radius, bodies.half_t, work)
+            else:
+                r = closed_pair(disc, scene, o, a, e, radius, bodies.half_t)
+            d = r[0]
             best = min(best, d)
             if d > activation or count >= cap:
                 continue
             pairs[count, 0], pairs[count, 1] = b, o
             D[count] = d
             if grads:
-                pair_gradient(pl, bodies, b, work, G[count])
+                pair_gradient(pl, bodies, b, r, G[count])
             count += 1
     return count, best
 
@@ -1293,14 +1387,19 @@ def nlp_rows(q, arrays, bodies, scene, far, pl, work, D, G):
         for o in range(m):
             at = b * m + o
             bound = lower_bound(pl, b, scene, o)
+            disc, a, e, radius = body_shape(pl, bodies, b)
             if bound > far:
                 D[at] = bound
                 if grads:
                     G[at, :] = 0.0
                 continue
-            D[at] = body_pair(pl, bodies, b, scene, o, work)
+            if needs_gjk(disc, scene.kinds[o]):
+                r = gjk_pair(disc, scene, o, a, e, radius, bodies.half_t, work)
+            else:
+                r = closed_pair(disc, scene, o, a, e, radius, bodies.half_t)
+            D[at] = r[0]
             if grads:
-                pair_gradient(pl, bodies, b, work, G[at])
+                pair_gradient(pl, bodies, b, r, G[at])
 
 
 @njit(cache=True)
@@ -1313,10 +1412,11 @@ def pair_batch(platform, A, radius, scene, out):
     work = pair_work()
     for i in range(out.shape[0]):
         p, e = (A[i, 0], A[i, 1], A[i, 2]), (A[i, 3], A[i, 4], A[i, 5])
-        if platform:
-            out[i] = disc_obstacle(scene, i, p, e, radius[i], A[i, 6], work)
+        half = A[i, 6] if platform else 0.0
+        if needs_gjk(platform, scene.kinds[i]):
+            out[i] = gjk_pair(platform, scene, i, p, e, radius[i], half, work)[0]
         else:
-            out[i] = segment_obstacle(scene, i, p, e, radius[i], work)
+            out[i] = closed_pair(platform, scene, i, p, e, radius[i], half)[0]
 
 
 @njit(cache=True)

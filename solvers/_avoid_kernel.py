@@ -60,10 +60,13 @@ from hretr_bench.core import direction_frame, mul3, perpendicular
 from hretr_bench.distance import (
     BodyModel,
     SceneArrays,
-    disc_obstacle,
+    body_bound,
+    closed_pair,
+    costly,
+    gjk_pair,
+    needs_gjk,
     pair_work,
     point_sdf,
-    segment_obstacle,
 )
 from hretr_bench.geometry import LEG_ANGLES_RAD
 
@@ -240,20 +243,24 @@ def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
         for o in range(m):
             if point_sdf(scene, o, c[0], c[1], c[2]) - rb > limit:
                 continue  # the broad phase: out of reach of this direction
-            if disc:
-                d = disc_obstacle(scene, o, a, e, r, bodies.half_t, pw)
+            if costly(disc, scene.kinds[o]) and body_bound(
+                scene, o, disc, a, e, r, bodies.half_t
+            ) > limit:  # fmt: skip
+                continue
+            if needs_gjk(disc, scene.kinds[o]):
+                ans = gjk_pair(disc, scene, o, a, e, r, bodies.half_t, pw)
             else:
-                d = segment_obstacle(scene, o, a, e, r, pw)
+                ans = closed_pair(disc, scene, o, a, e, r, bodies.half_t)
+            d = ans[0]
             least = min(least, d - limit)
             if d >= limit or grads.shape[0] == 0:
                 continue
-            out, nrm = pw.out, pw.nrm
-            n0, n1, n2 = nrm[0], nrm[1], nrm[2]
+            n0, n1, n2 = ans[5], ans[6], ans[7]
             # the witness relative to the pivot, and its moment about it
-            p0, p1, p2 = out[1] - top[0], out[2] - top[1], out[3] - top[2]
+            p0, p1, p2 = ans[1] - top[0], ans[2] - top[1], ans[3] - top[2]
             scale = 1.0
             if body >= 3:  # a leg: its upper end turns with the platform, its lower does not
-                t = out[4]
+                t = ans[4]
                 if forward:  # the lower end turns (smallest rotation), the upper stays
                     scale = 1.0 - t
                     p0 = a[0] - top[0]

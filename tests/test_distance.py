@@ -52,7 +52,7 @@ def _pair(body, kind, rng, work):
         a = rng.uniform(-0.25, 0.25, 3)
         b = a + rng.normal(size=3) * 0.1
         r = rng.uniform(0.005, 0.03)
-        core = dc.segment_obstacle(scene, 0, tuple(a), tuple(b), r, work)
+        core = dc.body_obstacle(False, scene, 0, tuple(a), tuple(b), r, 0.0, work)[0]
         length = np.linalg.norm(b - a)
         shape = coal.Capsule(r, length)
         placed = coal.Transform3s(normal_frames((b - a) / length), (a + b) / 2)
@@ -61,7 +61,7 @@ def _pair(body, kind, rng, work):
         n = rng.normal(size=3)
         n /= np.linalg.norm(n)
         radius = rng.uniform(0.05, 0.2)
-        core = dc.disc_obstacle(scene, 0, tuple(c), tuple(n), radius, 0.005, work)
+        core = dc.body_obstacle(True, scene, 0, tuple(c), tuple(n), radius, 0.005, work)[0]
         shape = coal.Cylinder(radius, 0.01)
         placed = coal.Transform3s(normal_frames(n), c)
     other, where = obstacle_shape(o)
@@ -160,3 +160,34 @@ def test_the_broad_phase_keeps_every_pair_within_the_activation():
         for b in range(nb):
             for o in range(m):
                 assert dc.lower_bound(pl, b, sa, o) <= D[b * m + o] + 1e-12
+
+
+@pytest.mark.parametrize("body", ["capsule", "platform"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_tangent_plane_bound_is_below_the_distance_and_at_most_the_spheres(body, kind):
+    """body_bound, the broad phase's second test, never exceeds the exact distance (a
+    bound above it would drop a pair within reach; GJK's pairs are their lower bound, up to
+    GJK_TOL_M below the distance), and it is tighter than the bounding sphere's bound for
+    some pairs of every kind (so that it earns its cost)."""
+    rng = np.random.default_rng([23, KINDS.index(kind), body == "platform"])
+    work = dc.pair_work()
+    tighter = 0
+    for _ in range(300):
+        scene = dc.scene_arrays(Scene((_obstacle(kind, rng),)))
+        if body == "capsule":
+            a = rng.uniform(-0.3, 0.3, 3)
+            e, r, half = a + rng.normal(size=3) * 0.15, rng.uniform(0.005, 0.03), 0.0
+            ball = 0.5 * np.linalg.norm(e - a) + r
+            x = (a + e) / 2
+        else:
+            a, e = rng.uniform(-0.3, 0.3, 3), rng.normal(size=3)
+            e /= np.linalg.norm(e)
+            r, half = rng.uniform(0.05, 0.2), 0.005
+            ball, x = np.hypot(r, half), a
+        disc = body == "platform"
+        exact = dc.body_obstacle(disc, scene, 0, tuple(a), tuple(e), r, half, work)[0]
+        bound = dc.body_bound(scene, 0, disc, tuple(a), tuple(e), r, half)
+        sphere = dc.point_sdf(scene, 0, *x) - ball
+        assert bound <= exact + dc.GJK_TOL_M + 1e-12
+        tighter += bound > sphere + 1e-6
+    assert tighter > 30
