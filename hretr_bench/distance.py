@@ -1378,7 +1378,8 @@ def nlp_rows(q, arrays, bodies, scene, far, pl, work, D, G):
     """Every (body, obstacle) pair of q as an NLP's clearance row, into ``D`` (nb m,: body b,
     obstacle o at b m + o) and, where G has rows ((nb m, 2n)), its gradient: the exact
     signed distance for the pairs the broad phase puts within ``far`` [m], the broad
-    phase's bound (a lower bound: conservative) with no gradient for the others, so that a
+    phase's bound (a lower bound: conservative; for a costly pair the larger of the
+    bounding sphere's and :func:`body_bound`) with no gradient for the others, so that a
     pair out of reach costs a few nanoseconds and never binds."""
     place(q, arrays, bodies, pl)
     nb, m = pl.bound_r.shape[0], scene.kinds.shape[0]
@@ -1388,6 +1389,8 @@ def nlp_rows(q, arrays, bodies, scene, far, pl, work, D, G):
             at = b * m + o
             bound = lower_bound(pl, b, scene, o)
             disc, a, e, radius = body_shape(pl, bodies, b)
+            if bound <= far and costly(disc, scene.kinds[o]):
+                bound = max(bound, body_bound(scene, o, disc, a, e, radius, bodies.half_t))
             if bound > far:
                 D[at] = bound
                 if grads:
