@@ -1171,24 +1171,24 @@ def body_shape(pl, bodies, b):
 
 
 @njit(cache=True, inline="always")
-def _moment(pl, jnt, p0, p1, p2, n0, n1, n2):
-    """-n . (axis_j x (p - o_j)): the change of a distance whose normal is n when joint j
-    turns the point p (o_j its module's centre above it)."""
-    a0, a1, a2 = joint_axis(pl.B, pl.F, jnt)
-    k = jnt // 2 + 1
-    P = pl.P
-    c0, c1, c2 = _cross(a0, a1, a2, p0 - P[k, 0], p1 - P[k, 1], p2 - P[k, 2])
+def _moment(a, o, p0, p1, p2, n0, n1, n2):
+    """-n . (a x (p - o)): the change of a distance whose normal is n when the joint of
+    axis a (3-tuple) through o (3-tuple: its module's centre above it) turns the point p.
+    Tuples, not the placement: an inlined function handed a named tuple of arrays costs
+    numba a reference count of each of its arrays a call (some 150 ns for a placement)."""
+    c0, c1, c2 = _cross(a[0], a[1], a[2], p0 - o[0], p1 - o[1], p2 - o[2])
     return -(n0 * c0 + n1 * c1 + n2 * c2)
 
 
 @njit(cache=True, inline="always")
-def _paper_turn(pl, jnt, normal, off, n0, n1, n2):
+def _paper_turn(a, normal, off, n0, n1, n2):
     """-n . (d off / d q_j) beyond the rigid turn, for an attachment offset ``off`` of the
     ``"paper"`` frame A(normal) of a platform that joint j turns (3-tuples): the frame
     follows its normal, dn = axis_j x normal, through A's two angles (alpha = atan2(n_x,
     n_z), gamma = -asin n_y), d off = (e_y x off) d alpha + (Ry(alpha) e_x x off) d gamma;
-    the rigid turn axis_j x off is taken off (it is counted with the point)."""
-    a0, a1, a2 = joint_axis(pl.B, pl.F, jnt)
+    the rigid turn axis_j x off is taken off (it is counted with the point); a: the
+    joint's axis (3-tuple)."""
+    a0, a1, a2 = a
     m0, m1, m2 = normal[0], normal[1], normal[2]
     dn0, dn1, dn2 = _cross(a0, a1, a2, m0, m1, m2)
     rho2 = m0 * m0 + m2 * m2
@@ -1215,25 +1215,32 @@ def pair_gradient(pl, bodies, b, r, row):
         row[jnt] = 0.0
     if b == 0:
         return
+    B, F, P = pl.B, pl.F, pl.P
     k, j = (b - 1) // 5, (b - 1) % 5
     p0, p1, p2 = r[1], r[2], r[3]
     if j == 0 or j == 4:  # noqa: PLR1714 - numba: a link (below module k's joints) or platform k+1
         for jnt in range(2 * k if j == 0 else 2 * k + 2):
-            row[jnt] = _moment(pl, jnt, p0, p1, p2, n0, n1, n2)
+            a, o = joint_axis(B, F, jnt), _row(P, jnt // 2 + 1)
+            row[jnt] = _moment(a, o, p0, p1, p2, n0, n1, n2)
         return
     leg = j - 1
     t = r[4]
     lo, hi = _row3(pl.low, k, leg), _row3(pl.high, k, leg)
+    paper = bodies.paper
+    if paper:
+        top, below = _row(pl.normals, k + 1), _row(pl.normals, k)
+        top_off, low_off = _row3(pl.high_off, k, leg), _row3(pl.low_off, k, leg)
+    else:
+        top = below = top_off = low_off = (0.0, 0.0, 0.0)
     for jnt in range(2 * k + 2):
-        g = t * _moment(pl, jnt, hi[0], hi[1], hi[2], n0, n1, n2)
-        if bodies.paper:
-            g += t * _paper_turn(pl, jnt, _row(pl.normals, k + 1), _row3(pl.high_off, k, leg),
-                                 n0, n1, n2)  # fmt: skip
+        a, o = joint_axis(B, F, jnt), _row(P, jnt // 2 + 1)
+        g = t * _moment(a, o, hi[0], hi[1], hi[2], n0, n1, n2)
+        if paper:
+            g += t * _paper_turn(a, top, top_off, n0, n1, n2)
         if jnt < 2 * k:
-            g += (1.0 - t) * _moment(pl, jnt, lo[0], lo[1], lo[2], n0, n1, n2)
-            if bodies.paper:
-                g += (1.0 - t) * _paper_turn(pl, jnt, _row(pl.normals, k),
-                                             _row3(pl.low_off, k, leg), n0, n1, n2)  # fmt: skip
+            g += (1.0 - t) * _moment(a, o, lo[0], lo[1], lo[2], n0, n1, n2)
+            if paper:
+                g += (1.0 - t) * _paper_turn(a, below, low_off, n0, n1, n2)
         row[jnt] = g
 
 
