@@ -1003,13 +1003,6 @@ def needs_gjk(disc, kind):
 
 
 @njit(cache=True, inline="always")
-def costly(disc, kind):
-    """Whether a pair costs well above its tighter bound (:func:`body_bound`, some 10 ns):
-    GJK's pairs and a capsule's box (150-200 ns), not the other closed forms (5-20 ns)."""
-    return kind == BOX or needs_gjk(disc, kind)
-
-
-@njit(cache=True, inline="always")
 def closed_pair(disc, scene, o, a, e, radius, half):
     """A pair with a closed form (not :func:`needs_gjk`): a capsule (segment a-e, 3-tuples,
     ``radius``) or with ``disc`` a platform (a cylinder: centre a, unit normal e, ``radius``,
@@ -1323,6 +1316,16 @@ def body_bound(scene, o, disc, a, e, radius, half):
     return sdf - 0.5 * abs(u0 * w0 + u1 * w1 + u2 * w2) - radius
 
 
+@njit(cache=True, inline="always")
+def costly(disc, kind):
+    """Whether a pair costs well above :func:`body_bound` (some 10 ns): GJK's pairs and a
+    capsule's box (150-200 ns and more), not the other closed forms (5-20 ns). Callers
+    test it before they call ``body_bound`` (``costly(...) and body_bound(...) > reach``):
+    a helper that takes the scene and calls both costs the scene's reference counts for
+    every pair, cheap or not."""
+    return kind == BOX or needs_gjk(disc, kind)
+
+
 # ------------------------------------------------------------------ a whole configuration
 @njit(cache=True)
 def measure(pl, bodies, scene, activation, work, pairs, D, G):
@@ -1342,14 +1345,15 @@ def measure(pl, bodies, scene, activation, work, pairs, D, G):
             if lower_bound(pl, b, scene, o) > activation:
                 continue
             disc, a, e, radius = body_shape(pl, bodies, b)
+            half = bodies.half_t
             if costly(disc, scene.kinds[o]) and body_bound(
-                scene, o, disc, a, e, radius, bodies.half_t
+                scene, o, disc, a, e, radius, half
             ) > activation:  # fmt: skip
                 continue
             if needs_gjk(disc, scene.kinds[o]):
-                r = gjk_pair(disc, scene, o, a, e, radius, bodies.half_t, work)
+                r = gjk_pair(disc, scene, o, a, e, radius, half, work)
             else:
-                r = closed_pair(disc, scene, o, a, e, radius, bodies.half_t)
+                r = closed_pair(disc, scene, o, a, e, radius, half)
             d = r[0]
             best = min(best, d)
             if d > activation or count >= cap:

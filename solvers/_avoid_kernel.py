@@ -241,16 +241,15 @@ def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
             w0, w1, w2 = e[0] - a[0], e[1] - a[1], e[2] - a[2]
             rb = 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + r
         for o in range(m):
-            if point_sdf(scene, o, c[0], c[1], c[2]) - rb > limit:
+            half = bodies.half_t
+            if point_sdf(scene, o, c[0], c[1], c[2]) - rb > limit or (
+                costly(disc, scene.kinds[o]) and body_bound(scene, o, disc, a, e, r, half) > limit
+            ):  # fmt: skip
                 continue  # the broad phase: out of reach of this direction
-            if costly(disc, scene.kinds[o]) and body_bound(
-                scene, o, disc, a, e, r, bodies.half_t
-            ) > limit:  # fmt: skip
-                continue
-            if needs_gjk(disc, scene.kinds[o]):
-                ans = gjk_pair(disc, scene, o, a, e, r, bodies.half_t, pw)
-            else:
-                ans = closed_pair(disc, scene, o, a, e, r, bodies.half_t)
+            gjk = needs_gjk(disc, scene.kinds[o])
+            ans = gjk_pair(disc, scene, o, a, e, r, half, pw) if gjk else closed_pair(
+                disc, scene, o, a, e, r, half
+            )  # fmt: skip
             d = ans[0]
             least = min(least, d - limit)
             if d >= limit or grads.shape[0] == 0:
