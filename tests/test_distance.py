@@ -164,7 +164,7 @@ def test_the_broad_phase_keeps_every_pair_within_the_activation():
 
 @pytest.mark.parametrize("body", ["capsule", "platform"])
 @pytest.mark.parametrize("kind", KINDS)
-def test_the_tangent_plane_bound_is_below_the_distance_and_at_most_the_spheres(body, kind):
+def test_the_tangent_plane_bound_is_below_the_distance_and_often_above_the_spheres(body, kind):
     """body_bound, the broad phase's second test, never exceeds the exact distance (a
     bound above it would drop a pair within reach; GJK's pairs are their lower bound, up to
     GJK_TOL_M below the distance), and it is tighter than the bounding sphere's bound for
