@@ -951,8 +951,8 @@ def _epa(kind_a, sa, kind_b, sb, Y, SA, SB, k, out, nrm):
 
 
 # ------------------------------------------------------------------ a body and an obstacle
-# Scratch of the pair functions: the answer (5,: distance, witness, t), the normal (3,),
-# the two cores of a GJK pair (16,) each, GJK's simplex (its points and their supports,
+# Scratch of a GJK pair (:func:`gjk_pair`): GJK's answer (5,: distance, witness, t) and
+# normal (3,), the two cores (16,) each, its simplex (its points and their supports,
 # (12, 3)), weights and nearest point ((4, 4)) and indices (4,).
 PairWork = namedtuple("PairWork", ("out", "nrm", "sa", "sb", "simplex", "weights", "index"))
 
@@ -1305,13 +1305,14 @@ def body_bound(scene, o, disc, a, e, radius, half):
     else:
         x0, x1, x2 = 0.5 * (a[0] + e[0]), 0.5 * (a[1] + e[1]), 0.5 * (a[2] + e[2])
     sdf, u0, u1, u2 = _nearest_direction(scene, o, x0, x1, x2)
+    inside = u0 == 0.0 and u1 == 0.0 and u2 == 0.0
     if disc:
-        z = abs(u0 * e[0] + u1 * e[1] + u2 * e[2])
-        if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
+        if inside:
             return sdf - math.sqrt(radius * radius + half * half)
+        z = abs(u0 * e[0] + u1 * e[1] + u2 * e[2])
         return sdf - radius * math.sqrt(max(1.0 - z * z, 0.0)) - half * z
     w0, w1, w2 = e[0] - a[0], e[1] - a[1], e[2] - a[2]
-    if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
+    if inside:
         return sdf - 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) - radius
     return sdf - 0.5 * abs(u0 * w0 + u1 * w1 + u2 * w2) - radius
 
@@ -1340,12 +1341,12 @@ def measure(pl, bodies, scene, activation, work, pairs, D, G):
     grads = G.shape[0] > 0
     cap = D.shape[0]
     count, best = 0, FAR
+    half = bodies.half_t
     for b in range(nb):
         for o in range(m):
             if lower_bound(pl, b, scene, o) > activation:
                 continue
             disc, a, e, radius = body_shape(pl, bodies, b)
-            half = bodies.half_t
             if costly(disc, scene.kinds[o]) and body_bound(
                 scene, o, disc, a, e, radius, half
             ) > activation:  # fmt: skip
@@ -1395,22 +1396,24 @@ def nlp_rows(q, arrays, bodies, scene, far, pl, work, D, G):
     place(q, arrays, bodies, pl)
     nb, m = pl.bound_r.shape[0], scene.kinds.shape[0]
     grads = G.shape[0] > 0
+    half = bodies.half_t
     for b in range(nb):
         for o in range(m):
             at = b * m + o
             bound = lower_bound(pl, b, scene, o)
-            disc, a, e, radius = body_shape(pl, bodies, b)
-            if bound <= far and costly(disc, scene.kinds[o]):
-                bound = max(bound, body_bound(scene, o, disc, a, e, radius, bodies.half_t))
+            if bound <= far:
+                disc, a, e, radius = body_shape(pl, bodies, b)
+                if costly(disc, scene.kinds[o]):
+                    bound = max(bound, body_bound(scene, o, disc, a, e, radius, half))
             if bound > far:
                 D[at] = bound
                 if grads:
                     G[at, :] = 0.0
                 continue
             if needs_gjk(disc, scene.kinds[o]):
-                r = gjk_pair(disc, scene, o, a, e, radius, bodies.half_t, work)
+                r = gjk_pair(disc, scene, o, a, e, radius, half, work)
             else:
-                r = closed_pair(disc, scene, o, a, e, radius, bodies.half_t)
+                r = closed_pair(disc, scene, o, a, e, radius, half)
             D[at] = r[0]
             if grads:
                 pair_gradient(pl, bodies, b, r, G[at])

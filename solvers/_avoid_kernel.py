@@ -196,6 +196,7 @@ def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
     scene, bodies = obs.scene, obs.bodies
     m = scene.kinds.shape[0]
     n = bodies.r_base.shape[0]
+    half = bodies.half_t
     x0, x1, x2 = perpendicular(u[0], u[1], u[2])
     y0, y1, y2 = _cross(u[0], u[1], u[2], x0, x1, x2)
     # the U joint's axes at the pivot (backward): y of B, x of B Ry; turning them by
@@ -241,7 +242,6 @@ def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
             w0, w1, w2 = e[0] - a[0], e[1] - a[1], e[2] - a[2]
             rb = 0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + r
         for o in range(m):
-            half = bodies.half_t
             if point_sdf(scene, o, c[0], c[1], c[2]) - rb > limit or (
                 costly(disc, scene.kinds[o]) and body_bound(scene, o, disc, a, e, r, half) > limit
             ):  # fmt: skip
