@@ -222,7 +222,8 @@ def measure(obs, k, top, B, u, d_link, legs, forward, work, pw, limit, grads):
             if d_link <= 0.0:
                 continue
             a, e, r, disc = _row(work, 0), _row(work, 1), bodies.link_r, False
-            c, rb = _row(work, 0), 0.5 * d_link + bodies.link_r
+            c = (0.5 * (a[0] + e[0]), 0.5 * (a[1] + e[1]), 0.5 * (a[2] + e[2]))
+            rb = 0.5 * d_link + bodies.link_r  # the sphere about its midpoint holds it
         elif body == 1:  # the near platform, normal u
             if k + 1 > n:
                 continue

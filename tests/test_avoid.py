@@ -82,6 +82,57 @@ def test_the_pushs_gradient_is_the_distances(robot, forward):
         assert np.median(errors) < 1e-6 and np.mean(errors < 1e-4) > 0.85
 
 
+@pytest.mark.parametrize("forward", [False, True])
+def test_the_push_measures_every_pair_within_its_limit(robot, forward):
+    """The push's measure, broad phase and all, finds the nearest of the bodies a direction
+    places wherever it is within the limit: a ball beside any point of the link (its far
+    half too), a platform or a leg, among balls further off, against each body's exact
+    distance by the core."""
+    from hretr_bench.distance import body_obstacle, pair_work  # noqa: PLC0415
+
+    rng = np.random.default_rng(9)
+    work = avoid.push_work()
+    vectors = work[0]
+    limit, checked = 0.05, 0
+    for trial in range(120):
+        q = random_configurations(robot, 1, 100 + trial)[0]
+        B, F = robot.frames(q)
+        P = robot.points_geometric(q)
+        k = int(rng.integers(0, robot.n_modules - 2))
+        u = F[k][:, 2].copy()
+        base = F[k + 1][:, 2] if forward else P[k]
+        placed = (k, base, P[k + 1], B[k], u, forward, work)
+        probe = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, [0.0, 0.0, -5.0]),)))
+        _nearest(probe, placed, 0.0, 0.0, limit)
+        t = rng.uniform(0.5, 0.95) if trial % 2 == 0 else rng.uniform(0.0, 1.0)
+        spot = (1 - t) * vectors[0] + t * vectors[1] if trial % 3 else vectors[rng.integers(2, 9)]
+        spot = spot + rng.normal(size=3) * 0.01
+        direction = rng.normal(size=3)
+        spot = spot + 0.035 * direction / np.linalg.norm(direction)
+        others = P[k + 1] + rng.uniform(-0.4, 0.4, size=(3, 3))
+        balls = [Obstacle.sphere(0.01, spot)] + [Obstacle.sphere(0.01, c) for c in others]
+        obs = _scene_arrays(robot, Scene(tuple(balls)))
+        least = _nearest(obs, placed, 0.0, 0.0, limit)
+        bodies = obs.bodies
+        shapes = [(False, vectors[0], vectors[1], bodies.link_r)]
+        shapes.append((True, vectors[2], u, bodies.platform_r[k + 1]))
+        if not forward:
+            shapes.append((True, vectors[16], u, bodies.platform_r[k + 2]))
+        shapes += [(False, vectors[3 + j], vectors[6 + j], bodies.leg_r) for j in range(3)]
+        pw = pair_work()
+        exact = min(
+            body_obstacle(disc, obs.scene, o, tuple(a), tuple(e), r, bodies.half_t, pw)[0]
+            for disc, a, e, r in shapes
+            for o in range(len(balls))
+        )
+        if exact < limit:
+            checked += 1
+            assert least + limit == pytest.approx(exact, abs=1e-12), (trial, t)
+        else:
+            assert least >= 0.0
+    assert checked > 60
+
+
 def test_a_push_keeps_the_bend_it_is_given(robot):
     """Each push step stays within the cap of the fixed link (a step past the cone slides
     along it), so that the rules need not undo it."""
