@@ -42,6 +42,23 @@ def _nearest(obs, placed, a, b, limit=10.0, grads=None):
     return avoid.measure(obs, k, top, B, v, 0.2, True, forward, vectors, pair, limit, grads)
 
 
+def _placed(robot, rng, seed, forward, work, modules):
+    """The bodies a direction places, into ``work``, for the seeded admissible
+    configuration ``seed``: module k (drawn below ``modules``) turning its link by the
+    direction it has there (backward, or ``forward``). Returns the placement (as
+    :func:`_nearest` takes it) and the configuration's points."""
+    q = random_configurations(robot, 1, seed)[0]
+    B, F = robot.frames(q)
+    P = robot.points_geometric(q)
+    k = int(rng.integers(0, modules))
+    u = F[k][:, 2].copy()
+    base = F[k + 1][:, 2] if forward else P[k]
+    placed = (k, base, P[k + 1], B[k], u, forward, work)
+    probe = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, [0.0, 0.0, -5.0]),)))
+    _nearest(probe, placed, 0.0, 0.0)
+    return placed, P
+
+
 @pytest.mark.parametrize("forward", [False, True])
 def test_the_pushs_gradient_is_the_distances(robot, forward):
     """The push's Gauss-Newton gradient, in the turn (a, b) of the direction it places,
@@ -52,15 +69,7 @@ def test_the_pushs_gradient_is_the_distances(robot, forward):
     work = avoid.push_work()
     errors = []
     for trial in range(80):
-        q = random_configurations(robot, 1, trial)[0]
-        B, F = robot.frames(q)
-        P = robot.points_geometric(q)
-        k = int(rng.integers(0, robot.n_modules - 1))
-        u = F[k][:, 2].copy()
-        base = F[k + 1][:, 2] if forward else P[k]
-        placed = (k, base, P[k + 1], B[k], u, forward, work)
-        probe = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, [0.0, 0.0, -5.0]),)))
-        _nearest(probe, placed, 0.0, 0.0)
+        placed, _ = _placed(robot, rng, trial, forward, work, robot.n_modules - 1)
         spot = work[0][int(rng.integers(0, 9))] + rng.normal(size=3) * 0.02
         obs = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, spot),)))
         nearest = _nearest(obs, placed, 0.0, 0.0) + 10.0
@@ -95,15 +104,8 @@ def test_the_push_measures_every_pair_within_its_limit(robot, forward):
     vectors = work[0]
     limit, checked = 0.05, 0
     for trial in range(120):
-        q = random_configurations(robot, 1, 100 + trial)[0]
-        B, F = robot.frames(q)
-        P = robot.points_geometric(q)
-        k = int(rng.integers(0, robot.n_modules - 2))
-        u = F[k][:, 2].copy()
-        base = F[k + 1][:, 2] if forward else P[k]
-        placed = (k, base, P[k + 1], B[k], u, forward, work)
-        probe = _scene_arrays(robot, Scene((Obstacle.sphere(0.02, [0.0, 0.0, -5.0]),)))
-        _nearest(probe, placed, 0.0, 0.0, limit)
+        placed, P = _placed(robot, rng, 100 + trial, forward, work, robot.n_modules - 2)
+        k, u = placed[0], placed[4]
         t = rng.uniform(0.5, 0.95) if trial % 2 == 0 else rng.uniform(0.0, 1.0)
         spot = (1 - t) * vectors[0] + t * vectors[1] if trial % 3 else vectors[rng.integers(2, 9)]
         spot = spot + rng.normal(size=3) * 0.01
