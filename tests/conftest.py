@@ -1,7 +1,37 @@
+import shutil
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from hretr_bench import Robot
+
+
+def pytest_collection_finish(session):
+    """Start tests/test_bitwise.py's child probes as soon as the session's tests are known
+    (where they include it): their minutes of compiling for a generic CPU then overlap the
+    tests that run before it, not the session's wall time."""
+    module = next(
+        (item.module for item in session.items if item.path.name == "test_bitwise.py"), None
+    )
+    if module is not None and not session.config.option.collectonly:
+        tmp = Path(tempfile.mkdtemp(prefix="hretr-bitwise-"))
+        module.STARTED.update(tmp=tmp, children=module.start_children(tmp), made=tmp)
+
+
+def pytest_sessionfinish(session):
+    """Stop the child probes if the session ends before test_bitwise took them, and remove
+    their folder."""
+    for item in session.items:
+        if item.path.name == "test_bitwise.py":
+            started = item.module.STARTED
+            for child in started.pop("children", {}).values():
+                child.kill()
+                child.communicate()
+            if "made" in started:
+                shutil.rmtree(started.pop("made"), ignore_errors=True)
+            break
 
 
 @pytest.fixture(scope="session")

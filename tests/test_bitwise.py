@@ -134,18 +134,34 @@ def _run_probe(tmp_path: Path, name: str, inspect: bool = False, **env) -> subpr
     )
 
 
-@pytest.fixture(scope="module")
-def answers(tmp_path_factory):
-    """The probe compiled here (this process), interpreted and compiled for a generic CPU
-    (two child processes, run side by side). The generic one compiles into an empty cache,
-    so that its code can be inspected (numba cannot show the IR of cached code)."""
-    tmp = tmp_path_factory.mktemp("bitwise")
-    children = {
+# The child probes when tests/conftest.py started them as the session's tests were known:
+# "tmp" and "children" (start_children), taken by the first use of ``answers``, and
+# "made", the folder conftest removes when the session ends.
+STARTED: dict = {}
+
+
+def start_children(tmp: Path) -> dict[str, subprocess.Popen]:
+    """The probe interpreted and compiled for a generic CPU: two child processes, side by
+    side. The generic one compiles into an empty cache under ``tmp`` (minutes), so that its
+    code can be inspected (numba cannot show the IR of cached code)."""
+    return {
         "interpreted": _run_probe(tmp, "interpreted", NUMBA_DISABLE_JIT="1"),
         "generic": _run_probe(
             tmp, "generic", True, NUMBA_CPU_NAME="generic", NUMBA_CACHE_DIR=str(tmp / "cache")
         ),
     }
+
+
+@pytest.fixture(scope="module")
+def answers(tmp_path_factory):
+    """The probe compiled here (this process), interpreted and compiled for a generic CPU
+    (:func:`start_children`: started with the session where it runs these tests, so that
+    their compiling overlaps the tests before these)."""
+    if "children" in STARTED:
+        tmp, children = STARTED.pop("tmp"), STARTED.pop("children")
+    else:
+        tmp = tmp_path_factory.mktemp("bitwise")
+        children = start_children(tmp)
     probe(str(tmp / "here.npz"))
     logs = {}
     for name, child in children.items():
