@@ -8,30 +8,34 @@ import pytest
 from hretr_bench import Robot
 
 
+def _bitwise(session):
+    """tests/test_bitwise.py's module where the session runs it, else None."""
+    return next(
+        (item.module for item in session.items if item.path.name == "test_bitwise.py"), None
+    )
+
+
 def pytest_collection_finish(session):
     """Start tests/test_bitwise.py's child probes as soon as the session's tests are known
     (where they include it): their minutes of compiling for a generic CPU then overlap the
     tests that run before it, not the session's wall time."""
-    module = next(
-        (item.module for item in session.items if item.path.name == "test_bitwise.py"), None
-    )
+    module = _bitwise(session)
     if module is not None and not session.config.option.collectonly:
         tmp = Path(tempfile.mkdtemp(prefix="hretr-bitwise-"))
-        module.STARTED.update(tmp=tmp, children=module.start_children(tmp), made=tmp)
+        module.STARTED.update(tmp=tmp, children=module.start_children(tmp))
 
 
 def pytest_sessionfinish(session):
     """Stop the child probes if the session ends before test_bitwise took them, and remove
     their folder."""
-    for item in session.items:
-        if item.path.name == "test_bitwise.py":
-            started = item.module.STARTED
-            for child in started.pop("children", {}).values():
-                child.kill()
-                child.communicate()
-            if "made" in started:
-                shutil.rmtree(started.pop("made"), ignore_errors=True)
-            break
+    module = _bitwise(session)
+    if module is None:
+        return
+    for child in module.STARTED.pop("children", {}).values():
+        child.kill()
+        child.communicate()
+    if "tmp" in module.STARTED:
+        shutil.rmtree(module.STARTED.pop("tmp"), ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

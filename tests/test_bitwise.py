@@ -135,8 +135,8 @@ def _run_probe(tmp_path: Path, name: str, inspect: bool = False, **env) -> subpr
 
 
 # The child probes when tests/conftest.py started them as the session's tests were known:
-# "tmp" and "children" (start_children), taken by the first use of ``answers``, and
-# "made", the folder conftest removes when the session ends.
+# "children" (start_children), taken by the first use of ``answers``, and "tmp", their
+# folder, which conftest removes when the session ends.
 STARTED: dict = {}
 
 
@@ -158,7 +158,7 @@ def answers(tmp_path_factory):
     (:func:`start_children`: started with the session where it runs these tests, so that
     their compiling overlaps the tests before these)."""
     if "children" in STARTED:
-        tmp, children = STARTED.pop("tmp"), STARTED.pop("children")
+        tmp, children = STARTED["tmp"], STARTED.pop("children")
     else:
         tmp = tmp_path_factory.mktemp("bitwise")
         children = start_children(tmp)
